@@ -1,0 +1,80 @@
+"""The common base of the course's panels (see :mod:`pegtutor.widgets`)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import ipywidgets as W
+import matplotlib.pyplot as plt
+
+
+def _in_kernel() -> bool:
+    """Whether we run inside a Jupyter kernel (where widgets can be shown)."""
+    try:
+        from IPython import get_ipython
+    except ImportError:
+        return False
+    shell = get_ipython()
+    return shell is not None and getattr(shell, "kernel", None) is not None
+
+
+class FigurePanel:
+    """Controls on top, a figure below; ``redraw`` is called whenever a control changes.
+
+    Subclasses implement ``draw(self) -> matplotlib.figure.Figure`` from the controls'
+    current values.  A ``ValueError`` raised by ``draw`` (an impossible setting) is shown to
+    the learner as a message, and the previous figure is kept.
+
+    Parameters
+    ----------
+    controls
+        The widgets whose changes trigger a redraw (sliders, dropdowns, ...).
+    buttons
+        Buttons shown with the controls; their handlers are connected by the subclass.
+    """
+
+    def __init__(self, controls: Sequence[W.Widget], buttons: Sequence[W.Button] = ()):
+        self.controls = list(controls)
+        self.buttons = list(buttons)
+        self.output = W.Output()
+        self.label = W.HTML()
+        self.figure = None
+        self.message = ""
+        self.n_draws = 0
+        for control in self.controls:
+            control.observe(lambda _change: self.redraw(), names="value")
+        rows = [W.HBox(self.controls[i : i + 3]) for i in range(0, len(self.controls), 3)]
+        if self.buttons:
+            rows.append(W.HBox(self.buttons))
+        self.widget = W.VBox([*rows, self.label, self.output])
+        self.redraw()
+
+    def draw(self):  # pragma: no cover - implemented by subclasses
+        raise NotImplementedError
+
+    def redraw(self) -> None:
+        """Draw the figure for the current control values and show it."""
+        try:
+            fig = self.draw()
+        except ValueError as err:
+            self.message = str(err)
+            self.label.value = f"<b style='color:#b00'>Not possible:</b> {err}"
+            return
+        self.message = ""
+        self.label.value = ""
+        if self.figure is not None:
+            plt.close(self.figure)
+        self.figure = fig
+        self.n_draws += 1
+        if _in_kernel():
+            from IPython.display import display
+
+            self.output.clear_output(wait=True)
+            with self.output:
+                display(fig)
+        plt.close(fig)
+
+    def _ipython_display_(self) -> None:
+        from IPython.display import display
+
+        display(self.widget)
