@@ -1,0 +1,38 @@
+"""The headless report: the command line runs an experiment and writes its files."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from pegtutor.reproduce import experiments, reproduce
+
+
+def test_scene_experiment_writes_report(tmp_path):
+    report = reproduce(tmp_path, only=["scene"], log=lambda *_: None)
+    text = report.read_text()
+    assert "## The scene" in text and "(0.700, 0.225)" in text
+    assert (tmp_path / "scene.png").stat().st_size > 10_000
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert results["scene"]["target"] == pytest.approx([0.7, 0.225])
+
+
+def test_unknown_experiment_is_an_error(tmp_path):
+    with pytest.raises(ValueError, match="unknown experiment"):
+        reproduce(tmp_path, only=["nope"])
+
+
+def test_command_line(tmp_path):
+    names = [e.name for e in experiments()]
+    out = subprocess.run(
+        [sys.executable, "-m", "pegtutor", "reproduce", "--list", "--out", str(tmp_path)],
+        capture_output=True,
+        text=True,
+        check=True,
+    ).stdout
+    assert all(name in out for name in names)
+    help_text = subprocess.run(
+        [sys.executable, "-m", "pegtutor", "reproduce", "--help"], capture_output=True, text=True
+    ).stdout
+    assert "--only" in help_text and "--out" in help_text
