@@ -1,0 +1,412 @@
+"""Costs for PILCO and their exact expectations under a Gaussian state (Eq 3-18, 3-20).
+
+PILCO never evaluates a cost at a single state while it plans: it predicts a Gaussian
+``p(x_t) = N(m, S)`` for every time step and needs the *expected* cost
+``E[c(x_t)] = \\int c(x) N(x | m, S) dx`` (Eq 3-18), plus its derivatives with respect to ``m``
+and ``S`` for the policy gradient (Eq 3-19).  Every cost in this module is built from one
+shape, the unnormalised squared-exponential *bump*
+
+    b(x) = exp(-1/2 (x - z)^T W (x - z)),
+
+whose expectation under a Gaussian is closed-form (:func:`expected_bump`):
+
+    E[b(x)] = |I + S W|^{-1/2} exp(-1/2 (m - z)^T T (m - z)),   T = W (I + S W)^{-1}.
+
+``W`` may be singular: a bump on the position coordinates only has zeros for the velocities.
+
+- :class:`SaturatingCost` is the source's ``c = 1 - exp(-d^2 / sigma_c^2)`` (one bump with
+  ``W = 2 / sigma_c^2`` on the chosen coordinates).  Other references (Deisenroth's PILCO
+  code and papers) write ``exp(-d^2 / (2 sigma_c^2))``; we keep the source's form, so our
+  ``width`` is their ``sqrt(2)`` times theirs.
+- :class:`ConstrainedCost` is Eq 3-20: ``c(x) = sum_k c+_k(x) - sum_j iota_j c-_j(x)`` with
+  ``c+_k = -b_k`` (goals) and ``c-_j = -b_j`` (regions to avoid), so subtracting ``iota_j c-_j``
+  *adds* a penalty bump on each obstacle.
+
+Derivatives with respect to a covariance ``S`` follow one convention across pegtutor: they are
+symmetric in their last two axes and ``dF = sum_ij dF/dS_ij dS_ij`` for a symmetric ``dS``.
+
+Taught in ``08_pilco.ipynb`` (saturating cost) and ``09_constrained_costs.ipynb`` (Eq 3-20).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+__all__ = [
+    "Bump",
+    "ConstrainedCost",
+    "ExpectedCost",
+    "SaturatingCost",
+    "expected_bump",
+    "expected_bump_product",
+]
+
+
+# -- the one shape: an unnormalised Gaussian bump -------------------------------------------------
+def _check_gaussian(m: np.ndarray, S: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    m = np.asarray(m, dtype=float)
+    S = np.asarray(S, dtype=float)
+    if m.ndim != 1:
+        raise ValueError(f"the mean m must be a vector of shape (D,), got shape {m.shape}")
+    D = m.shape[0]
+    if S.shape != (D, D):
+        raise ValueError(f"the covariance S must have shape ({D}, {D}) to match m, got {S.shape}")
+    if not (np.all(np.isfinite(m)) and np.all(np.isfinite(S))):
+        raise ValueError("m and S must be finite")
+    return m, S
+
+
+def expected_bump(
+    m: np.ndarray, S: np.ndarray, centres: np.ndarray, W: np.ndarray, grad: bool = False
+) -> dict[str, np.ndarray]:
+    """E[b_i(x)] for bumps ``b_i(x) = exp(-1/2 (x - z_i)^T W (x - z_i))`` and ``x ~ N(m, S)``.
+
+    Parameters
+    ----------
+    m, S
+        Mean (D,) and covariance (D, D) of the Gaussian state.
+    centres
+        Bump centres ``z_i``, shape (n, D) (or (D,) for one bump).
+    W
+        Shared precision-like matrix (D, D), symmetric positive semi-definite.
+    grad
+        Also return the derivatives.
+
+    Returns
+    -------
+    dict
+        ``"value"`` (n,); with ``grad``: ``"dm"`` (n, D), ``"dS"`` (n, D, D) (symmetric
+        convention), ``"dz"`` (n, D) with respect to the centres, and ``"dW"`` (n, D, D), the
+        derivative with respect to the entries of ``W`` (symmetric in its last two axes).
+    """
+    m, S = _check_gaussian(m, S)
+    Z = np.atleast_2d(np.asarray(centres, dtype=float))
+    D = m.shape[0]
+    I = np.eye(D)
+    A = I + S @ W
+    B = np.linalg.inv(A)  # (I + S W)^{-1}; D is at most a handful
+    T = W @ B
+    T = (T + T.T) / 2
+    _, logdet = np.linalg.slogdet(A)
+    nu = m[None, :] - Z  # (n, D)
+    Tnu = nu @ T  # (n, D)
+    value = np.exp(-0.5 * logdet - 0.5 * np.sum(nu * Tnu, axis=1))
+    out = {"value": value}
+    if grad:
+        out["dm"] = -value[:, None] * Tnu
+        out["dz"] = value[:, None] * Tnu
+        out["dS"] = 0.5 * value[:, None, None] * (Tnu[:, :, None] * Tnu[:, None, :] - T[None])
+        Bnu = nu @ B.T  # rows are B nu_i
+        SBt = S @ B.T
+        SBt = (SBt + SBt.T) / 2
+        out["dW"] = -0.5 * value[:, None, None] * (SBt[None] + Bnu[:, :, None] * Bnu[:, None, :])
+    return out
+
+
+def expected_bump_product(
+    m: np.ndarray,
+    S: np.ndarray,
+    z1: np.ndarray,
+    W1: np.ndarray,
+    z2: np.ndarray,
+    W2: np.ndarray,
+) -> float:
+    """E[b_1(x) b_2(x)] for two bumps (centres ``z1, z2`` (D,), matrices ``W1, W2`` (D, D)).
+
+    Needed for the variance of a cost.  With ``y = x - m`` the product is
+    ``exp(-1/2 y^T W y + h^T y - kappa)``, ``W = W1 + W2``, ``h = -(W1 nu1 + W2 nu2)``,
+    whose Gaussian expectation is ``|I + S W|^{-1/2} exp(1/2 h^T (I + S W)^{-1} S h - kappa)``.
+    """
+    m, S = _check_gaussian(m, S)
+    nu1, nu2 = m - np.asarray(z1, float), m - np.asarray(z2, float)
+    W = W1 + W2
+    A = np.eye(m.shape[0]) + S @ W
+    h = -(W1 @ nu1 + W2 @ nu2)
+    kappa = 0.5 * (nu1 @ W1 @ nu1 + nu2 @ W2 @ nu2)
+    _, logdet = np.linalg.slogdet(A)
+    return float(np.exp(-0.5 * logdet + 0.5 * h @ np.linalg.solve(A, S @ h) - kappa))
+
+
+# -- the result of an expected cost ---------------------------------------------------------------
+@dataclass
+class ExpectedCost:
+    """``E[c(x)]`` under ``N(m, S)`` (Eq 3-18) and, when asked for, its derivatives.
+
+    Attributes
+    ----------
+    mean : float
+        The expected cost.
+    var : float
+        Its variance ``Var[c(x)]`` (for error bars; NaN unless ``var=True`` was asked).
+    dm : ndarray (D,) or None
+        d mean / d m.
+    dS : ndarray (D, D) or None
+        d mean / d S, symmetric convention.
+    """
+
+    mean: float
+    var: float = float("nan")
+    dm: np.ndarray | None = None
+    dS: np.ndarray | None = None
+
+
+# -- bumps with widths: goals and regions to avoid ------------------------------------------------
+def _width_matrix(width, d: int) -> np.ndarray:
+    """A (d, d) width matrix (a covariance-like 'Sigma') from a scalar, a (d,) vector or a matrix."""
+    w = np.asarray(width, dtype=float)
+    if w.ndim == 0:
+        w = np.full(d, float(w))
+    if w.ndim == 1:
+        if w.shape != (d,) or np.any(w <= 0):
+            raise ValueError(f"widths must be {d} positive numbers, got {width}")
+        return np.diag(w**2)
+    if w.shape != (d, d) or not np.allclose(w, w.T):
+        raise ValueError(f"a width matrix must be symmetric of shape ({d}, {d}), got {w.shape}")
+    if np.any(np.linalg.eigvalsh(w) <= 0):
+        raise ValueError("a width matrix must be positive definite")
+    return w
+
+
+@dataclass(frozen=True)
+class Bump:
+    """One squared-exponential term of Eq 3-20 on the state coordinates ``dims``.
+
+    ``b(x) = exp(-1/2 (x_d - centre)^T width^{-1} (x_d - centre))`` with ``x_d = x[dims]``.
+
+    Parameters
+    ----------
+    centre
+        Centre ``z`` on the chosen coordinates, shape (d,).
+    width
+        Standard deviations: a scalar (round bump), a (d,) vector (axis-aligned ellipse), or a
+        (d, d) covariance-like matrix ``Sigma`` (any ellipse); the bump's matrix is ``Sigma^{-1}``.
+    weight
+        ``iota_j >= 0`` for a region to avoid; ignored for goals.
+    dims
+        Which state coordinates the bump looks at (default: the first d).
+    """
+
+    centre: tuple[float, ...]
+    width: object = 0.1
+    weight: float = 1.0
+    dims: tuple[int, ...] | None = None
+
+    def __post_init__(self) -> None:
+        centre = tuple(float(v) for v in np.atleast_1d(np.asarray(self.centre, dtype=float)))
+        object.__setattr__(self, "centre", centre)
+        dims = tuple(range(len(centre))) if self.dims is None else tuple(int(d) for d in self.dims)
+        if len(dims) != len(centre) or len(set(dims)) != len(dims) or min(dims) < 0:
+            raise ValueError(f"dims {self.dims} must be {len(centre)} distinct indices >= 0")
+        object.__setattr__(self, "dims", dims)
+        _width_matrix(self.width, len(centre))  # validate early
+        if not (np.isfinite(self.weight) and self.weight >= 0):
+            raise ValueError(f"a penalty weight iota must be >= 0, got {self.weight}")
+
+    def full(self, D: int) -> tuple[np.ndarray, np.ndarray]:
+        """Centre (D,) and matrix W (D, D) on the full state (zeros outside ``dims``)."""
+        if max(self.dims) >= D:
+            raise ValueError(f"the bump looks at coordinates {self.dims} but the state has D={D}")
+        idx = np.array(self.dims)
+        z = np.zeros(D)
+        z[idx] = self.centre
+        W = np.zeros((D, D))
+        W[np.ix_(idx, idx)] = np.linalg.inv(_width_matrix(self.width, len(idx)))
+        return z, W
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """b(x) for states ``x`` of shape (..., D)."""
+        x = np.asarray(x, dtype=float)
+        z, W = self.full(x.shape[-1])
+        d = x - z
+        return np.exp(-0.5 * np.einsum("...i,ij,...j->...", d, W, d))
+
+
+class _BumpSum:
+    """``c(x) = offset + sum_i a_i b_i(x)``: the common form of every cost here."""
+
+    def _terms(self) -> list[tuple[float, Bump]]:  # pragma: no cover - implemented below
+        raise NotImplementedError
+
+    offset = 0.0
+
+    def cost(self, x: np.ndarray) -> np.ndarray:
+        """The cost at states ``x`` of shape (..., D); returns shape (...,)."""
+        x = np.asarray(x, dtype=float)
+        if x.ndim == 0:
+            raise ValueError("x must be a state vector (D,) or a batch (..., D)")
+        total = np.full(x.shape[:-1], float(self.offset))
+        for a, bump in self._terms():
+            total = total + a * bump(x)
+        return total
+
+    __call__ = cost
+
+    def expected(
+        self, m: np.ndarray, S: np.ndarray, grad: bool = False, var: bool = False
+    ) -> ExpectedCost:
+        """Exact ``E[c(x)]`` for ``x ~ N(m, S)`` (Eq 3-18).
+
+        Parameters
+        ----------
+        m, S
+            Mean (D,) and covariance (D, D) of the state.
+        grad
+            Also return ``dm`` (D,) and ``dS`` (D, D) (symmetric convention).
+        var
+            Also return the variance ``Var[c(x)]`` (a double sum over pairs of bumps).
+        """
+        m, S = _check_gaussian(m, S)
+        D = m.shape[0]
+        terms = [(a, *bump.full(D)) for a, bump in self._terms()]
+        mean = float(self.offset)
+        dm = np.zeros(D) if grad else None
+        dS = np.zeros((D, D)) if grad else None
+        values = []
+        for a, z, W in terms:
+            e = expected_bump(m, S, z, W, grad=grad)
+            values.append(float(e["value"][0]))
+            mean += a * values[-1]
+            if grad:
+                dm += a * e["dm"][0]
+                dS += a * e["dS"][0]
+        variance = float("nan")
+        if var:
+            second = 0.0
+            for ai, zi, Wi in terms:
+                for aj, zj, Wj in terms:
+                    second += ai * aj * expected_bump_product(m, S, zi, Wi, zj, Wj)
+            first = sum(a * v for (a, _, _), v in zip(terms, values, strict=True))
+            variance = max(second - first**2, 0.0)
+        return ExpectedCost(mean=mean, var=variance, dm=dm, dS=dS)
+
+
+class SaturatingCost(_BumpSum):
+    """The source's saturating cost ``c(x) = 1 - exp(-d^2 / sigma_c^2)`` (Eq 3-7's c).
+
+    ``d`` is the Euclidean distance between the chosen coordinates ``x[dims]`` and
+    ``target``.  Note the source's form: no factor 1/2 in the exponent (PILCO's own
+    references write ``d^2 / (2 sigma_c^2)``).
+
+    Parameters
+    ----------
+    target
+        Target of the chosen coordinates, shape (d,).
+    width
+        ``sigma_c`` in the state's units (metres for positions).  The cost is about 0.63 at one
+        width from the target and saturates at 1 far away.
+    dims
+        Which state coordinates are compared with ``target`` (default: the first d).
+
+    Taught in ``08_pilco.ipynb``.
+    """
+
+    offset = 1.0
+
+    def __init__(self, target: Sequence[float], width: float, dims: Sequence[int] | None = None):
+        target = np.atleast_1d(np.asarray(target, dtype=float))
+        if target.ndim != 1 or not np.all(np.isfinite(target)):
+            raise ValueError(f"target must be a finite vector, got {target}")
+        width = float(width)
+        if not width > 0:
+            raise ValueError(f"the width sigma_c must be positive, got {width}")
+        self.target = target
+        self.width = width
+        # exp(-d^2/sigma^2) = exp(-1/2 d^2 / (sigma^2/2)): a bump of standard deviation sigma/sqrt(2)
+        self.bump = Bump(tuple(target), width / np.sqrt(2.0), dims=dims)
+        self.dims = self.bump.dims
+
+    def _terms(self) -> list[tuple[float, Bump]]:
+        return [(-1.0, self.bump)]
+
+    def __repr__(self) -> str:
+        return (
+            f"SaturatingCost(target={self.target.tolist()}, width={self.width}, dims={self.dims})"
+        )
+
+
+class ConstrainedCost(_BumpSum):
+    """Eq 3-20: ``c(x) = sum_k c+_k(x) - sum_j iota_j c-_j(x)`` with ``c+- = -bump``.
+
+    Goals pull the cost down to ``-1`` at their centres; each region to avoid adds a bump of
+    height ``iota_j`` (its ``weight``).  Where a goal and a penalty overlap the minimum of
+    ``c`` moves away from the goal (Fig 3-3).
+
+    Parameters
+    ----------
+    goals
+        The desirable regions, as :class:`Bump` objects (their ``weight`` is ignored).
+    obstacles
+        The undesirable regions, as :class:`Bump` objects with weights ``iota_j >= 0``.
+
+    Taught in ``09_constrained_costs.ipynb``.
+    """
+
+    def __init__(self, goals: Sequence[Bump], obstacles: Sequence[Bump] = ()):
+        goals, obstacles = list(goals), list(obstacles)
+        for b in (*goals, *obstacles):
+            if not isinstance(b, Bump):
+                raise TypeError(f"goals and obstacles must be Bump objects, got {b!r}")
+        if not goals:
+            raise ValueError("a constrained cost needs at least one goal")
+        self.goals = goals
+        self.obstacles = obstacles
+
+    def _terms(self) -> list[tuple[float, Bump]]:
+        return [(-1.0, g) for g in self.goals] + [(b.weight, b) for b in self.obstacles]
+
+    @classmethod
+    def from_scene(
+        cls,
+        scene,
+        goal_width: float = 0.1,
+        weight: float = 1.0,
+        margin: float = 0.0,
+        softness: float = 0.6,
+        dims: tuple[int, int] = (0, 1),
+    ) -> ConstrainedCost:
+        """A goal at ``scene.target`` and penalties on the scene's walls and obstacles.
+
+        Each rectangle (grown by the block's half-size plus ``margin``, since the block's centre
+        must stay that far away) becomes a row of round-ish bumps along its long side, one per
+        square piece, each with standard deviations ``softness`` times the piece's half-sizes.
+        The table and the workspace's sides are left to the dynamics.
+
+        Parameters
+        ----------
+        scene
+            A :class:`pegtutor.scene.Scene`.
+        goal_width
+            Standard deviation of the goal bump (m) on the position coordinates ``dims``.
+        weight
+            ``iota_j`` of every penalty.
+        margin
+            Extra clearance (m) added around each rectangle.
+        softness
+            Bump standard deviation as a fraction of the (grown) rectangle's half-size.
+        dims
+            The state coordinates holding the block's ``(x, y)``.
+        """
+        goal = Bump(tuple(scene.target), goal_width, dims=dims)
+        penalties = []
+        grow = scene.block_size / 2 + margin
+        for rect in (*scene.walls, *scene.obstacles):
+            x0, y0, x1, y1 = rect.x0 - grow, rect.y0 - grow, rect.x1 + grow, rect.y1 + grow
+            w, h = x1 - x0, y1 - y0
+            n = max(1, int(np.ceil(max(w, h) / min(w, h) - 1e-9)))
+            if w >= h:
+                xs = x0 + (np.arange(n) + 0.5) * w / n
+                centres = [(x, (y0 + y1) / 2) for x in xs]
+                half = (w / n / 2, h / 2)
+            else:
+                ys = y0 + (np.arange(n) + 0.5) * h / n
+                centres = [((x0 + x1) / 2, y) for y in ys]
+                half = (w / 2, h / n / 2)
+            sd = (softness * half[0], softness * half[1])
+            penalties += [Bump(c, sd, weight=weight, dims=dims) for c in centres]
+        return cls([goal], penalties)
+
+    def __repr__(self) -> str:
+        return f"ConstrainedCost({len(self.goals)} goals, {len(self.obstacles)} penalties)"

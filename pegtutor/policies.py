@@ -1,0 +1,500 @@
+"""Policies ``u = pi(x)`` and the moments of ``u`` when the state is Gaussian (Eq 3-11).
+
+While PILCO plans, the state is a Gaussian ``x ~ N(m, S)`` and the policy turns it into a
+command ``u = pi(x)``.  Long-term prediction needs three numbers from the policy: the mean
+``E[u]``, the covariance ``Cov[u]`` and the cross-covariance ``Cov[x, u]`` (with them the joint
+``p(x, u)`` is approximated by a Gaussian, exactly so for a linear policy), and policy search
+needs their derivatives with respect to ``m``, ``S`` and the policy's parameters ``psi``.
+
+- :class:`LinearPolicy` is the source's ``u = A x + b`` (Eq 3-11): ``E[u] = A m + b``,
+  ``Cov[u] = A S A^T``, ``Cov[x, u] = S A^T``, all exact.
+- :class:`RBFPolicy` (beyond the source) is a radial-basis-function network
+  ``z(x) = sum_i w_i exp(-1/2 (x - c_i)^T Lambda^{-1} (x - c_i))`` -- the mean of a GP, so its
+  moments at a Gaussian input are those of moment matching with no model uncertainty.
+
+Either can be *squashed* with ``u = u_max sin(z)`` so that ``|u| <= u_max`` always holds
+(the sine's moments under a Gaussian are closed-form, as in PILCO's ``gSin``; see
+:func:`squash_moments`).
+
+Parameters are one flat vector ``policy.params`` (get and set) for the optimiser; each class
+documents its layout.  Derivatives with respect to a covariance ``S`` follow the convention of
+:mod:`pegtutor.costs`: symmetric in the last two axes, ``dF = sum_ij dF/dS_ij dS_ij``.
+
+Taught in ``08_pilco.ipynb``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pegtutor.costs import expected_bump
+
+__all__ = ["LinearPolicy", "Policy", "PolicyMoments", "RBFPolicy", "squash_moments"]
+
+
+@dataclass
+class PolicyMoments:
+    """Moments of ``u = pi(x)`` for ``x ~ N(m, S)``; unpacks as ``mean, cov, cross_cov``.
+
+    Shapes use D for the state, F for the command and P for the parameters.  The derivative
+    fields are None unless ``grad=True`` was asked.
+
+    Attributes
+    ----------
+    mean (F,), cov (F, F), cross_cov (D, F)
+        ``E[u]``, ``Cov[u]`` and ``Cov[x, u]``.
+    dmean_dm (F, D), dmean_dS (F, D, D), dmean_dp (F, P)
+    dcov_dm (F, F, D), dcov_dS (F, F, D, D), dcov_dp (F, F, P)
+    dcross_dm (D, F, D), dcross_dS (D, F, D, D), dcross_dp (D, F, P)
+    """
+
+    mean: np.ndarray
+    cov: np.ndarray
+    cross_cov: np.ndarray
+    dmean_dm: np.ndarray | None = None
+    dmean_dS: np.ndarray | None = None
+    dmean_dp: np.ndarray | None = None
+    dcov_dm: np.ndarray | None = None
+    dcov_dS: np.ndarray | None = None
+    dcov_dp: np.ndarray | None = None
+    dcross_dm: np.ndarray | None = None
+    dcross_dS: np.ndarray | None = None
+    dcross_dp: np.ndarray | None = None
+
+    def __iter__(self):
+        return iter((self.mean, self.cov, self.cross_cov))
+
+
+def _sym(G: np.ndarray) -> np.ndarray:
+    """Symmetrise a raw derivative in its last two axes (the pegtutor convention)."""
+    return 0.5 * (G + np.swapaxes(G, -1, -2))
+
+
+def _chain(pairs: list[tuple[np.ndarray, np.ndarray]], out_shape: tuple, x_shape: tuple):
+    """Sum of ``J @ dI`` over (Jacobian of out w.r.t. an input, derivative of that input w.r.t. X).
+
+    ``J`` has shape ``out_shape + in_shape`` and ``dI`` has ``in_shape + x_shape``.
+    """
+    n_out = int(np.prod(out_shape, dtype=int))
+    n_x = int(np.prod(x_shape, dtype=int))
+    total = np.zeros((n_out, n_x))
+    for J, dI in pairs:
+        total += J.reshape(n_out, -1) @ dI.reshape(-1, n_x)
+    return total.reshape(*out_shape, *x_shape)
+
+
+def squash_moments(inner: PolicyMoments, u_max: np.ndarray) -> PolicyMoments:
+    """Moments of ``u = u_max * sin(z)`` from those of ``z`` (exact for Gaussian ``z``).
+
+    With ``z ~ N(mu, Sigma)`` and ``s_i = Sigma_ii``:
+
+    - ``E[sin z_i] = exp(-s_i/2) sin mu_i``;
+    - ``E[sin z_i sin z_j] = 1/2 [exp(-(s_i+s_j)/2 + Sigma_ij) cos(mu_i - mu_j)
+      - exp(-(s_i+s_j)/2 - Sigma_ij) cos(mu_i + mu_j)]``;
+    - ``Cov[x, sin z_i] = Cov[x, z_i] exp(-s_i/2) cos mu_i`` (Stein's lemma, exact when ``x`` and
+      ``z`` are jointly Gaussian, a Gaussian approximation otherwise).
+
+    Derivatives of ``inner`` (if present) are carried through by the chain rule.
+    """
+    mu, Sig, C = inner.mean, inner.cov, inner.cross_cov
+    a = np.asarray(u_max, dtype=float)
+    F = mu.shape[0]
+    s = np.diag(Sig)
+    e = np.exp(-s / 2)
+    M = a * e * np.sin(mu)
+    half = -(s[:, None] + s[None, :]) / 2
+    Em, Ep = np.exp(half + Sig), np.exp(half - Sig)
+    cm = np.cos(mu[:, None] - mu[None, :])
+    cp = np.cos(mu[:, None] + mu[None, :])
+    aa = np.outer(a, a) / 2
+    P = aa * (Em * cm - Ep * cp)
+    V = P - np.outer(M, M)
+    V = (V + V.T) / 2
+    g = a * e * np.cos(mu)
+    Cu = C * g[None, :]
+    out = PolicyMoments(M, V, Cu)
+    if inner.dmean_dm is None:
+        return out
+
+    eye = np.eye(F)
+    D = C.shape[0]
+    # local Jacobians of (M, V, Cu) with respect to (mu, Sig, C)
+    dM_dmu = np.diag(g)
+    dM_dSig = np.zeros((F, F, F))
+    dM_dSig[np.arange(F), np.arange(F), np.arange(F)] = -0.5 * M
+    sm = np.sin(mu[:, None] - mu[None, :])
+    sp = np.sin(mu[:, None] + mu[None, :])
+    dif = eye[:, None, :] - eye[None, :, :]  # [i, j, k] = d_ik - d_jk
+    add = eye[:, None, :] + eye[None, :, :]
+    dP_dmu = aa[:, :, None] * (-(Em * sm)[:, :, None] * dif + (Ep * sp)[:, :, None] * add)
+    dP_dSig = np.zeros((F, F, F, F))
+    base = -0.5 * aa * (Em * cm - Ep * cp)
+    for i in range(F):
+        for j in range(F):
+            dP_dSig[i, j, i, i] += base[i, j]
+            dP_dSig[i, j, j, j] += base[i, j]
+            dP_dSig[i, j, i, j] += aa[i, j] * (Em[i, j] * cm[i, j] + Ep[i, j] * cp[i, j])
+    dP_dSig = _sym(dP_dSig)
+    dV_dmu = dP_dmu - dM_dmu[:, None, :] * M[None, :, None] - M[:, None, None] * dM_dmu[None]
+    dV_dSig = dP_dSig - dM_dSig[:, None] * M[None, :, None, None] - M[:, None, None, None] * dM_dSig
+    dg_dmu = -a * e * np.sin(mu)
+    dCu_dmu = np.zeros((D, F, F))
+    dCu_dSig = np.zeros((D, F, F, F))
+    for f in range(F):
+        dCu_dmu[:, f, f] = C[:, f] * dg_dmu[f]
+        dCu_dSig[:, f, f, f] = C[:, f] * (-0.5 * g[f])
+    dCu_dC = np.einsum("ab,fg,g->afbg", np.eye(D), eye, g)
+
+    for wrt, xshape in (("m", (D,)), ("S", (D, D)), ("p", inner.dmean_dp.shape[1:])):
+        dmu = getattr(inner, f"dmean_d{wrt}")
+        dSig = getattr(inner, f"dcov_d{wrt}")
+        dC = getattr(inner, f"dcross_d{wrt}")
+        setattr(out, f"dmean_d{wrt}", _chain([(dM_dmu, dmu), (dM_dSig, dSig)], (F,), xshape))
+        setattr(out, f"dcov_d{wrt}", _chain([(dV_dmu, dmu), (dV_dSig, dSig)], (F, F), xshape))
+        setattr(
+            out,
+            f"dcross_d{wrt}",
+            _chain([(dCu_dmu, dmu), (dCu_dSig, dSig), (dCu_dC, dC)], (D, F), xshape),
+        )
+    return out
+
+
+class Policy:
+    """Common interface: ``policy(x)``, ``policy.moments(m, S, grad)``, ``policy.params``.
+
+    Subclasses implement ``_raw(x)`` (the unsquashed output z, for x of shape (N, D)),
+    ``_raw_moments(m, S, grad)`` and the ``params`` property.
+    """
+
+    state_dim: int
+    action_dim: int
+    u_max: np.ndarray | None
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """The command for a state (D,) -> (F,), or a batch (N, D) -> (N, F)."""
+        x = np.asarray(x, dtype=float)
+        if x.shape[-1] != self.state_dim or x.ndim > 2:
+            raise ValueError(
+                f"x must have shape ({self.state_dim},) or (N, {self.state_dim}), got {x.shape}"
+            )
+        z = self._raw(np.atleast_2d(x))
+        u = z if self.u_max is None else self.u_max * np.sin(z)
+        return u[0] if x.ndim == 1 else u
+
+    def moments(self, m: np.ndarray, S: np.ndarray, grad: bool = False) -> PolicyMoments:
+        """Mean (F,), covariance (F, F) and ``Cov[x, u]`` (D, F) of ``u`` for ``x ~ N(m, S)``.
+
+        With ``grad`` the result also holds their derivatives with respect to ``m``, ``S``
+        (symmetric convention) and ``params`` (see :class:`PolicyMoments`).
+        """
+        m = np.asarray(m, dtype=float)
+        S = np.asarray(S, dtype=float)
+        D = self.state_dim
+        if m.shape != (D,) or S.shape != (D, D):
+            raise ValueError(f"m must be ({D},) and S ({D}, {D}), got {m.shape} and {S.shape}")
+        inner = self._raw_moments(m, S, grad)
+        return inner if self.u_max is None else squash_moments(inner, self.u_max)
+
+    @property
+    def n_params(self) -> int:
+        """Length of the flat parameter vector."""
+        return self.params.size
+
+    def _set_u_max(self, u_max) -> None:
+        if u_max is None:
+            self.u_max = None
+            return
+        u = np.broadcast_to(np.asarray(u_max, dtype=float), (self.action_dim,)).copy()
+        if np.any(u <= 0) or not np.all(np.isfinite(u)):
+            raise ValueError(f"u_max must be positive and finite, got {u_max}")
+        self.u_max = u
+
+
+class LinearPolicy(Policy):
+    """The source's linear policy ``u = A x + b`` (Eq 3-11), optionally squashed.
+
+    Parameters
+    ----------
+    A
+        Gain matrix, shape (F, D).
+    b
+        Offset, shape (F,).
+    u_max
+        If given (a scalar or (F,)), the command is ``u_max * sin(A x + b)`` so ``|u| <= u_max``.
+
+    Notes
+    -----
+    ``params`` is ``[A.ravel() (row-major), b]``, of length F*D + F.  Unsquashed, the moments are
+    exact and the joint ``p(x, u)`` is exactly Gaussian (Eq 3-11).
+
+    Taught in ``08_pilco.ipynb``.
+    """
+
+    def __init__(self, A: np.ndarray, b: np.ndarray, u_max: float | np.ndarray | None = None):
+        A = np.array(A, dtype=float, ndmin=2)
+        b = np.array(b, dtype=float, ndmin=1)
+        if A.ndim != 2 or b.shape != (A.shape[0],):
+            raise ValueError(f"A must be (F, D) and b (F,), got {A.shape} and {b.shape}")
+        if not (np.all(np.isfinite(A)) and np.all(np.isfinite(b))):
+            raise ValueError("A and b must be finite")
+        self.A, self.b = A, b
+        self.action_dim, self.state_dim = A.shape
+        self._set_u_max(u_max)
+
+    @classmethod
+    def zeros(cls, state_dim: int, action_dim: int, u_max=None) -> LinearPolicy:
+        """The policy that always commands zero (or a random-free start for policy search)."""
+        return cls(np.zeros((action_dim, state_dim)), np.zeros(action_dim), u_max)
+
+    @property
+    def params(self) -> np.ndarray:
+        return np.concatenate([self.A.ravel(), self.b])
+
+    @params.setter
+    def params(self, p: np.ndarray) -> None:
+        p = np.asarray(p, dtype=float)
+        F, D = self.A.shape
+        if p.shape != (F * D + F,):
+            raise ValueError(f"LinearPolicy needs {F * D + F} parameters, got shape {p.shape}")
+        self.A = p[: F * D].reshape(F, D).copy()
+        self.b = p[F * D :].copy()
+
+    def _raw(self, x: np.ndarray) -> np.ndarray:
+        return x @ self.A.T + self.b
+
+    def _raw_moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
+        A, b = self.A, self.b
+        F, D = A.shape
+        out = PolicyMoments(A @ m + b, A @ S @ A.T, S @ A.T)
+        if not grad:
+            return out
+        eF, eD = np.eye(F), np.eye(D)
+        out.dmean_dm = A.copy()
+        out.dmean_dS = np.zeros((F, D, D))
+        out.dcov_dm = np.zeros((F, F, D))
+        out.dcov_dS = _sym(np.einsum("fi,gj->fgij", A, A))
+        out.dcross_dm = np.zeros((D, F, D))
+        out.dcross_dS = _sym(np.einsum("ki,fj->kfij", eD, A))
+        # parameters: A (F, D) flattened, then b (F,)
+        dmean_dA = np.einsum("fh,i->fhi", eF, m)
+        AS = A @ S
+        dcov_dA = np.einsum("fh,gi->fghi", eF, AS) + np.einsum("gh,fi->fghi", eF, AS)
+        dcross_dA = np.einsum("fh,ki->kfhi", eF, S)
+        out.dmean_dp = np.concatenate([dmean_dA.reshape(F, -1), eF], axis=1)
+        out.dcov_dp = np.concatenate([dcov_dA.reshape(F, F, -1), np.zeros((F, F, F))], axis=2)
+        out.dcross_dp = np.concatenate([dcross_dA.reshape(D, F, -1), np.zeros((D, F, F))], axis=2)
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (see :func:`pegtutor.pilco.policy_from_dict`)."""
+        return {
+            "kind": "linear",
+            "A": self.A.tolist(),
+            "b": self.b.tolist(),
+            "u_max": None if self.u_max is None else self.u_max.tolist(),
+        }
+
+
+class RBFPolicy(Policy):
+    """A radial-basis-function network, squashed by ``u_max sin(.)`` (beyond the source).
+
+    ``z_f(x) = sum_i W_if exp(-1/2 (x - c_i)^T Lambda^{-1} (x - c_i))``, ``Lambda = diag(l^2)``
+    shared by all outputs, and ``u = u_max sin(z)``.  It is the mean function of a GP with
+    "pseudo training inputs" ``c_i``, so its moments at a Gaussian input are moment matching
+    without the model-uncertainty term: with ``q_i = E[k_i(x)]`` and ``Q_ij = E[k_i(x) k_j(x)]``,
+    ``E[z] = W^T q``, ``E[z z^T] = W^T Q W`` and ``Cov[x, z] = S T sum_i (c_i - m) q_i W_i``
+    with ``T = Lambda^{-1} (I + S Lambda^{-1})^{-1}``.  ``k_i k_j`` is itself a bump
+    (centre ``(c_i + c_j)/2``, matrix ``2 Lambda^{-1}``), so both come from
+    :func:`pegtutor.costs.expected_bump`.
+
+    Parameters
+    ----------
+    centres
+        Basis centres ``c_i``, shape (n, D).
+    weights
+        Output weights ``W``, shape (n, F).
+    lengthscales
+        ``l``, shape (D,), positive.
+    u_max
+        Command bound, a scalar or (F,); None gives an unsquashed network.
+
+    Notes
+    -----
+    ``params`` is ``[centres.ravel(), weights.ravel(), log(lengthscales)]`` (row-major), of
+    length n*D + n*F + D.
+
+    Taught in ``08_pilco.ipynb``.
+    """
+
+    def __init__(self, centres, weights, lengthscales, u_max: float | np.ndarray | None = 1.0):
+        C = np.array(centres, dtype=float, ndmin=2)
+        Wt = np.array(weights, dtype=float, ndmin=2)
+        ell = np.array(lengthscales, dtype=float, ndmin=1)
+        if Wt.shape[0] != C.shape[0] or ell.shape != (C.shape[1],):
+            raise ValueError(
+                f"centres (n, D), weights (n, F) and lengthscales (D,) disagree: "
+                f"{C.shape}, {Wt.shape}, {ell.shape}"
+            )
+        if np.any(ell <= 0):
+            raise ValueError(f"lengthscales must be positive, got {ell}")
+        self.centres, self.weights, self.lengthscales = C, Wt, ell
+        self.state_dim = C.shape[1]
+        self.action_dim = Wt.shape[1]
+        self._set_u_max(u_max)
+
+    @classmethod
+    def random(
+        cls,
+        mean: np.ndarray,
+        spread: np.ndarray,
+        action_dim: int,
+        n_basis: int = 10,
+        u_max: float | np.ndarray = 1.0,
+        weight_scale: float = 0.1,
+        seed: int | None = None,
+    ) -> RBFPolicy:
+        """Centres drawn around ``mean`` (D,) with standard deviations ``spread`` (D,), small
+        random weights, and length scales equal to ``spread``."""
+        rng = np.random.default_rng(seed)
+        mean = np.asarray(mean, dtype=float)
+        spread = np.broadcast_to(np.asarray(spread, dtype=float), mean.shape)
+        C = mean + spread * rng.standard_normal((n_basis, mean.size))
+        Wt = weight_scale * rng.standard_normal((n_basis, action_dim))
+        return cls(C, Wt, spread.copy(), u_max)
+
+    @property
+    def params(self) -> np.ndarray:
+        return np.concatenate(
+            [self.centres.ravel(), self.weights.ravel(), np.log(self.lengthscales)]
+        )
+
+    @params.setter
+    def params(self, p: np.ndarray) -> None:
+        p = np.asarray(p, dtype=float)
+        n, D = self.centres.shape
+        F = self.action_dim
+        if p.shape != (n * D + n * F + D,):
+            raise ValueError(f"RBFPolicy needs {n * D + n * F + D} parameters, got {p.shape}")
+        self.centres = p[: n * D].reshape(n, D).copy()
+        self.weights = p[n * D : n * D + n * F].reshape(n, F).copy()
+        self.lengthscales = np.exp(p[n * D + n * F :])
+
+    def _raw(self, x: np.ndarray) -> np.ndarray:
+        d = (x[:, None, :] - self.centres[None]) / self.lengthscales
+        return np.exp(-0.5 * np.sum(d**2, axis=2)) @ self.weights
+
+    def _raw_moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
+        C, Y, ell = self.centres, self.weights, self.lengthscales
+        n, D = C.shape
+        F = Y.shape[1]
+        iL = 1.0 / ell**2
+        Wl = np.diag(iL)
+        # first moments: q_i = E[k_i(x)]
+        eq = expected_bump(m, S, C, Wl, grad=grad)
+        q = eq["value"]
+        mu = Y.T @ q
+        # second moments: Q_ij = a_ij E[bump at (c_i + c_j)/2 with matrix 2 Lambda^{-1}]
+        delta = C[:, None, :] - C[None, :, :]  # (n, n, D)
+        a = np.exp(-0.25 * np.sum(delta**2 * iL, axis=2))
+        cbar = 0.5 * (C[:, None, :] + C[None, :, :]).reshape(n * n, D)
+        eg = expected_bump(m, S, cbar, 2 * Wl, grad=grad)
+        g = eg["value"].reshape(n, n)
+        Q = a * g
+        Sig = Y.T @ Q @ Y - np.outer(mu, mu)
+        Sig = (Sig + Sig.T) / 2
+        # cross-covariance: Cov[x, z] = S T r, r = sum_i (c_i - m) q_i W_i
+        B = np.linalg.inv(np.eye(D) + S @ Wl)
+        T = Wl @ B
+        T = (T + T.T) / 2
+        nu = C - m  # (n, D)
+        r = nu.T @ (q[:, None] * Y)  # (D, F)
+        Pm = S @ T
+        Cxz = Pm @ r
+        out = PolicyMoments(mu, Sig, Cxz)
+        if not grad:
+            return out
+
+        nP = n * D + n * F + D
+        iC, iY, iL_ = slice(0, n * D), slice(n * D, n * D + n * F), slice(n * D + n * F, nP)
+        dq_dm, dq_dS, dq_dz, dq_dW = eq["dm"], eq["dS"], eq["dz"], eq["dW"]
+        dq_dlog = np.einsum("kdd->kd", dq_dW) * (-2 * iL)  # (n, D)
+        # mean
+        out.dmean_dm = Y.T @ dq_dm
+        out.dmean_dS = np.einsum("kf,kij->fij", Y, dq_dS)
+        dmean_dp = np.zeros((F, nP))
+        dmean_dp[:, iC] = np.einsum("kf,kd->fkd", Y, dq_dz).reshape(F, -1)
+        dmean_dp[:, iY] = np.einsum("fg,k->fkg", np.eye(F), q).reshape(F, -1)
+        dmean_dp[:, iL_] = Y.T @ dq_dlog
+        out.dmean_dp = dmean_dp
+
+        # second moment M2 = Y^T Q Y and Sig = M2 - mu mu^T
+        gm = eg["dm"].reshape(n, n, D)
+        gS = eg["dS"].reshape(n, n, D, D)
+        gz = eg["dz"].reshape(n, n, D)
+        gW = np.einsum("pdd->pd", eg["dW"]).reshape(n, n, D)
+        dQ_dm = a[:, :, None] * gm
+        dQ_dS = a[:, :, None, None] * gS
+        da_di = -0.5 * a[:, :, None] * delta * iL  # d a_ij / d c_i; d/dc_j is its negative
+        partI = 0.5 * a[:, :, None] * gz + g[:, :, None] * da_di
+        partJ = 0.5 * a[:, :, None] * gz - g[:, :, None] * da_di
+        dQ_dlog = g[:, :, None] * a[:, :, None] * 0.5 * delta**2 * iL + a[:, :, None] * gW * (
+            -4 * iL
+        )
+
+        def outer_mu(dmu):  # d(mu mu^T) from d mu of shape (F, *X)
+            mu_e = mu.reshape(F, *([1] * (dmu.ndim - 1)))
+            return dmu[:, None] * mu_e[None] + mu_e[:, None] * dmu[None]
+
+        out.dcov_dm = np.einsum("if,jg,ijd->fgd", Y, Y, dQ_dm) - outer_mu(out.dmean_dm)
+        out.dcov_dS = np.einsum("if,jg,ijab->fgab", Y, Y, dQ_dS) - outer_mu(out.dmean_dS)
+        dM2_dC = np.einsum("kf,jg,kjd->fgkd", Y, Y, partI) + np.einsum(
+            "if,kg,ikd->fgkd", Y, Y, partJ
+        )
+        QY = Q @ Y  # (n, F)
+        eF = np.eye(F)
+        dM2_dY = np.einsum("fh,kg->fgkh", eF, QY) + np.einsum("gh,kf->fgkh", eF, QY)
+        dM2_dlog = np.einsum("if,jg,ijd->fgd", Y, Y, dQ_dlog)
+        dM2_dp = np.concatenate(
+            [dM2_dC.reshape(F, F, -1), dM2_dY.reshape(F, F, -1), dM2_dlog], axis=2
+        )
+        out.dcov_dp = dM2_dp - outer_mu(dmean_dp)
+
+        # cross-covariance Cxz = Pm r with Pm = S T
+        qY = q[:, None] * Y  # (n, F)
+        sum_qY = qY.sum(axis=0)  # (F,)
+        # d r_ef / d m_d = -delta_ed sum_k q_k Y_kf + sum_k nu_ke Y_kf dq_k/dm_d
+        dr_dm = -np.einsum("ed,f->efd", np.eye(D), sum_qY) + np.einsum(
+            "ke,kf,kd->efd", nu, Y, dq_dm
+        )
+        out.dcross_dm = np.einsum("ae,efd->afd", Pm, dr_dm)
+        Tr = T @ r  # (D, F)
+        raw = np.einsum("ai,jf->afij", np.eye(D), Tr) - np.einsum("ai,jf->afij", Pm, Tr)
+        dr_dS = np.einsum("ke,kf,kij->efij", nu, Y, dq_dS)
+        out.dcross_dS = _sym(raw) + np.einsum("ae,efij->afij", Pm, dr_dS)
+        dr_dC = np.einsum("ed,kf->efkd", np.eye(D), qY) + np.einsum("ke,kf,kd->efkd", nu, Y, dq_dz)
+        dr_dY = np.einsum("ke,k,fh->efkh", nu, q, eF)
+        dr_dlog = np.einsum("ke,kf,kd->efd", nu, Y, dq_dlog)
+        # T depends on the length scales: dT = B^T dW B with dW_dd = -2 / l_d^2 d(log l_d)
+        dPm_dlog = np.einsum("ad,db->abd", S @ B.T, B) * (-2 * iL)[None, None, :]
+        dcross_dlog = np.einsum("abd,bf->afd", dPm_dlog, r) + np.einsum("ae,efd->afd", Pm, dr_dlog)
+        out.dcross_dp = np.concatenate(
+            [
+                np.einsum("ae,efkd->afkd", Pm, dr_dC).reshape(D, F, -1),
+                np.einsum("ae,efkh->afkh", Pm, dr_dY).reshape(D, F, -1),
+                dcross_dlog,
+            ],
+            axis=2,
+        )
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (see :func:`pegtutor.pilco.policy_from_dict`)."""
+        return {
+            "kind": "rbf",
+            "centres": self.centres.tolist(),
+            "weights": self.weights.tolist(),
+            "lengthscales": self.lengthscales.tolist(),
+            "u_max": None if self.u_max is None else self.u_max.tolist(),
+        }

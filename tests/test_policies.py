@@ -1,0 +1,144 @@
+"""Policy moments against Monte Carlo, their derivatives against finite differences."""
+
+import numpy as np
+import pytest
+
+from pegtutor.policies import LinearPolicy, PolicyMoments, RBFPolicy, squash_moments
+
+D, F = 4, 2
+
+
+@pytest.fixture
+def gaussian():
+    rng = np.random.default_rng(1)
+    m = 0.3 * rng.normal(size=D)
+    L = 0.3 * rng.normal(size=(D, D))
+    return m, L @ L.T + 0.01 * np.eye(D)
+
+
+def make(name):
+    rng = np.random.default_rng(2)
+    if name == "linear":
+        return LinearPolicy(rng.normal(size=(F, D)), rng.normal(size=F))
+    if name == "linear-squashed":
+        return LinearPolicy(rng.normal(size=(F, D)), rng.normal(size=F), u_max=[1.0, 2.0])
+    if name == "rbf-raw":
+        return RBFPolicy.random(np.zeros(D), 0.5, F, n_basis=5, u_max=None, weight_scale=1, seed=0)
+    return RBFPolicy.random(np.zeros(D), 0.5, F, n_basis=5, u_max=2.0, weight_scale=1, seed=0)
+
+
+NAMES = ["linear", "linear-squashed", "rbf-raw", "rbf"]
+
+
+def flat(r: PolicyMoments) -> np.ndarray:
+    return np.concatenate([r.mean, r.cov.ravel(), r.cross_cov.ravel()])
+
+
+def monte_carlo(policy, m, S, n=200_000, seed=0):
+    x = np.random.default_rng(seed).multivariate_normal(m, S, size=n)
+    u = policy(x)
+    return u.mean(0), np.cov(u.T), (x - x.mean(0)).T @ (u - u.mean(0)) / n
+
+
+@pytest.mark.parametrize("name", ["linear", "linear-squashed", "rbf-raw"])
+def test_moments_match_monte_carlo(name, gaussian):
+    """Exact moments: linear (Eq 3-11), linear+sine (Gaussian z) and the raw RBF network."""
+    m, S = gaussian
+    policy = make(name)
+    mean, cov, cross = policy.moments(m, S)
+    mc_mean, mc_cov, mc_cross = monte_carlo(policy, m, S)
+    scale = np.sqrt(np.diag(cov))
+    # Monte Carlo standard errors are about sd / sqrt(n) = 0.002 sd
+    assert np.all(np.abs(mean - mc_mean) < 0.01 * scale + 1e-4)
+    np.testing.assert_allclose(cov, mc_cov, atol=0.02 * scale.max() ** 2)
+    np.testing.assert_allclose(cross, mc_cross, atol=0.02 * scale.max() * np.sqrt(S.max()))
+
+
+def test_linear_moments_are_eq_3_11(gaussian):
+    m, S = gaussian
+    A, b = np.arange(8.0).reshape(2, 4) / 10, np.array([0.5, -1.0])
+    mean, cov, cross = LinearPolicy(A, b).moments(m, S)
+    np.testing.assert_allclose(mean, A @ m + b)
+    np.testing.assert_allclose(cov, A @ S @ A.T)
+    np.testing.assert_allclose(cross, S @ A.T)
+
+
+def test_squashed_rbf_is_close_to_monte_carlo(gaussian):
+    """With a squashed RBF the z before the sine is not Gaussian: moments are approximate."""
+    m, S = gaussian
+    policy = make("rbf")
+    mean, cov, _ = policy.moments(m, 0.1 * S)
+    mc_mean, mc_cov, _ = monte_carlo(policy, m, 0.1 * S)
+    np.testing.assert_allclose(mean, mc_mean, atol=0.02)
+    np.testing.assert_allclose(cov, mc_cov, atol=0.05 * np.abs(mc_cov).max())
+
+
+def test_sine_squash_of_a_gaussian_matches_monte_carlo():
+    rng = np.random.default_rng(3)
+    mu = np.array([0.4, -1.2])
+    L = rng.normal(size=(2, 2))
+    Sig = L @ L.T
+    z = rng.multivariate_normal(mu, Sig, size=400_000)
+    u = np.array([1.5, 0.5]) * np.sin(z)
+    r = squash_moments(PolicyMoments(mu, Sig, np.zeros((1, 2))), [1.5, 0.5])
+    np.testing.assert_allclose(r.mean, u.mean(0), atol=5e-3)
+    np.testing.assert_allclose(r.cov, np.cov(u.T), atol=5e-3)
+
+
+def fd_jacobian(fun, x0, h=1e-6):
+    return np.stack(
+        [(fun(x0 + h * e) - fun(x0 - h * e)) / (2 * h) for e in np.eye(x0.size)], axis=-1
+    )
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_derivatives_match_finite_differences(name, gaussian):
+    m, S = gaussian
+    policy = make(name)
+    r = policy.moments(m, S, grad=True)
+
+    def stack(wrt):
+        parts = [getattr(r, f"d{k}_d{wrt}") for k in ("mean", "cov", "cross")]
+        nx = {"m": D, "S": D * D, "p": policy.n_params}[wrt]
+        return np.concatenate([p.reshape(-1, nx) for p in parts])
+
+    Jm = fd_jacobian(lambda v: flat(policy.moments(v, S)), m)
+    np.testing.assert_allclose(stack("m"), Jm, atol=1e-7 * max(1, np.abs(Jm).max()))
+
+    def of_S(v):  # symmetric perturbation: S + (E + E^T)/2 for a unit E
+        E = v.reshape(D, D) - S
+        return flat(policy.moments(m, S + (E + E.T) / 2))
+
+    JS = fd_jacobian(of_S, S.ravel())
+    np.testing.assert_allclose(stack("S"), JS, atol=1e-7 * max(1, np.abs(JS).max()))
+
+    p0 = policy.params.copy()
+
+    def of_p(p):
+        policy.params = p
+        return flat(policy.moments(m, S))
+
+    Jp = fd_jacobian(of_p, p0)
+    policy.params = p0
+    np.testing.assert_allclose(stack("p"), Jp, atol=1e-7 * max(1, np.abs(Jp).max()))
+
+
+def test_squashed_commands_are_bounded():
+    policy = make("rbf")
+    x = np.random.default_rng(0).normal(scale=3, size=(1000, D))
+    assert np.all(np.abs(policy(x)) <= 2.0)
+
+
+def test_params_round_trip_and_bad_input():
+    policy = make("rbf")
+    p = policy.params
+    policy.params = p
+    np.testing.assert_allclose(policy.params, p)
+    with pytest.raises(ValueError, match="parameters"):
+        policy.params = p[:-1]
+    with pytest.raises(ValueError, match="A must be"):
+        LinearPolicy(np.zeros((2, 4)), np.zeros(3))
+    with pytest.raises(ValueError, match="u_max"):
+        LinearPolicy(np.zeros((2, 4)), np.zeros(2), u_max=-1)
+    with pytest.raises(ValueError, match="shape"):
+        LinearPolicy.zeros(4, 2)(np.zeros(3))
