@@ -376,7 +376,8 @@ class Scene:
         Points on the far edge belong to the last cell.
         """
         p = _as_points(points)
-        idx = np.floor(p / self.cell_size(n)).astype(int)
+        # the small offset puts points on a cell boundary (0.7 / 0.1 = 6.999...) in the upper cell
+        idx = np.floor(p / self.cell_size(n) + 1e-9).astype(int)
         return np.clip(idx, 0, n - 1)
 
     def cell_center(self, cells: np.ndarray, n: int) -> np.ndarray:

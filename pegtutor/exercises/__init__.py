@@ -21,7 +21,7 @@ import pkgutil
 from collections.abc import Callable
 from dataclasses import dataclass
 
-__all__ = ["Exercise", "check", "exercise", "registry"]
+__all__ = ["Exercise", "check", "exercise", "is_correct", "registry"]
 
 
 @dataclass(frozen=True)
@@ -65,22 +65,28 @@ def registry() -> dict[str, Exercise]:
     return dict(_REGISTRY)
 
 
-def check(key: str, answer: object) -> bool:
-    """Check the learner's ``answer`` to exercise ``key``; print the verdict; return it."""
+def _verdict(key: str, answer: object) -> tuple[bool | None, str]:
     exercises = registry()
     if key not in exercises:
         raise KeyError(f"no exercise called {key!r}; known: {sorted(exercises)}")
     ex = exercises[key]
     if answer is None or answer is Ellipsis:
-        print(f"[{key}] Not answered yet: replace None with your answer and run the cell again.")
-        return False
+        return None, "Not answered yet: replace None with your answer and run the cell again."
     try:
         ok, message = ex.checker(answer)
     except (TypeError, ValueError) as err:
         ok, message = False, f"that answer has the wrong form: {err}"
     if ok:
-        print(f"[{key}] Correct. {message}".rstrip())
-    else:
-        hint = f" Hint: {ex.hint}" if ex.hint else ""
-        print(f"[{key}] Not yet. {message}{hint}".rstrip())
-    return ok
+        return True, f"Correct. {message}".rstrip()
+    hint = f" Hint: {ex.hint}" if ex.hint else ""
+    return False, f"Not yet. {message}{hint}".rstrip()
+
+
+def is_correct(key: str, answer: object) -> bool:
+    """Whether ``answer`` solves exercise ``key`` (no printing)."""
+    return bool(_verdict(key, answer)[0])
+
+
+def check(key: str, answer: object) -> None:
+    """Check the learner's ``answer`` to exercise ``key`` and print the verdict (with a hint)."""
+    print(f"[{key}] {_verdict(key, answer)[1]}")

@@ -1,0 +1,248 @@
+"""The notebooks as a learner meets them: JupyterLab driven by a real (headless) Chromium.
+
+The test starts JupyterLab on a free localhost port with a random token, serving a *copy*
+of ``notebooks/`` (so JupyterLab's autosave can never touch the stored notebooks), opens a
+notebook in Debian's Chromium through Playwright, runs all cells, and checks that
+
+- no cell produced an error,
+- the notebook's panel rendered as a live widget, not as its text fallback,
+- operating the panel (a slider in 00, a teleoperation button in 05) changes what is shown.
+
+A screenshot of each notebook is saved in pytest's tmp dir.  Chromium is not downloaded by
+Playwright: set ``PEGTUTOR_CHROMIUM`` or install Debian's ``chromium`` package.
+"""
+
+from __future__ import annotations
+
+import os
+import secrets
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import urllib.request
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.browser
+
+ROOT = Path(__file__).resolve().parents[1]
+CHROMIUM_FLAGS = [
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--no-first-run",
+    "--disable-quic",
+]
+
+
+def _chromium() -> str:
+    path = os.environ.get("PEGTUTOR_CHROMIUM") or shutil.which("chromium") or "/usr/bin/chromium"
+    if not Path(path).exists():
+        pytest.fail(
+            "The browser test needs Chromium and did not find it. On Debian/Ubuntu install it with\n"
+            "    sudo apt-get update && sudo apt-get install -y chromium\n"
+            "or point PEGTUTOR_CHROMIUM at a Chrome/Chromium executable.",
+            pytrace=False,
+        )
+    return path
+
+
+def _free_port() -> int:
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        return s.getsockname()[1]
+
+
+@pytest.fixture(scope="module")
+def lab(tmp_path_factory):
+    """A JupyterLab server on a copy of the notebooks: yields (base_url, token)."""
+    try:
+        import playwright  # noqa: F401
+    except ImportError:
+        pytest.fail("playwright is not installed: pip install -r environment.txt", pytrace=False)
+    _chromium()
+    work = tmp_path_factory.mktemp("lab")
+    served = work / "notebooks"
+    shutil.copytree(ROOT / "notebooks", served)
+    port, token = _free_port(), secrets.token_hex(16)
+    env = {
+        **os.environ,
+        "JUPYTER_CONFIG_DIR": str(work / "config"),
+        "JUPYTER_RUNTIME_DIR": str(work / "runtime"),
+    }
+    as_root = ["--allow-root"] if hasattr(os, "geteuid") and os.geteuid() == 0 else []
+    log = open(work / "jupyterlab.log", "w")
+    proc = subprocess.Popen(
+        [
+            sys.executable,
+            "-m",
+            "jupyterlab",
+            "--no-browser",
+            "--ServerApp.ip=127.0.0.1",
+            f"--ServerApp.port={port}",
+            "--ServerApp.port_retries=0",
+            f"--IdentityProvider.token={token}",
+            f"--ServerApp.root_dir={served}",
+            "--LabApp.expose_app_in_browser=True",
+            f"--LabApp.workspaces_dir={work / 'workspaces'}",
+            f"--LabApp.user_settings_dir={work / 'settings'}",
+            "--LabApp.news_url=",
+            *as_root,
+        ],
+        stdout=log,
+        stderr=subprocess.STDOUT,
+        env=env,
+        cwd=served,
+    )
+    base = f"http://127.0.0.1:{port}"
+    deadline = time.time() + 90
+    while True:
+        try:
+            urllib.request.urlopen(f"{base}/api/status?token={token}", timeout=2)
+            break
+        except OSError:
+            if proc.poll() is not None or time.time() > deadline:
+                log.flush()
+                pytest.fail(f"JupyterLab did not start:\n{(work / 'jupyterlab.log').read_text()}")
+            time.sleep(0.5)
+    yield base, token
+    proc.terminate()
+    try:
+        proc.wait(timeout=20)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+    log.close()
+
+
+@pytest.fixture(scope="module")
+def browser(tmp_path_factory):
+    """A headless Chromium with a fresh, empty profile."""
+    from playwright.sync_api import sync_playwright
+
+    profile = tmp_path_factory.mktemp("chromium-profile")
+    with sync_playwright() as p:
+        context = p.chromium.launch_persistent_context(
+            str(profile),
+            executable_path=_chromium(),
+            headless=True,
+            args=CHROMIUM_FLAGS,
+            viewport={"width": 1280, "height": 1600},
+        )
+        yield context
+        context.close()
+
+
+RUN_ALL = """
+async () => {
+  const app = window.jupyterapp;
+  await app.restored;
+  let panel = null;
+  for (let i = 0; i < 200 && !panel; i++) {
+    const w = app.shell.currentWidget;
+    if (w && w.sessionContext && w.content && w.content.widgets) { panel = w; break; }
+    await new Promise(r => setTimeout(r, 100));
+  }
+  if (!panel) { return "no notebook panel"; }
+  await panel.context.ready;
+  await panel.sessionContext.ready;
+  await app.commands.execute("notebook:run-all-cells");
+  return "ok";
+}
+"""
+
+STATUS = """
+() => {
+  const panel = window.jupyterapp.shell.currentWidget;
+  const cells = panel.content.widgets;
+  const code = cells.filter(c => c.model.type === "code");
+  const kernel = panel.sessionContext.session && panel.sessionContext.session.kernel;
+  const errors = [];
+  for (const c of code) {
+    for (const o of c.model.outputs.toJSON()) {
+      if (o.output_type === "error") { errors.push(o.ename + ": " + o.evalue); }
+    }
+  }
+  return {
+    done: code.every(c => c.model.executionCount !== null),
+    idle: !!kernel && kernel.status === "idle",
+    errors: errors,
+  };
+}
+"""
+
+
+def _open_and_run(page, base: str, token: str, name: str, timeout: float = 240.0) -> None:
+    page.goto(f"{base}/lab/tree/{name}?token={token}")
+    page.wait_for_function("() => window.jupyterapp !== undefined", timeout=60_000)
+    assert page.evaluate(RUN_ALL) == "ok"
+    deadline = time.time() + timeout
+    while True:
+        status = page.evaluate(STATUS)
+        if status["done"] and status["idle"]:
+            break
+        assert time.time() < deadline, f"{name}: cells did not finish within {timeout} s: {status}"
+        time.sleep(0.5)
+    assert not status["errors"], f"{name}: cells raised {status['errors']}"
+
+
+def _assert_live_widgets(page, name: str) -> None:
+    page.wait_for_selector(".jupyter-widgets", timeout=30_000)
+    assert page.locator(".jupyter-widgets").count() > 0, f"{name}: no widget rendered"
+    outputs = page.locator(".jp-OutputArea-output")
+    fallback = outputs.filter(has_text="VBox(children=")
+    assert fallback.count() == 0, f"{name}: a widget was shown as its text fallback"
+    assert outputs.filter(has_text="Error displaying widget").count() == 0
+
+
+def test_welcome_notebook_runs_and_its_slider_redraws(lab, browser, tmp_path):
+    base, token = lab
+    page = browser.new_page()
+    _open_and_run(page, base, token, "00_welcome.ipynb")
+    _assert_live_widgets(page, "00_welcome")
+    image = page.locator(".widget-output img").first
+    image.wait_for(timeout=30_000)
+    before = image.get_attribute("src")
+    handle = page.locator(".widget-slider .noUi-handle").first
+    handle.scroll_into_view_if_needed()
+    handle.focus()
+    for _ in range(5):
+        page.keyboard.press("ArrowRight")
+    page.wait_for_function(
+        "(old) => { const i = document.querySelector('.widget-output img');"
+        " return i && i.getAttribute('src') !== old; }",
+        arg=before,
+        timeout=30_000,
+    )
+    assert page.locator(".widget-output img").first.get_attribute("src") != before
+    page.wait_for_timeout(1000)  # let the new image finish loading before the screenshot
+    page.screenshot(path=str(tmp_path / "00_welcome.png"), full_page=True)
+
+
+@pytest.mark.skipif(
+    not (ROOT / "notebooks" / "05_arm_sandbox.ipynb").exists(),
+    reason="notebook 05 is not in the course yet",
+)
+def test_arm_sandbox_teleoperation_moves_the_block(lab, browser, tmp_path):
+    base, token = lab
+    page = browser.new_page()
+    _open_and_run(page, base, token, "05_arm_sandbox.ipynb")
+    _assert_live_widgets(page, "05_arm_sandbox")
+    state = page.locator(".pegtutor-teleop-state").first
+    state.wait_for(timeout=30_000)
+    before = state.inner_text()
+    button = page.locator(".pegtutor-teleop-right").first
+    button.scroll_into_view_if_needed()
+    button.click()
+    page.wait_for_function(
+        "(old) => { const s = document.querySelector('.pegtutor-teleop-state');"
+        " return s && s.innerText !== old; }",
+        arg=before,
+        timeout=30_000,
+    )
+    assert state.inner_text() != before
+    page.screenshot(path=str(tmp_path / "05_arm_sandbox.png"), full_page=True)
