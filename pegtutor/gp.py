@@ -1,0 +1,620 @@
+"""Gaussian-process regression with squared-exponential ARD kernels (Eq 3-8 to 3-10).
+
+PILCO models the dynamics f: (x, u) -> Delta x with one Gaussian process per output
+dimension.  All E processes share the training inputs X (n, D); each has its own
+hyperparameters: length scales l_a (D,), signal variance alpha_a^2 and noise variance
+sigma_a^2.  The prior mean is zero.
+
+The pieces, in the order of the notebook:
+
+* :func:`se_ard_kernel` -- the kernel k(x, x') = alpha^2 exp(-1/2 (x-x')^T Lambda^-1 (x-x')),
+  Lambda = diag(l^2) (Eq 3-8);
+* :func:`log_evidence` -- the log marginal likelihood of one output and its gradient with
+  respect to the log-hyperparameters (what ``fit`` maximises);
+* :class:`GaussianProcess` -- fit / predict (Eq 3-9, 3-10) / save / load, with the cached
+  quantities ``beta_``, ``L_`` and ``Kinv_`` that moment matching
+  (:mod:`pegtutor.moment_matching`) needs.
+
+Linear algebra goes through Cholesky factors (solves and log-determinants); when a factor
+fails, jitter is added to the diagonal with a warning.
+
+Taught in ``06_gaussian_processes.ipynb``.
+"""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import numpy as np
+from scipy.linalg import cho_solve, lapack, solve_triangular
+from scipy.optimize import minimize
+
+__all__ = [
+    "GaussianProcess",
+    "cholesky_with_jitter",
+    "log_evidence",
+    "sample_prior",
+    "se_ard_kernel",
+]
+
+_LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+# --------------------------------------------------------------------------- the kernel
+def _sq_dist(A: np.ndarray, B: np.ndarray, lengthscales: np.ndarray) -> np.ndarray:
+    """Squared scaled distances (A_i - B_j)^T Lambda^-1 (A_i - B_j), shape (len(A), len(B))."""
+    a = A / lengthscales
+    b = B / lengthscales
+    d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
+    return np.maximum(d2, 0.0)
+
+
+def se_ard_kernel(
+    A: np.ndarray, B: np.ndarray, lengthscales: np.ndarray, signal_var: float
+) -> np.ndarray:
+    """The squared-exponential ARD kernel matrix (Eq 3-8).
+
+    k(a, b) = alpha^2 exp(-1/2 (a - b)^T Lambda^-1 (a - b)),  Lambda = diag(l_1^2, ..., l_D^2).
+
+    Parameters
+    ----------
+    A, B
+        Inputs of shapes (n, D) and (m, D).
+    lengthscales
+        (D,) characteristic length scales l_d > 0.
+    signal_var
+        alpha^2 > 0, the prior variance of the latent function.
+
+    Returns
+    -------
+    ndarray (n, m)
+
+    Taught in ``06_gaussian_processes.ipynb``.
+    """
+    A = np.atleast_2d(np.asarray(A, dtype=float))
+    B = np.atleast_2d(np.asarray(B, dtype=float))
+    ell = np.asarray(lengthscales, dtype=float)
+    return float(signal_var) * np.exp(-0.5 * _sq_dist(A, B, ell))
+
+
+def cholesky_with_jitter(K: np.ndarray, what: str = "kernel matrix") -> np.ndarray:
+    """Lower Cholesky factor of ``K``; if it fails, add growing jitter and warn.
+
+    The jitter starts at 1e-10 times the mean diagonal and grows tenfold up to 1e-2 times
+    it; a ``RuntimeWarning`` says how much was added.  Raises ``np.linalg.LinAlgError`` if
+    even that fails (the matrix is then far from positive definite).
+    """
+    try:
+        return np.linalg.cholesky(K)
+    except np.linalg.LinAlgError:
+        pass
+    scale = float(np.mean(np.diag(K)))
+    scale = scale if np.isfinite(scale) and scale > 0 else 1.0
+    n = K.shape[0]
+    for exponent in range(-10, -1):
+        jitter = scale * 10.0**exponent
+        try:
+            L = np.linalg.cholesky(K + jitter * np.eye(n))
+        except np.linalg.LinAlgError:
+            continue
+        warnings.warn(
+            f"Cholesky factorisation of the {what} failed; added jitter {jitter:.2e} "
+            "to its diagonal (the noise variance may be too small for these data).",
+            RuntimeWarning,
+            stacklevel=3,
+        )
+        return L
+    raise np.linalg.LinAlgError(f"the {what} is not positive definite, even with jitter")
+
+
+def _inverse_from_cholesky(L: np.ndarray) -> np.ndarray:
+    """(L L^T)^-1 from the lower Cholesky factor L (LAPACK potri), symmetric."""
+    inv, info = lapack.dpotri(L, lower=1)
+    if info != 0:
+        raise np.linalg.LinAlgError(f"potri failed with info={info}")
+    inv = np.tril(inv)
+    return inv + np.tril(inv, -1).T
+
+
+# --------------------------------------------------------------------------- the evidence
+def log_evidence(
+    X: np.ndarray,
+    y: np.ndarray,
+    lengthscales: np.ndarray,
+    signal_var: float,
+    noise_var: float,
+    grad: bool = False,
+) -> float | tuple[float, np.ndarray]:
+    """Log marginal likelihood log p(y | X, theta) of one output, optionally with gradient.
+
+    log p(y | X) = -1/2 y^T (K + sigma^2 I)^-1 y - 1/2 log|K + sigma^2 I| - n/2 log 2 pi,
+    with K the SE-ARD kernel matrix (Eq 3-8) of the training inputs.
+
+    Parameters
+    ----------
+    X
+        (n, D) training inputs.
+    y
+        (n,) training targets of this output.
+    lengthscales, signal_var, noise_var
+        The hyperparameters l (D,), alpha^2 and sigma^2.
+    grad
+        Also return the gradient with respect to theta = (log l_1, ..., log l_D,
+        log alpha^2, log sigma^2), shape (D + 2,).
+
+    Notes
+    -----
+    With beta = (K + sigma^2 I)^-1 y and W = beta beta^T - (K + sigma^2 I)^-1, the gradient
+    is d/d theta_j = 1/2 sum(W * dK/d theta_j), where dK/d log l_d = K * (x_id - x_jd)^2 / l_d^2,
+    dK/d log alpha^2 = K and dK/d log sigma^2 = sigma^2 I.
+
+    Taught in ``06_gaussian_processes.ipynb``.
+    """
+    X = np.asarray(X, dtype=float)
+    y = np.asarray(y, dtype=float)
+    ell = np.asarray(lengthscales, dtype=float)
+    n = X.shape[0]
+    K = se_ard_kernel(X, X, ell, signal_var)
+    Ky = K + noise_var * np.eye(n)
+    L = cholesky_with_jitter(Ky)
+    beta = cho_solve((L, True), y)
+    lml = -0.5 * y @ beta - np.log(np.diag(L)).sum() - 0.5 * n * _LOG_2PI
+    if not grad:
+        return float(lml)
+    Kinv = _inverse_from_cholesky(L)
+    W = np.outer(beta, beta) - Kinv
+    A = W * K  # symmetric
+    # sum_ij A_ij (x_id - x_jd)^2 = 2 sum_i x_id^2 (A 1)_i - 2 x_d^T A x_d
+    r = A.sum(1)
+    g_ell = (2.0 * (X * X).T @ r - 2.0 * ((A @ X) * X).sum(0)) / ell**2
+    g = np.empty(ell.size + 2)
+    g[:-2] = 0.5 * g_ell
+    g[-2] = 0.5 * A.sum()
+    g[-1] = 0.5 * noise_var * np.trace(W)
+    return float(lml), g
+
+
+# --------------------------------------------------------------------------- validation
+def _as_finite_2d(name: str, A: object, n_cols: int | None = None) -> np.ndarray:
+    arr = np.asarray(A, dtype=float)
+    if arr.ndim == 1 and name.startswith("Y"):
+        arr = arr[:, None]
+    if arr.ndim != 2:
+        raise ValueError(
+            f"{name} must be a 2-D array (n, {'D' if n_cols is None else n_cols}); got shape {arr.shape}"
+        )
+    if n_cols is not None and arr.shape[1] != n_cols:
+        raise ValueError(
+            f"{name} must have {n_cols} columns (the GP's input dimension); got shape {arr.shape}"
+        )
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} contains NaN or infinite values")
+    return arr
+
+
+def _positive(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    arr = np.asarray(value, dtype=float)
+    try:
+        arr = np.broadcast_to(arr, shape).copy()
+    except ValueError:
+        raise ValueError(
+            f"{name} must have shape {shape} (or broadcast to it); got shape {arr.shape}"
+        ) from None
+    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        raise ValueError(f"{name} must be finite and strictly positive; got {arr}")
+    arr.setflags(write=False)
+    return arr
+
+
+# --------------------------------------------------------------------------- the model
+class GaussianProcess:
+    """E independent zero-mean GPs with SE-ARD kernels on shared inputs (Eq 3-8 to 3-10).
+
+    Parameters
+    ----------
+    n_restarts
+        Extra optimiser starts in ``fit`` (random perturbations of the data-scaled start);
+        the best evidence is kept.
+    seed
+        Seed of the restarts (``random_state`` is accepted as an alias).
+    max_iter
+        Iteration limit of each L-BFGS-B run.
+
+    Attributes
+    ----------
+    X_, Y_
+        Training inputs (n, D) and targets (n, E).
+    lengthscales, signal_var, noise_var
+        Hyperparameters (E, D), (E,), (E,): readable and settable; setting them refreshes
+        the cached factors below.  The returned arrays are read-only (assign a new array).
+    L_
+        (E, n, n) lower Cholesky factors of K_a + sigma_a^2 I.
+    beta_
+        (E, n) = (K_a + sigma_a^2 I)^-1 y_a (Eq 3-9).
+    Kinv_
+        (E, n, n) = (K_a + sigma_a^2 I)^-1, computed from ``L_`` (used by moment matching).
+
+    Examples
+    --------
+    >>> gp = GaussianProcess(seed=0).fit(X, Y)          # doctest: +SKIP
+    >>> mean, var = gp.predict(Xs)                     # noisy-y variance  # doctest: +SKIP
+    >>> mean, var_f = gp.predict(Xs, noise=False)      # latent-f variance # doctest: +SKIP
+
+    Taught in ``06_gaussian_processes.ipynb``.
+    """
+
+    def __init__(
+        self,
+        n_restarts: int = 2,
+        seed: int | None = None,
+        max_iter: int = 200,
+        random_state: int | None = None,
+    ):
+        if int(n_restarts) != n_restarts or n_restarts < 0:
+            raise ValueError(f"n_restarts must be a whole number >= 0; got {n_restarts!r}")
+        self.n_restarts = int(n_restarts)
+        self.seed = seed if seed is not None else random_state
+        self.max_iter = int(max_iter)
+        self.X_: np.ndarray | None = None
+        self.Y_: np.ndarray | None = None
+        self._lengthscales: np.ndarray | None = None
+        self._signal_var: np.ndarray | None = None
+        self._noise_var: np.ndarray | None = None
+        self._cache: dict[str, np.ndarray] = {}
+
+    # ------------------------------------------------------------- data and hyperparameters
+    @property
+    def n_inputs(self) -> int:
+        """D, the input dimension."""
+        self._require_data()
+        return self.X_.shape[1]
+
+    @property
+    def n_outputs(self) -> int:
+        """E, the number of outputs (independent GPs)."""
+        self._require_data()
+        return self.Y_.shape[1]
+
+    def _require_data(self) -> None:
+        if self.X_ is None:
+            raise ValueError("the GP has no data yet: call fit(X, Y) or set_data(X, Y) first")
+
+    def set_data(self, X: np.ndarray, Y: np.ndarray) -> GaussianProcess:
+        """Store training data without optimising; hyperparameters get data-scaled defaults.
+
+        The defaults (length scales = input standard deviations, signal variance = mean
+        square of the targets, noise variance = 1/100 of that) are what ``fit`` starts from.
+        Existing hyperparameters of matching shape are kept.  Returns self.
+        """
+        X = _as_finite_2d("X", X)
+        Y = _as_finite_2d("Y", Y)
+        if X.shape[0] != Y.shape[0]:
+            raise ValueError(
+                f"X and Y must have the same number of rows; got {X.shape[0]} and {Y.shape[0]}"
+            )
+        if X.shape[0] < 1:
+            raise ValueError("need at least one training point")
+        E, D = Y.shape[1], X.shape[1]
+        self.X_, self.Y_ = X.copy(), Y.copy()
+        self.X_.setflags(write=False)
+        self.Y_.setflags(write=False)
+        ell0, sf0, sn0 = self._initial_hyperparameters()
+        if self._lengthscales is None or self._lengthscales.shape != (E, D):
+            self._lengthscales = _positive("lengthscales", ell0, (E, D))
+        if self._signal_var is None or self._signal_var.shape != (E,):
+            self._signal_var = _positive("signal_var", sf0, (E,))
+        if self._noise_var is None or self._noise_var.shape != (E,):
+            self._noise_var = _positive("noise_var", sn0, (E,))
+        self._cache = {}
+        return self
+
+    def _input_scale(self) -> np.ndarray:
+        s = self.X_.std(0)
+        return np.where(s > 0, s, 1.0)
+
+    def _target_scale(self) -> np.ndarray:
+        v = (self.Y_**2).mean(0)
+        return np.where(v > 0, v, 1.0)
+
+    def _initial_hyperparameters(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        E = self.Y_.shape[1]
+        ell = np.tile(self._input_scale(), (E, 1))
+        v = self._target_scale()
+        return ell, v, v / 100.0
+
+    def _bounds(self, a: int) -> list[tuple[float, float]]:
+        """Bounds on (log l, log alpha^2, log sigma^2) of output a, relative to the data.
+
+        l_d in [1e-3, 1e5] x std(x_d); alpha^2 in [1e-6, 1e6] x mean(y^2);
+        sigma^2 in [1e-6, 10] x mean(y^2): the noise cannot collapse to zero (a
+        signal-to-noise ratio above 1000 is not believed) and length scales cannot run off
+        to infinity (1e5 standard deviations already switches an input off, ARD) or shrink
+        below the spacing of the data.
+        """
+        s = self._input_scale()
+        v = self._target_scale()[a]
+        b = [(np.log(1e-3 * sd), np.log(1e5 * sd)) for sd in s]
+        b.append((np.log(1e-6 * v), np.log(1e6 * v)))
+        b.append((np.log(1e-6 * v), np.log(10.0 * v)))
+        return b
+
+    @property
+    def lengthscales(self) -> np.ndarray:
+        """(E, D) length scales l_{a,d} (Lambda_a = diag(l_a^2))."""
+        self._require_data()
+        return self._lengthscales
+
+    @lengthscales.setter
+    def lengthscales(self, value: np.ndarray) -> None:
+        self._require_data()
+        self._lengthscales = _positive("lengthscales", value, (self.n_outputs, self.n_inputs))
+        self._cache = {}
+
+    @property
+    def signal_var(self) -> np.ndarray:
+        """(E,) signal variances alpha_a^2."""
+        self._require_data()
+        return self._signal_var
+
+    @signal_var.setter
+    def signal_var(self, value: np.ndarray) -> None:
+        self._require_data()
+        self._signal_var = _positive("signal_var", value, (self.n_outputs,))
+        self._cache = {}
+
+    @property
+    def noise_var(self) -> np.ndarray:
+        """(E,) noise variances sigma_a^2."""
+        self._require_data()
+        return self._noise_var
+
+    @noise_var.setter
+    def noise_var(self, value: np.ndarray) -> None:
+        self._require_data()
+        self._noise_var = _positive("noise_var", value, (self.n_outputs,))
+        self._cache = {}
+
+    # ------------------------------------------------------------- cached factors
+    def _factors(self) -> dict[str, np.ndarray]:
+        if "L" not in self._cache:
+            self._require_data()
+            n, E = self.Y_.shape
+            L = np.empty((E, n, n))
+            beta = np.empty((E, n))
+            for a in range(E):
+                K = se_ard_kernel(self.X_, self.X_, self._lengthscales[a], self._signal_var[a])
+                K[np.diag_indices(n)] += self._noise_var[a]
+                L[a] = cholesky_with_jitter(K, what=f"kernel matrix of output {a}")
+                beta[a] = cho_solve((L[a], True), self.Y_[:, a])
+            for arr in (L, beta):
+                arr.setflags(write=False)
+            self._cache = {"L": L, "beta": beta}
+        return self._cache
+
+    @property
+    def L_(self) -> np.ndarray:
+        """(E, n, n) lower Cholesky factors of K_a + sigma_a^2 I."""
+        return self._factors()["L"]
+
+    @property
+    def beta_(self) -> np.ndarray:
+        """(E, n) weights beta_a = (K_a + sigma_a^2 I)^-1 y_a (Eq 3-9)."""
+        return self._factors()["beta"]
+
+    @property
+    def Kinv_(self) -> np.ndarray:
+        """(E, n, n) inverses (K_a + sigma_a^2 I)^-1, from the Cholesky factors (cached)."""
+        cache = self._factors()
+        if "Kinv" not in cache:
+            Kinv = np.stack([_inverse_from_cholesky(La) for La in cache["L"]])
+            Kinv.setflags(write=False)
+            cache["Kinv"] = Kinv
+        return cache["Kinv"]
+
+    # ------------------------------------------------------------- evidence and fitting
+    def log_marginal_likelihood(self, per_output: bool = False) -> float | np.ndarray:
+        """Log evidence of the training data at the current hyperparameters.
+
+        Returns the sum over the E outputs (float), or the (E,) values if ``per_output``.
+        """
+        L, beta = self.L_, self.beta_
+        n = L.shape[1]
+        lml = (
+            -0.5 * np.einsum("en,en->e", self.Y_.T, beta)
+            - np.log(np.diagonal(L, axis1=1, axis2=2)).sum(1)
+            - 0.5 * n * _LOG_2PI
+        )
+        return lml if per_output else float(lml.sum())
+
+    def fit(self, X: np.ndarray, Y: np.ndarray, optimize: bool = True) -> GaussianProcess:
+        """Set the data and maximise the evidence of each output over its hyperparameters.
+
+        L-BFGS-B on theta = (log l, log alpha^2, log sigma^2) with the analytic gradient of
+        :func:`log_evidence`, within the bounds of ``_bounds``; the first start is the
+        data-scaled default of :meth:`set_data`, the second a smooth explanation of the data
+        (length scales 30 times longer), the remaining ones are drawn log-uniformly
+        around it (length scales from 0.3 to 100 times, signal variance within a factor 10, noise variance
+        between 1e-4 and 0.1 of the signal's; seeded by ``seed``).  The best evidence wins.  ``optimize=False`` only stores the data (like ``set_data``).
+        Returns self.
+        """
+        X = _as_finite_2d("X", X)
+        Y = _as_finite_2d("Y", Y)
+        if optimize and X.shape[0] < 2:
+            raise ValueError(
+                f"need at least 2 training points to fit hyperparameters; got {X.shape[0]}"
+            )
+        self._lengthscales = self._signal_var = self._noise_var = None
+        self.set_data(X, Y)
+        if not optimize:
+            return self
+        rng = np.random.default_rng(self.seed)
+        E, D = self.n_outputs, self.n_inputs
+        ell, sf, sn = (np.array(v) for v in self._initial_hyperparameters())
+        for a in range(E):
+            bounds = self._bounds(a)
+            lo, hi = np.array(bounds).T
+            theta0 = np.concatenate([np.log(ell[a]), [np.log(sf[a]), np.log(sn[a])]])
+            box_lo = np.maximum(
+                np.r_[np.log(0.3 * ell[a]), np.log(0.1 * sf[a]), np.log(1e-4 * sf[a])], lo
+            )
+            box_hi = np.minimum(
+                np.r_[np.log(100 * ell[a]), np.log(10 * sf[a]), np.log(0.1 * sf[a])], hi
+            )
+            smooth = np.concatenate([np.log(30 * ell[a]), [np.log(sf[a]), np.log(1e-2 * sf[a])]])
+            randoms = [rng.uniform(box_lo, box_hi) for _ in range(self.n_restarts)]
+            starts = [theta0, np.clip(smooth, lo, hi), *randoms][: self.n_restarts + 1]
+            best_theta, best_value = theta0, np.inf
+            y = self.Y_[:, a]
+
+            def objective(theta: np.ndarray, y: np.ndarray = y) -> tuple[float, np.ndarray]:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore", RuntimeWarning)
+                    try:
+                        value, g = log_evidence(
+                            self.X_,
+                            y,
+                            np.exp(theta[:D]),
+                            np.exp(theta[D]),
+                            np.exp(theta[D + 1]),
+                            grad=True,
+                        )
+                    except np.linalg.LinAlgError:
+                        return 1e300, np.zeros_like(theta)
+                return -value, -g
+
+            for start in starts:
+                res = minimize(
+                    objective,
+                    start,
+                    jac=True,
+                    method="L-BFGS-B",
+                    bounds=bounds,
+                    options={"maxiter": self.max_iter, "ftol": 1e-13, "gtol": 1e-9},
+                )
+                if res.fun < best_value:
+                    best_theta, best_value = res.x, res.fun
+            ell[a] = np.exp(best_theta[:D])
+            sf[a] = np.exp(best_theta[D])
+            sn[a] = np.exp(best_theta[D + 1])
+        self._lengthscales = _positive("lengthscales", ell, (E, D))
+        self._signal_var = _positive("signal_var", sf, (E,))
+        self._noise_var = _positive("noise_var", sn, (E,))
+        self._cache = {}
+        return self
+
+    # ------------------------------------------------------------- prediction
+    def predict(self, Xs: np.ndarray, noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
+        """Predictive mean and variance at test inputs (Eq 3-9, 3-10).
+
+        mean_a(x*) = k_a(X, x*)^T beta_a;
+        var_a(x*)  = alpha_a^2 - k_a^T (K_a + sigma_a^2 I)^-1 k_a  (+ sigma_a^2 if ``noise``).
+
+        Parameters
+        ----------
+        Xs
+            (m, D) test inputs (a single (D,) input is accepted).
+        noise
+            True (default): the variance of a new noisy observation y*, as in Eq 3-10;
+            False: the variance of the latent function value f*.
+
+        Returns
+        -------
+        mean, var
+            Each of shape (m, E).
+        """
+        self._require_data()
+        Xs = np.asarray(Xs, dtype=float)
+        if Xs.ndim == 1 and Xs.size == self.n_inputs:
+            Xs = Xs[None, :]
+        Xs = _as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
+        L, beta = self.L_, self.beta_
+        m, E = Xs.shape[0], self.n_outputs
+        mean = np.empty((m, E))
+        var = np.empty((m, E))
+        for a in range(E):
+            Ks = se_ard_kernel(self.X_, Xs, self._lengthscales[a], self._signal_var[a])
+            mean[:, a] = Ks.T @ beta[a]
+            v = solve_triangular(L[a], Ks, lower=True)
+            var[:, a] = np.maximum(self._signal_var[a] - (v * v).sum(0), 0.0)
+            if noise:
+                var[:, a] += self._noise_var[a]
+        return mean, var
+
+    def sample_posterior(
+        self, Xs: np.ndarray, n_samples: int = 1, output: int = 0, seed: int | None = None
+    ) -> np.ndarray:
+        """Draw latent functions f_output at ``Xs`` (m, D) from the posterior: (n_samples, m)."""
+        self._require_data()
+        Xs = _as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
+        a = int(output)
+        ell, sf = self._lengthscales[a], self._signal_var[a]
+        Ks = se_ard_kernel(self.X_, Xs, ell, sf)
+        mean = Ks.T @ self.beta_[a]
+        v = solve_triangular(self.L_[a], Ks, lower=True)
+        cov = se_ard_kernel(Xs, Xs, ell, sf) - v.T @ v
+        return _sample_gaussian(mean, cov, n_samples, seed)
+
+    # ------------------------------------------------------------- persistence
+    def save(self, path: str | Path) -> None:
+        """Write data and hyperparameters to an ``.npz`` file (no pickle)."""
+        self._require_data()
+        np.savez(
+            path,
+            X=self.X_,
+            Y=self.Y_,
+            lengthscales=self._lengthscales,
+            signal_var=self._signal_var,
+            noise_var=self._noise_var,
+            settings=np.array(
+                [self.n_restarts, self.max_iter, -1 if self.seed is None else self.seed]
+            ),
+        )
+
+    @classmethod
+    def load(cls, path: str | Path) -> GaussianProcess:
+        """Read a GP written by :meth:`save`."""
+        with np.load(path, allow_pickle=False) as f:
+            n_restarts, max_iter, seed = (int(v) for v in f["settings"])
+            gp = cls(n_restarts=n_restarts, seed=None if seed < 0 else seed, max_iter=max_iter)
+            gp.set_data(f["X"], f["Y"])
+            gp.lengthscales = f["lengthscales"]
+            gp.signal_var = f["signal_var"]
+            gp.noise_var = f["noise_var"]
+        return gp
+
+    def __repr__(self) -> str:
+        if self.X_ is None:
+            return "GaussianProcess(no data)"
+        n, D = self.X_.shape
+        return f"GaussianProcess(n={n}, D={D}, E={self.n_outputs})"
+
+
+# --------------------------------------------------------------------------- sampling
+def _sample_gaussian(
+    mean: np.ndarray, cov: np.ndarray, n_samples: int, seed: int | None
+) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    m = mean.size
+    cov = 0.5 * (cov + cov.T)
+    jitter = 1e-10 * max(float(np.mean(np.diag(cov))), 1e-300)
+    # eigen-decomposition tolerates the tiny negative eigenvalues of a near-singular covariance
+    w, V = np.linalg.eigh(cov + jitter * np.eye(m))
+    root = V * np.sqrt(np.maximum(w, 0.0))
+    return mean + rng.standard_normal((n_samples, m)) @ root.T
+
+
+def sample_prior(
+    Xs: np.ndarray,
+    lengthscales: np.ndarray,
+    signal_var: float,
+    n_samples: int = 1,
+    seed: int | None = None,
+) -> np.ndarray:
+    """Draw functions from the zero-mean GP prior with an SE-ARD kernel at ``Xs``: (n_samples, m).
+
+    Taught in ``06_gaussian_processes.ipynb``.
+    """
+    Xs = _as_finite_2d("Xs", Xs)
+    K = se_ard_kernel(Xs, Xs, lengthscales, signal_var)
+    return _sample_gaussian(np.zeros(Xs.shape[0]), K, n_samples, seed)

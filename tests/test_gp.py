@@ -1,0 +1,201 @@
+"""Tests of pegtutor.gp against scikit-learn, finite differences and known answers."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+from sklearn.gaussian_process import GaussianProcessRegressor
+from sklearn.gaussian_process.kernels import RBF, WhiteKernel
+from sklearn.gaussian_process.kernels import ConstantKernel as C
+
+from pegtutor.gp import GaussianProcess, log_evidence, sample_prior, se_ard_kernel
+
+
+def toy_data(n=40, D=3, E=2, noise=0.1, seed=0):
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-2, 2, size=(n, D))
+    W = rng.standard_normal((D, E))
+    Y = np.sin(X @ W) + noise * rng.standard_normal((n, E))
+    return X, Y
+
+
+def sklearn_gp(X, y, ell, sf, sn, optimizer=None, restarts=0):
+    kernel = C(sf, (1e-5, 1e5)) * RBF(ell, (1e-5, 1e5)) + WhiteKernel(sn, (1e-5, 1e5))
+    return GaussianProcessRegressor(
+        kernel,
+        alpha=0.0,
+        optimizer=optimizer,
+        normalize_y=False,
+        n_restarts_optimizer=restarts,
+        random_state=0,
+    ).fit(X, y)
+
+
+def gp_with(X, Y, ell, sf, sn):
+    gp = GaussianProcess().set_data(X, Y)
+    gp.lengthscales, gp.signal_var, gp.noise_var = ell, sf, sn
+    return gp
+
+
+HYPERS = (np.array([[0.7, 1.3, 2.0], [1.1, 0.4, 0.9]]), np.array([1.5, 0.6]), np.array([0.02, 0.1]))
+
+
+def test_kernel_matches_definition():
+    rng = np.random.default_rng(1)
+    A, B = rng.standard_normal((5, 3)), rng.standard_normal((4, 3))
+    ell, sf = np.array([0.5, 1.0, 2.0]), 1.7
+    d = (A[:, None, :] - B[None, :, :]) / ell
+    expected = sf * np.exp(-0.5 * (d**2).sum(-1))
+    np.testing.assert_allclose(se_ard_kernel(A, B, ell, sf), expected, rtol=1e-13)
+
+
+def test_predict_and_evidence_equal_sklearn():
+    X, Y = toy_data()
+    Xs = np.random.default_rng(2).uniform(-2.5, 2.5, size=(25, 3))
+    ell, sf, sn = HYPERS
+    gp = gp_with(X, Y, ell, sf, sn)
+    mean, var = gp.predict(Xs)  # noisy y
+    mean_f, var_f = gp.predict(Xs, noise=False)
+    lml = gp.log_marginal_likelihood(per_output=True)
+    for a in range(2):
+        sk = sklearn_gp(X, Y[:, a], ell[a], sf[a], sn[a])
+        m_sk, s_sk = sk.predict(Xs, return_std=True)
+        np.testing.assert_allclose(mean[:, a], m_sk, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(var[:, a], s_sk**2, rtol=0, atol=1e-8)
+        np.testing.assert_allclose(var_f[:, a], s_sk**2 - sn[a], rtol=0, atol=1e-8)
+        np.testing.assert_allclose(mean_f[:, a], m_sk, rtol=0, atol=1e-8)
+        assert abs(lml[a] - sk.log_marginal_likelihood_value_) < 1e-8
+        assert abs(log_evidence(X, Y[:, a], ell[a], sf[a], sn[a]) - lml[a]) < 1e-10
+    assert abs(gp.log_marginal_likelihood() - lml.sum()) < 1e-12
+
+
+def test_evidence_gradient_equals_finite_differences():
+    X, Y = toy_data(n=30)
+    y = Y[:, 0]
+    theta = np.log(np.r_[0.7, 1.3, 2.0, 1.5, 0.05])
+
+    def f(t):
+        return log_evidence(X, y, np.exp(t[:3]), np.exp(t[3]), np.exp(t[4]), grad=True)
+
+    _, g = f(theta)
+    h = 1e-5
+    num = np.array([(f(theta + h * e)[0] - f(theta - h * e)[0]) / (2 * h) for e in np.eye(5)])
+    assert np.max(np.abs(g - num) / np.maximum(np.abs(num), 1.0)) < 1e-6
+
+
+@pytest.mark.parametrize("seed", [3, 5, 7])
+def test_fit_reaches_at_least_sklearns_evidence(seed):
+    X, Y = toy_data(n=50, seed=seed)
+    gp = GaussianProcess(n_restarts=2, seed=0).fit(X, Y)
+    ours = gp.log_marginal_likelihood(per_output=True)
+    for a in range(2):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            sk = sklearn_gp(X, Y[:, a], X.std(0), 1.0, 0.1, optimizer="fmin_l_bfgs_b", restarts=2)
+        assert ours[a] >= sk.log_marginal_likelihood_value_ - 1e-6
+
+
+def test_fit_is_seeded_and_recovers_noise_level():
+    X, Y = toy_data(n=120, noise=0.1, seed=4)
+    a = GaussianProcess(seed=7).fit(X, Y)
+    b = GaussianProcess(random_state=7).fit(X, Y)
+    np.testing.assert_array_equal(a.lengthscales, b.lengthscales)
+    # the generating noise variance is 0.01
+    assert np.all((a.noise_var > 0.004) & (a.noise_var < 0.025))
+
+
+def test_ard_switches_off_an_irrelevant_input():
+    rng = np.random.default_rng(5)
+    X = rng.uniform(-2, 2, size=(80, 2))
+    Y = np.sin(2 * X[:, :1]) + 0.05 * rng.standard_normal((80, 1))  # ignores X[:, 1]
+    gp = GaussianProcess(seed=0).fit(X, Y)
+    assert gp.lengthscales[0, 1] > 20 * gp.lengthscales[0, 0]
+
+
+def test_setting_hyperparameters_refreshes_the_factors():
+    X, Y = toy_data()
+    ell, sf, sn = HYPERS
+    gp = GaussianProcess().set_data(X, Y)
+    before = gp.beta_.copy()
+    gp.lengthscales, gp.signal_var, gp.noise_var = ell, sf, sn
+    fresh = gp_with(X, Y, ell, sf, sn)
+    assert not np.allclose(before, gp.beta_)
+    np.testing.assert_allclose(gp.beta_, fresh.beta_, rtol=1e-12)
+    for a in range(2):
+        K = se_ard_kernel(X, X, ell[a], sf[a]) + sn[a] * np.eye(len(X))
+        np.testing.assert_allclose(gp.L_[a] @ gp.L_[a].T, K, atol=1e-12)
+        np.testing.assert_allclose(gp.Kinv_[a], np.linalg.inv(K), rtol=1e-8, atol=1e-8)
+        np.testing.assert_allclose(gp.beta_[a], np.linalg.solve(K, Y[:, a]), rtol=1e-8, atol=1e-10)
+    with pytest.raises(ValueError):
+        gp.lengthscales[0, 0] = 3.0  # read-only: assign a new array instead
+    gp.lengthscales = 2.0  # broadcasts to (E, D)
+    assert gp.lengthscales.shape == (2, 3)
+
+
+def test_fit_without_optimising_keeps_data_scaled_defaults():
+    X, Y = toy_data()
+    gp = GaussianProcess().fit(X, Y, optimize=False)
+    np.testing.assert_allclose(gp.lengthscales[1], X.std(0))
+    np.testing.assert_allclose(gp.signal_var, (Y**2).mean(0))
+
+
+def test_bad_input_raises_clear_errors():
+    X, Y = toy_data()
+    gp = GaussianProcess()
+    with pytest.raises(ValueError, match="no data"):
+        gp.predict(X)
+    with pytest.raises(ValueError, match="same number of rows"):
+        gp.fit(X, Y[:-1])
+    with pytest.raises(ValueError, match="NaN"):
+        gp.fit(np.where(X > 1.9, np.nan, X), Y)
+    with pytest.raises(ValueError, match="2-D"):
+        gp.fit(X[None], Y)
+    with pytest.raises(ValueError, match="at least 2"):
+        gp.fit(X[:1], Y[:1])
+    gp.set_data(X, Y)
+    with pytest.raises(ValueError, match="columns"):
+        gp.predict(np.zeros((3, 4)))
+    with pytest.raises(ValueError, match="positive"):
+        gp.noise_var = [0.1, -1.0]
+    with pytest.raises(ValueError, match="shape"):
+        gp.lengthscales = np.ones((3, 3))
+    with pytest.raises(ValueError, match="whole number"):
+        GaussianProcess(n_restarts=-1)
+
+
+def test_cholesky_failure_adds_jitter_with_warning():
+    X = np.repeat(np.linspace(0, 1, 10)[:, None], 2, axis=0)  # every input twice
+    Y = np.sin(X)
+    gp = GaussianProcess().set_data(X, Y)
+    gp.noise_var = 1e-300
+    with pytest.warns(RuntimeWarning, match="jitter"):
+        mean, _ = gp.predict(np.array([[0.5]]), noise=False)
+    assert np.all(np.isfinite(mean)) and abs(mean[0, 0] - np.sin(0.5)) < 1e-2
+
+
+def test_save_and_load_round_trip(tmp_path):
+    X, Y = toy_data()
+    gp = gp_with(X, Y, *HYPERS)
+    path = tmp_path / "gp.npz"
+    gp.save(path)
+    with np.load(path, allow_pickle=False) as f:
+        assert set(f.files) >= {"X", "Y", "lengthscales", "signal_var", "noise_var"}
+    back = GaussianProcess.load(path)
+    Xs = X[:5] + 0.1
+    for u, v in zip(gp.predict(Xs), back.predict(Xs), strict=True):
+        np.testing.assert_array_equal(u, v)
+
+
+def test_samples_have_the_predicted_moments():
+    X, Y = toy_data(n=15, D=1, E=1)
+    gp = gp_with(X, Y, 0.8, 1.0, 0.01)
+    Xs = np.linspace(-2, 2, 7)[:, None]
+    draws = gp.sample_posterior(Xs, n_samples=20000, seed=0)
+    mean, var = gp.predict(Xs, noise=False)
+    se = np.sqrt(var[:, 0] / 20000)
+    assert np.all(np.abs(draws.mean(0) - mean[:, 0]) < 5 * se + 1e-9)
+    np.testing.assert_allclose(draws.var(0), var[:, 0], rtol=0.05, atol=1e-6)
+    prior = sample_prior(Xs, [0.8], 2.0, n_samples=20000, seed=1)
+    np.testing.assert_allclose(np.cov(prior.T), se_ard_kernel(Xs, Xs, [0.8], 2.0), atol=0.1)
