@@ -23,7 +23,10 @@ Taught in ``06_gaussian_processes.ipynb``.
 
 from __future__ import annotations
 
+import contextlib
+import functools
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -36,9 +39,41 @@ __all__ = [
     "log_evidence",
     "sample_prior",
     "se_ard_kernel",
+    "single_threaded_blas",
 ]
 
 _LOG_2PI = float(np.log(2.0 * np.pi))
+
+
+# --------------------------------------------------------------------------- BLAS threads
+@functools.cache
+def _blas_controller():
+    try:
+        from threadpoolctl import ThreadpoolController
+    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
+        return None
+    return ThreadpoolController()
+
+
+def single_threaded_blas() -> contextlib.AbstractContextManager:
+    """A context in which BLAS/LAPACK use one thread.
+
+    The matrices of a GP (a few hundred rows) are too small to gain from threads, and on a
+    busy 2-core machine OpenBLAS's spinning threads make ``fit`` 10-25 times slower.
+    """
+    controller = _blas_controller()
+    if controller is None:  # pragma: no cover
+        return contextlib.nullcontext()
+    return controller.limit(limits=1, user_api="blas")
+
+
+def _one_blas_thread(fn: Callable) -> Callable:
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        with single_threaded_blas():
+            return fn(*args, **kwargs)
+
+    return wrapper
 
 
 # --------------------------------------------------------------------------- the kernel
@@ -376,6 +411,7 @@ class GaussianProcess:
         self._cache = {}
 
     # ------------------------------------------------------------- cached factors
+    @_one_blas_thread
     def _factors(self) -> dict[str, np.ndarray]:
         if "L" not in self._cache:
             self._require_data()
@@ -427,6 +463,7 @@ class GaussianProcess:
         )
         return lml if per_output else float(lml.sum())
 
+    @_one_blas_thread
     def fit(self, X: np.ndarray, Y: np.ndarray, optimize: bool = True) -> GaussianProcess:
         """Set the data and maximise the evidence of each output over its hyperparameters.
 
@@ -504,6 +541,7 @@ class GaussianProcess:
         return self
 
     # ------------------------------------------------------------- prediction
+    @_one_blas_thread
     def predict(self, Xs: np.ndarray, noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Predictive mean and variance at test inputs (Eq 3-9, 3-10).
 
