@@ -1,0 +1,706 @@
+"""PILCO: long-term prediction through a GP model, analytic policy gradients, the learning loop.
+
+The pieces, in the order of ``08_pilco.ipynb``:
+
+1. :func:`propagate` -- one step ``p(x_t) -> p(u_t) -> p(x_t, u_t) -> p(Delta_t) -> p(x_{t+1})``.
+   The policy gives ``E[u]``, ``Cov[u]`` and ``Cov[x, u]`` (Eq 3-11 for a linear policy), which
+   make the joint Gaussian ``p(x~)`` of ``x~ = (x, u)``; moment matching through the GP gives
+   the mean, covariance and input-output covariance ``Cov[x~, Delta]`` of the change
+   ``Delta``; then (Eq 3-13, 3-14)
+
+       mu_{t+1} = mu_t + mu_Delta,
+       Sigma_{t+1} = Sigma_t + Sigma_Delta + Cov[x_t, Delta] + Cov[Delta, x_t].
+
+   ``Cov[x_t, Delta]`` is the first D rows of ``Cov[x~, Delta]`` (exact; Eq 3-15 is the
+   linear-policy special case of it).
+2. :func:`rollout` -- the horizon: ``p(x_0), ..., p(x_T)``, the expected costs
+   ``E_t = E[c(x_t)]`` (Eq 3-18) and ``J = sum_t E_t`` (Eq 3-7).  With ``grad=True`` it
+   carries ``d mu_t / d psi`` and ``d Sigma_t / d psi`` forward through every step by the chain
+   rule and returns ``dJ/dpsi = sum_t dE_t/dmu_t dmu_t/dpsi + dE_t/dSigma_t dSigma_t/dpsi``
+   (Eq 3-19, with ``psi`` for the source's theta and ``Sigma_t`` in its second term).
+3. :func:`optimise_policy` -- L-BFGS-B on ``J(psi)`` with the analytic gradient; restarts
+   from perturbed parameters, the best ``J`` is kept.
+4. :class:`PILCO` -- the loop: random trial(s), then {fit the GP on the transitions, optimise
+   the policy on the model, run it on the real environment}, saving everything after each
+   trial.
+
+Derivatives with respect to covariances follow the convention of :mod:`pegtutor.costs`
+(symmetric, ``dF = sum_ij dF/dS_ij dS_ij``).
+
+Taught in ``08_pilco.ipynb`` (and used in ``09_constrained_costs.ipynb``).
+"""
+
+from __future__ import annotations
+
+import json
+import time
+import warnings
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from scipy.optimize import minimize
+
+from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
+from pegtutor.gp import GaussianProcess
+from pegtutor.policies import LinearPolicy, Policy, RBFPolicy
+
+__all__ = [
+    "PILCO",
+    "Prediction",
+    "TrialRecord",
+    "collision_probability",
+    "cost_from_dict",
+    "optimise_policy",
+    "policy_from_dict",
+    "propagate",
+    "rollout",
+    "simulate_gp",
+]
+
+
+def _moment_match(gp, m, S, grad):
+    from pegtutor.moment_matching import moment_match  # issue 6; imported late on purpose
+
+    return moment_match(gp, m, S, noise=True, grad=grad)
+
+
+def _td(J: np.ndarray, d: np.ndarray, k: int) -> np.ndarray:
+    """Contract the last ``k`` axes of a Jacobian with the first ``k`` axes of a derivative."""
+    return np.tensordot(J, d, axes=k)
+
+
+# -- one step -------------------------------------------------------------------------------------
+def propagate(
+    gp: GaussianProcess,
+    policy: Policy,
+    m: np.ndarray,
+    S: np.ndarray,
+    dm: np.ndarray | None = None,
+    dS: np.ndarray | None = None,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, tuple]:
+    """One step of long-term prediction, ``N(m, S) -> N(m', S')`` (Eq 3-11, 3-13, 3-14).
+
+    Parameters
+    ----------
+    gp
+        The dynamics model: inputs ``(x, u)`` (D + F), outputs ``Delta = x' - x`` (D).
+    policy
+        The policy (its moments give ``p(u)`` and ``Cov[x, u]``).
+    m, S
+        Mean (D,) and covariance (D, D) of ``x_t``.
+    dm, dS
+        If given, ``d m / d psi`` (D, P) and ``d S / d psi`` (D, D, P); the derivatives of
+        ``m'`` and ``S'`` are then returned too.
+
+    Returns
+    -------
+    m1, S1, dm1, dS1, (mean_u, cov_u)
+        The next state's moments, their derivatives (None without ``dm``), and the moments
+        of the command at this step.
+    """
+    grad = dm is not None
+    D = m.shape[0]
+    pm = policy.moments(m, S, grad=grad)
+    F = pm.mean.shape[0]
+    mt = np.concatenate([m, pm.mean])
+    St = np.block([[S, pm.cross_cov], [pm.cross_cov.T, pm.cov]])
+    St = (St + St.T) / 2
+    mm = _moment_match(gp, mt, St, grad)
+    if mm.mean.shape != (D,):
+        raise ValueError(
+            f"the GP predicts {mm.mean.shape[0]} outputs but the state has {D}: it must model "
+            "Delta = x_next - x"
+        )
+    Cxd = mm.cross_cov[:D]
+    m1 = m + mm.mean
+    S1 = S + mm.cov + Cxd + Cxd.T
+    S1 = (S1 + S1.T) / 2
+    u_moments = (pm.mean, pm.cov)
+    if not grad:
+        return m1, S1, None, None, u_moments
+    # chain rule: first the command's moments as functions of psi ...
+    dmu_u = _td(pm.dmean_dm, dm, 1) + _td(pm.dmean_dS, dS, 2) + pm.dmean_dp
+    dSu = _td(pm.dcov_dm, dm, 1) + _td(pm.dcov_dS, dS, 2) + pm.dcov_dp
+    dC = _td(pm.dcross_dm, dm, 1) + _td(pm.dcross_dS, dS, 2) + pm.dcross_dp
+    P = dm.shape[1]
+    dmt = np.concatenate([dm, dmu_u], axis=0)
+    dSt = np.zeros((D + F, D + F, P))
+    dSt[:D, :D] = dS
+    dSt[:D, D:] = dC
+    dSt[D:, :D] = dC.transpose(1, 0, 2)
+    dSt[D:, D:] = dSu
+    # ... then through moment matching ...
+    dmuD = _td(mm.dmean_dm, dmt, 1) + _td(mm.dmean_dS, dSt, 2)
+    dSD = _td(mm.dcov_dm, dmt, 1) + _td(mm.dcov_dS, dSt, 2)
+    dCr = _td(mm.dcross_dm, dmt, 1) + _td(mm.dcross_dS, dSt, 2)
+    dCxd = dCr[:D]
+    # ... and through Eq 3-13, 3-14
+    dm1 = dm + dmuD
+    dS1 = dS + dSD + dCxd + dCxd.transpose(1, 0, 2)
+    dS1 = (dS1 + dS1.transpose(1, 0, 2)) / 2
+    return m1, S1, dm1, dS1, u_moments
+
+
+# -- the horizon ----------------------------------------------------------------------------------
+@dataclass
+class Prediction:
+    """A predicted trajectory ``p(x_0), ..., p(x_T)`` and its expected costs.
+
+    Attributes
+    ----------
+    means (T+1, D), covs (T+1, D, D)
+        The Gaussian state predictions.
+    cost_means (T+1,), cost_vars (T+1,)
+        ``E_t = E[c(x_t)]`` and ``Var[c(x_t)]``.
+    action_means (T, F), action_covs (T, F, F)
+        Moments of the commands.
+    J
+        ``sum_t E_t`` (Eq 3-7).
+    dJ
+        ``dJ/dpsi`` (P,) when asked for (Eq 3-19).
+    """
+
+    means: np.ndarray
+    covs: np.ndarray
+    cost_means: np.ndarray
+    cost_vars: np.ndarray
+    action_means: np.ndarray
+    action_covs: np.ndarray
+    J: float
+    dJ: np.ndarray | None = None
+
+    @property
+    def J_sd_bound(self) -> float:
+        """An upper bound on the standard deviation of ``sum_t c(x_t)``: ``sum_t sd_t``.
+
+        (The costs at different times are correlated and their joint law is not predicted;
+        the sum of standard deviations bounds the spread whatever the correlations.)
+        """
+        return float(np.sum(np.sqrt(np.maximum(self.cost_vars, 0.0))))
+
+
+def rollout(
+    gp: GaussianProcess,
+    policy: Policy,
+    cost,
+    m0: np.ndarray,
+    S0: np.ndarray,
+    horizon: int,
+    grad: bool = False,
+    var: bool = False,
+) -> Prediction:
+    """Predict ``horizon`` steps from ``N(m0, S0)`` and sum the expected costs (Eq 3-7, 3-18, 3-19).
+
+    ``grad`` adds ``dJ/dpsi`` with respect to ``policy.params``; ``var`` the cost variances
+    (NaN otherwise).
+    """
+    m = np.asarray(m0, dtype=float)
+    S = np.asarray(S0, dtype=float)
+    D = m.shape[0]
+    if S.shape != (D, D):
+        raise ValueError(f"S0 must have shape ({D}, {D}), got {S.shape}")
+    if int(horizon) != horizon or horizon < 1:
+        raise ValueError(f"horizon must be a whole number >= 1, got {horizon}")
+    P = policy.n_params
+    dm = np.zeros((D, P)) if grad else None
+    dS = np.zeros((D, D, P)) if grad else None
+    means, covs, cms, cvs, ums, ucs = [m], [S], [], [], [], []
+    dJ = np.zeros(P) if grad else None
+
+    def add_cost(m, S, dm, dS):
+        e = cost.expected(m, S, grad=grad, var=var)
+        cms.append(e.mean)
+        cvs.append(e.var)
+        if grad:
+            return _td(e.dm, dm, 1) + _td(e.dS, dS, 2)
+        return None
+
+    g = add_cost(m, S, dm, dS)
+    if grad:
+        dJ += g
+    for _ in range(int(horizon)):
+        m, S, dm, dS, (mu_u, Su) = propagate(gp, policy, m, S, dm, dS)
+        means.append(m)
+        covs.append(S)
+        ums.append(mu_u)
+        ucs.append(Su)
+        g = add_cost(m, S, dm, dS)
+        if grad:
+            dJ += g
+    return Prediction(
+        means=np.array(means),
+        covs=np.array(covs),
+        cost_means=np.array(cms),
+        cost_vars=np.array(cvs),
+        action_means=np.array(ums),
+        action_covs=np.array(ucs),
+        J=float(np.sum(cms)),
+        dJ=dJ,
+    )
+
+
+def simulate_gp(
+    gp: GaussianProcess,
+    policy: Policy,
+    m0: np.ndarray,
+    S0: np.ndarray,
+    horizon: int,
+    n_particles: int = 1000,
+    seed: int | None = None,
+) -> np.ndarray:
+    """Monte Carlo through the GP: particles ``x_0 ~ N(m0, S0)``, ``u = pi(x)``,
+    ``Delta ~ N(mean(x, u), var(x, u) + noise)`` drawn independently at every step.
+
+    This is what moment matching approximates; returns the particles, (T+1, n, D).
+    """
+    rng = np.random.default_rng(seed)
+    x = rng.multivariate_normal(np.asarray(m0, float), np.asarray(S0, float), size=n_particles)
+    out = [x]
+    for _ in range(int(horizon)):
+        mean, v = gp.predict(np.hstack([x, policy(x)]), noise=True)
+        x = x + mean + np.sqrt(v) * rng.standard_normal(mean.shape)
+        out.append(x)
+    return np.array(out)
+
+
+# -- policy search --------------------------------------------------------------------------------
+def optimise_policy(
+    gp: GaussianProcess,
+    policy: Policy,
+    cost,
+    m0: np.ndarray,
+    S0: np.ndarray,
+    horizon: int,
+    restarts: int = 0,
+    maxiter: int = 100,
+    restart_scale: float = 0.1,
+    seed: int | None = None,
+) -> dict:
+    """Minimise ``J(psi)`` with L-BFGS-B and the analytic gradient; set the best ``psi``.
+
+    The first run starts from the current ``policy.params``; each of the ``restarts`` extra
+    runs starts from them plus Gaussian noise of standard deviation ``restart_scale``
+    (seeded).  The lowest ``J`` found wins and is written into ``policy.params``.
+
+    Returns
+    -------
+    dict
+        ``J`` (the best value), ``runs`` (J of each run), ``evaluations`` (objective calls).
+    """
+    rng = np.random.default_rng(seed)
+    p0 = policy.params.copy()
+    calls = [0]
+
+    def objective(p: np.ndarray) -> tuple[float, np.ndarray]:
+        calls[0] += 1
+        policy.params = p
+        try:
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)
+                pred = rollout(gp, policy, cost, m0, S0, horizon, grad=True)
+        except np.linalg.LinAlgError:
+            return 1e10, np.zeros_like(p)
+        if not (np.isfinite(pred.J) and np.all(np.isfinite(pred.dJ))):
+            return 1e10, np.zeros_like(p)
+        return pred.J, pred.dJ
+
+    best_p, best_J, runs = p0, objective(p0)[0], []
+    starts = [p0] + [p0 + restart_scale * rng.standard_normal(p0.size) for _ in range(restarts)]
+    for start in starts:
+        res = minimize(
+            objective, start, jac=True, method="L-BFGS-B", options={"maxiter": int(maxiter)}
+        )
+        runs.append(float(res.fun))
+        if res.fun < best_J:
+            best_p, best_J = res.x.copy(), float(res.fun)
+    policy.params = best_p
+    return {"J": float(best_J), "runs": runs, "evaluations": calls[0]}
+
+
+# -- serialisation of policies and costs (JSON, no pickle) ---------------------------------------
+def policy_from_dict(d: dict) -> Policy:
+    """Rebuild a policy from its ``to_dict()``."""
+    if d.get("kind") == "linear":
+        return LinearPolicy(d["A"], d["b"], d["u_max"])
+    if d.get("kind") == "rbf":
+        return RBFPolicy(d["centres"], d["weights"], d["lengthscales"], d["u_max"])
+    raise ValueError(f"unknown policy kind {d.get('kind')!r}")
+
+
+def _bump_dict(b: Bump) -> dict:
+    return {
+        "centre": list(b.centre),
+        "width": np.asarray(b.width, dtype=float).tolist(),
+        "weight": b.weight,
+        "dims": list(b.dims),
+    }
+
+
+def cost_to_dict(cost) -> dict:
+    """JSON-ready description of a :class:`SaturatingCost` or :class:`ConstrainedCost`."""
+    if isinstance(cost, SaturatingCost):
+        return {
+            "kind": "saturating",
+            "target": cost.target.tolist(),
+            "width": cost.width,
+            "dims": list(cost.dims),
+        }
+    if isinstance(cost, ConstrainedCost):
+        return {
+            "kind": "constrained",
+            "goals": [_bump_dict(b) for b in cost.goals],
+            "obstacles": [_bump_dict(b) for b in cost.obstacles],
+        }
+    raise TypeError(f"cannot save a cost of type {type(cost).__name__}")
+
+
+def cost_from_dict(d: dict):
+    """Rebuild a cost from :func:`cost_to_dict`."""
+    if d.get("kind") == "saturating":
+        return SaturatingCost(d["target"], d["width"], d["dims"])
+    if d.get("kind") == "constrained":
+
+        def bumps(items):
+            return [
+                Bump(tuple(b["centre"]), b["width"], b["weight"], tuple(b["dims"])) for b in items
+            ]
+
+        return ConstrainedCost(bumps(d["goals"]), bumps(d["obstacles"]))
+    raise ValueError(f"unknown cost kind {d.get('kind')!r}")
+
+
+# -- a scene-specific prediction: how likely is a collision? -------------------------------------
+def collision_probability(
+    scene, means: np.ndarray, covs: np.ndarray, n_samples: int = 4000, seed: int = 0
+) -> np.ndarray:
+    """P(the block overlaps a wall or obstacle of ``scene``) under each predicted state.
+
+    The block's centre is ``x[:2]`` of the Gaussian state ``N(means[t], covs[t])``; the
+    probability is estimated with ``n_samples`` seeded samples per step.  Returns (T+1,).
+    """
+    rng = np.random.default_rng(seed)
+    half = scene.block_size / 2
+    rects = [*scene.walls, *scene.obstacles]
+    out = np.zeros(len(means))
+    z = rng.standard_normal((n_samples, 2))
+    for t, (m, S) in enumerate(zip(means, covs, strict=True)):
+        L = np.linalg.cholesky(S[:2, :2] + 1e-12 * np.eye(2))
+        p = m[:2] + z @ L.T
+        hit = np.zeros(n_samples, dtype=bool)
+        for r in rects:
+            hit |= r.overlaps_box(p, half)
+        out[t] = hit.mean()
+    return out
+
+
+# -- the loop -------------------------------------------------------------------------------------
+@dataclass
+class TrialRecord:
+    """What one trial on the real system gave (one row of :attr:`PILCO.history`)."""
+
+    trial: int
+    kind: str  # "random" or "policy"
+    real_cost: float  # sum_t c(x_t) along the real trajectory, t = 0..T
+    predicted_cost: float | None  # J of the policy that ran, on the model it was learned on
+    predicted_sd: float | None  # upper bound on the spread of the predicted cost
+    success: bool
+    collisions: int
+    n_data: int  # transitions in the training set used for this trial's policy
+    seconds: float  # wall time of fitting + optimising + running this trial
+    states: list = field(default_factory=list)  # the real trajectory, (T+1, D)
+    predicted_means: list = field(default_factory=list)  # (T+1, D) or empty
+    predicted_sds: list = field(default_factory=list)  # (T+1, D) marginal standard deviations
+
+
+def _count_collisions(infos: list[dict]) -> int:
+    n = 0
+    for info in infos:
+        c = info.get("collisions", info.get("collision", 0))
+        if isinstance(c, (list, tuple, set, dict)):
+            n += int(len(c) > 0)
+        else:
+            n += int(bool(c))
+    return n
+
+
+def _success(infos: list[dict]) -> bool:
+    if not infos:
+        return False
+    last = infos[-1]
+    return bool(last.get("success", last.get("in_hole", False)))
+
+
+class PILCO:
+    """The PILCO loop on any Gymnasium environment with ``Box`` spaces and a fixed start.
+
+    Parameters
+    ----------
+    env
+        The real system.  Its ``reset`` must always return the same start state.
+    policy
+        The policy to learn (its current parameters are the first search start).
+    cost
+        A cost with ``cost(x)`` and ``expected(m, S, grad, var)`` (:mod:`pegtutor.costs`).
+    horizon
+        Steps per trial and prediction horizon T.
+    start_cov
+        Covariance of the start state used for planning: a scalar (times the identity) or
+        (D, D).  A little spread makes the policy robust near the start.
+    n_random_trials
+        Trials with uniformly random commands before the first policy.
+    max_data
+        Cap on the GP's training set.  When there are more transitions, the most recent
+        ``max_data`` are used (a sliding window: older data are kept on disk, not in the
+        model), so an iteration's cost stays bounded (the GP's work grows like n^2 to n^3).
+    restarts, maxiter
+        Policy search: extra L-BFGS-B starts and the iteration limit of each.
+    gp_restarts
+        Extra starts of the GP's evidence maximisation.
+    seed
+        Seeds the random trials, the environment's noise, the GP and the restarts.
+    save_dir
+        If given, after every trial the data (``data.npz``), the GP (``gp.npz``) and the
+        policy, cost, settings and history (``state.json``) are written there.
+    success, collisions
+        ``fn(infos) -> bool / int`` from the list of ``info`` dicts of a trial; by default
+        ``info["success"]`` (or ``"in_hole"``) of the last step, and the number of steps
+        whose ``info["collisions"]`` (or ``"collision"``) is non-empty / true.
+    progress
+        Print one line per trial.
+
+    Taught in ``08_pilco.ipynb``.
+    """
+
+    def __init__(
+        self,
+        env,
+        policy: Policy,
+        cost,
+        horizon: int,
+        *,
+        start_cov: float | np.ndarray = 1e-4,
+        n_random_trials: int = 1,
+        max_data: int = 300,
+        restarts: int = 1,
+        maxiter: int = 100,
+        gp_restarts: int = 1,
+        seed: int = 0,
+        save_dir: str | Path | None = None,
+        success: Callable[[list[dict]], bool] | None = None,
+        collisions: Callable[[list[dict]], int] | None = None,
+        progress: bool = True,
+    ):
+        from gymnasium import spaces
+
+        if env is not None:
+            if not isinstance(env.observation_space, spaces.Box) or not isinstance(
+                env.action_space, spaces.Box
+            ):
+                raise TypeError("PILCO needs an environment with Box observation and action spaces")
+            D = env.observation_space.shape[0]
+            F = env.action_space.shape[0]
+            if (policy.state_dim, policy.action_dim) != (D, F):
+                raise ValueError(
+                    f"the policy maps R^{policy.state_dim} -> R^{policy.action_dim} but the "
+                    f"environment has D={D}, F={F}"
+                )
+        if int(horizon) != horizon or horizon < 1:
+            raise ValueError(f"horizon must be a whole number >= 1, got {horizon}")
+        if max_data < 10:
+            raise ValueError(f"max_data must be at least 10, got {max_data}")
+        self.env, self.policy, self.cost, self.horizon = env, policy, cost, int(horizon)
+        D = policy.state_dim
+        sc = np.asarray(start_cov, dtype=float)
+        self.start_cov = sc * np.eye(D) if sc.ndim == 0 else sc
+        if self.start_cov.shape != (D, D):
+            raise ValueError(f"start_cov must be a scalar or ({D}, {D}), got {sc.shape}")
+        self.n_random_trials = int(n_random_trials)
+        self.max_data, self.restarts, self.maxiter = int(max_data), int(restarts), int(maxiter)
+        self.gp_restarts, self.seed = int(gp_restarts), int(seed)
+        self.save_dir = None if save_dir is None else Path(save_dir)
+        self._success = success or _success
+        self._collisions = collisions or _count_collisions
+        self.progress = progress
+        self.X = np.zeros((0, D + policy.action_dim))  # inputs (x, u)
+        self.Y = np.zeros((0, D))  # targets Delta = x' - x
+        self.trial_of = np.zeros(0, dtype=int)
+        self.history: list[TrialRecord] = []
+        self.gp: GaussianProcess | None = None
+        self.m0: np.ndarray | None = None
+        self.prediction: Prediction | None = None
+
+    # -- the pieces of one iteration ---------------------------------------------------------
+    def training_set(self) -> tuple[np.ndarray, np.ndarray]:
+        """The GP's training set: the most recent ``max_data`` transitions."""
+        return self.X[-self.max_data :], self.Y[-self.max_data :]
+
+    def fit_model(self) -> GaussianProcess:
+        """Fit the GP dynamics model on the training set (evidence maximisation)."""
+        X, Y = self.training_set()
+        seed = self.seed * 1000 + len(self.history)
+        self.gp = GaussianProcess(n_restarts=self.gp_restarts, seed=seed).fit(X, Y)
+        return self.gp
+
+    def predict(self, grad: bool = False) -> Prediction:
+        """The model's prediction of the current policy from the start (with cost variances)."""
+        if self.gp is None or self.m0 is None:
+            raise ValueError("no model yet: run at least one trial first")
+        return rollout(
+            self.gp, self.policy, self.cost, self.m0, self.start_cov, self.horizon, grad, var=True
+        )
+
+    def improve_policy(self) -> dict:
+        """Policy search on the current model (see :func:`optimise_policy`)."""
+        seed = self.seed * 1000 + 500 + len(self.history)
+        return optimise_policy(
+            self.gp,
+            self.policy,
+            self.cost,
+            self.m0,
+            self.start_cov,
+            self.horizon,
+            restarts=self.restarts,
+            maxiter=self.maxiter,
+            seed=seed,
+        )
+
+    def run_trial(self, random: bool = False) -> tuple[np.ndarray, np.ndarray, list[dict]]:
+        """Run one episode on the real environment; add its transitions to the data.
+
+        Returns the states (T'+1, D), the commands (T', F) and the infos.
+        """
+        if self.env is None:
+            raise ValueError("this PILCO has no environment (load it with env=...)")
+        trial = len(self.history)
+        rng = np.random.default_rng(self.seed * 1000 + 900 + trial)
+        obs, _ = self.env.reset(seed=self.seed * 1000 + trial)
+        obs = np.asarray(obs, dtype=float)
+        if self.m0 is None:
+            self.m0 = obs.copy()
+        elif not np.allclose(obs, self.m0):
+            raise ValueError(
+                "the environment's start state changed between trials: PILCO needs a fixed start"
+            )
+        low, high = self.env.action_space.low, self.env.action_space.high
+        states, actions, infos = [obs], [], []
+        for _ in range(self.horizon):
+            if random:
+                u = rng.uniform(low, high)
+            else:
+                u = np.clip(self.policy(obs), low, high)
+            obs, _, terminated, truncated, info = self.env.step(u)
+            obs = np.asarray(obs, dtype=float)
+            states.append(obs)
+            actions.append(u)
+            infos.append(info)
+            if terminated or truncated:
+                break
+        states, actions = np.array(states), np.array(actions)
+        self.X = np.vstack([self.X, np.hstack([states[:-1], actions])])
+        self.Y = np.vstack([self.Y, states[1:] - states[:-1]])
+        self.trial_of = np.concatenate([self.trial_of, np.full(len(actions), trial)])
+        return states, actions, infos
+
+    def _record(self, kind, states, infos, pred, n_data, seconds) -> TrialRecord:
+        rec = TrialRecord(
+            trial=len(self.history),
+            kind=kind,
+            real_cost=float(np.sum(self.cost(states))),
+            predicted_cost=None if pred is None else pred.J,
+            predicted_sd=None if pred is None else pred.J_sd_bound,
+            success=self._success(infos),
+            collisions=int(self._collisions(infos)),
+            n_data=int(n_data),
+            seconds=float(seconds),
+            states=states.tolist(),
+            predicted_means=[] if pred is None else pred.means.tolist(),
+            predicted_sds=[] if pred is None else np.sqrt(np.einsum("tii->ti", pred.covs)).tolist(),
+        )
+        self.history.append(rec)
+        if self.progress:
+            p = (
+                ""
+                if pred is None
+                else f", predicted {rec.predicted_cost:6.2f} (spread <= {rec.predicted_sd:.2f})"
+            )
+            print(
+                f"trial {rec.trial:2d} ({kind:6s}): real cost {rec.real_cost:6.2f}{p}, "
+                f"success {'yes' if rec.success else 'no '}, collisions {rec.collisions}, "
+                f"data {n_data}, {seconds:.1f} s",
+                flush=True,
+            )
+        if self.save_dir is not None:
+            self.save(self.save_dir)
+        return rec
+
+    def run(self, n_trials: int) -> list[TrialRecord]:
+        """Random trials first (if no data yet), then ``n_trials`` learned-policy trials.
+
+        Each learned trial: fit the GP on the training set, optimise the policy on it, predict
+        its trajectory, run it on the real environment.  Returns the whole history.
+        """
+        while sum(r.kind == "random" for r in self.history) < self.n_random_trials:
+            t0 = time.perf_counter()
+            states, _, infos = self.run_trial(random=True)
+            self._record("random", states, infos, None, 0, time.perf_counter() - t0)
+        for _ in range(int(n_trials)):
+            t0 = time.perf_counter()
+            self.fit_model()
+            n_data = len(self.training_set()[0])
+            self.improve_policy()
+            pred = self.predict()
+            self.prediction = pred
+            states, _, infos = self.run_trial()
+            self._record("policy", states, infos, pred, n_data, time.perf_counter() - t0)
+        return self.history
+
+    # -- saving and resuming -----------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write data, GP, policy, cost, settings and history into the folder ``path``."""
+        path = Path(path)
+        path.mkdir(parents=True, exist_ok=True)
+        np.savez(path / "data.npz", X=self.X, Y=self.Y, trial_of=self.trial_of)
+        if self.gp is not None:
+            self.gp.save(path / "gp.npz")
+        state = {
+            "policy": self.policy.to_dict(),
+            "cost": cost_to_dict(self.cost),
+            "settings": {
+                "horizon": self.horizon,
+                "start_cov": self.start_cov.tolist(),
+                "n_random_trials": self.n_random_trials,
+                "max_data": self.max_data,
+                "restarts": self.restarts,
+                "maxiter": self.maxiter,
+                "gp_restarts": self.gp_restarts,
+                "seed": self.seed,
+            },
+            "m0": None if self.m0 is None else self.m0.tolist(),
+            "history": [asdict(r) for r in self.history],
+        }
+        (path / "state.json").write_text(json.dumps(state))
+        return path
+
+    @classmethod
+    def load(cls, path: str | Path, env=None, **overrides) -> PILCO:
+        """Resume from a folder written by :meth:`save` (``env`` is needed to run more trials).
+
+        ``overrides`` replace saved settings (e.g. ``progress=False``, ``save_dir=...``).
+        """
+        path = Path(path)
+        state = json.loads((path / "state.json").read_text())
+        settings = {**state["settings"], **overrides}
+        settings.setdefault("save_dir", path)
+        horizon = settings.pop("horizon")
+        policy = policy_from_dict(state["policy"])
+        cost = cost_from_dict(state["cost"])
+        self = cls(env, policy, cost, horizon, **settings)
+        with np.load(path / "data.npz", allow_pickle=False) as f:
+            self.X, self.Y, self.trial_of = f["X"], f["Y"], f["trial_of"]
+        if (path / "gp.npz").exists():
+            self.gp = GaussianProcess.load(path / "gp.npz")
+        self.m0 = None if state["m0"] is None else np.array(state["m0"])
+        self.history = [TrialRecord(**r) for r in state["history"]]
+        return self

@@ -1,0 +1,215 @@
+"""PILCO: propagation against exact and Monte Carlo answers, dJ/dpsi against finite differences,
+saving and resuming, and learning the puck."""
+
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import pegtutor.pilco as pilco
+from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
+from pegtutor.gp import GaussianProcess
+from pegtutor.pilco import PILCO, rollout, simulate_gp
+from pegtutor.policies import LinearPolicy, RBFPolicy, _sym
+from pegtutor.puck import PuckEnv
+
+D, F = 4, 2
+M0 = np.array([0.2, 0.75, 0.0, 0.0])
+S0 = 1e-3 * np.eye(D)
+
+
+# -- a linear-Gaussian stand-in for the GP: Delta = M x~ + c + noise, moments exact ---------------
+class LinearModel:
+    def __init__(self, seed=0):
+        rng = np.random.default_rng(seed)
+        M = np.zeros((D, D + F))
+        M[0, 2] = M[1, 3] = 0.1
+        M[2, 2] = M[3, 3] = -0.1
+        M[2, 4] = M[3, 5] = 0.2
+        self.M = M + 0.01 * rng.normal(size=M.shape)
+        self.c = 0.01 * rng.normal(size=D)
+        self.N = 1e-5 * np.eye(D)
+
+
+def linear_moment_match(model, m, S, grad):
+    M = model.M
+    E, Dt = M.shape
+    r = SimpleNamespace(mean=M @ m + model.c, cov=M @ S @ M.T + model.N, cross_cov=S @ M.T)
+    if grad:
+        r.dmean_dm = M
+        r.dmean_dS = np.zeros((E, Dt, Dt))
+        r.dcov_dm = np.zeros((E, E, Dt))
+        r.dcov_dS = _sym(np.einsum("ai,bj->abij", M, M))
+        r.dcross_dm = np.zeros((Dt, E, Dt))
+        r.dcross_dS = _sym(np.einsum("ki,ej->keij", np.eye(Dt), M))
+    return r
+
+
+@pytest.fixture
+def linear_model(monkeypatch):
+    monkeypatch.setattr(pilco, "_moment_match", linear_moment_match)
+    return LinearModel()
+
+
+def policies():
+    rng = np.random.default_rng(3)
+    return {
+        "linear": LinearPolicy(0.3 * rng.normal(size=(F, D)), 0.1 * rng.normal(size=F)),
+        "rbf": RBFPolicy.random(M0, 0.2, F, n_basis=4, u_max=1.0, weight_scale=0.3, seed=1),
+    }
+
+
+COSTS = {
+    "saturating": SaturatingCost([0.7, 0.2], width=0.3),
+    "constrained": ConstrainedCost(
+        [Bump((0.7, 0.2), 0.2)], [Bump((0.45, 0.5), (0.05, 0.1), weight=1.0)]
+    ),
+}
+
+
+def fd_gradient(policy, J, h=1e-6):
+    p0 = policy.params.copy()
+    g = np.zeros(p0.size)
+    for k in range(p0.size):
+        e = np.zeros(p0.size)
+        e[k] = h
+        policy.params = p0 + e
+        a = J()
+        policy.params = p0 - e
+        b = J()
+        g[k] = (a - b) / (2 * h)
+    policy.params = p0
+    return g
+
+
+def test_linear_system_propagation_is_exact(linear_model):
+    """With a linear model and a linear policy, x' = G x + h exactly: compare the recursion."""
+    policy = policies()["linear"]
+    pred = rollout(linear_model, policy, COSTS["saturating"], M0, S0, horizon=12)
+    Mx, Mu = linear_model.M[:, :D], linear_model.M[:, D:]
+    G = np.eye(D) + Mx + Mu @ policy.A
+    h = Mu @ policy.b + linear_model.c
+    m, S = M0, S0
+    for _ in range(12):
+        m, S = G @ m + h, G @ S @ G.T + linear_model.N
+    np.testing.assert_allclose(pred.means[-1], m, atol=1e-12)
+    np.testing.assert_allclose(pred.covs[-1], S, atol=1e-12)
+
+
+@pytest.mark.parametrize("cost", list(COSTS))
+@pytest.mark.parametrize("name", ["linear", "rbf"])
+def test_chain_rule_through_the_horizon(linear_model, name, cost):
+    """dJ/dpsi (Eq 3-19) through policy, propagation and cost, on a linear model."""
+    policy = policies()[name]
+    c = COSTS[cost]
+    pred = rollout(linear_model, policy, c, M0, S0, 15, grad=True)
+    fd = fd_gradient(policy, lambda: rollout(linear_model, policy, c, M0, S0, 15).J)
+    assert np.linalg.norm(pred.dJ - fd) <= 1e-5 * np.linalg.norm(fd)
+
+
+# -- with the real GP and moment matching (issue 6) ------------------------------------------------
+def puck_data(n_trials=3, steps=25, seed=0):
+    """Transitions of the puck under smooth random forces."""
+    env = PuckEnv(noise_std=0.002)
+    rng = np.random.default_rng(seed)
+    X, Y = [], []
+    for k in range(n_trials):
+        x, _ = env.reset(seed=seed + k)
+        u = np.zeros(2)
+        for _ in range(steps):
+            u = np.clip(0.7 * u + 0.6 * rng.normal(size=2), -1, 1)
+            x1, *_ = env.step(u)
+            X.append(np.concatenate([x, u]))
+            Y.append(x1 - x)
+            x = x1
+    return np.array(X), np.array(Y)
+
+
+@pytest.fixture(scope="module")
+def puck_gp():
+    pytest.importorskip("pegtutor.moment_matching")
+    X, Y = puck_data()
+    return GaussianProcess(n_restarts=0, seed=0).fit(X, Y)
+
+
+@pytest.mark.parametrize("cost", list(COSTS))
+@pytest.mark.parametrize("name", ["linear", "rbf"])
+def test_policy_gradient_matches_finite_differences(puck_gp, name, cost):
+    """The acceptance test of Eq 3-19: relative error <= 1e-5, both policies, both costs."""
+    policy = policies()[name]
+    c = COSTS[cost]
+    pred = rollout(puck_gp, policy, c, M0, S0, 10, grad=True)
+    fd = fd_gradient(policy, lambda: rollout(puck_gp, policy, c, M0, S0, 10).J)
+    assert np.linalg.norm(pred.dJ - fd) <= 1e-5 * np.linalg.norm(fd)
+
+
+def test_rollout_matches_monte_carlo_through_the_gp(puck_gp):
+    """Moment matching keeps the exact first two moments of each one-step prediction but
+    replaces the true (non-Gaussian) state law by a Gaussian before the next step, so after
+    a horizon the moments differ from Monte Carlo a little.  On this smooth system we ask
+    for the mean within 0.25 predicted standard deviations (+ 2 mm) and each standard
+    deviation within 25 %."""
+    policy = LinearPolicy(np.array([[-1.0, 0, -0.5, 0], [0, -1.0, 0, -0.5]]), [0.7, 0.2])
+    policy.params = policy.params  # fixed, smooth
+    pred = rollout(puck_gp, policy, COSTS["saturating"], M0, S0, 10)
+    particles = simulate_gp(puck_gp, policy, M0, S0, 10, n_particles=4000, seed=0)
+    final = particles[-1]
+    sd = np.sqrt(np.diag(pred.covs[-1]))
+    assert np.all(np.abs(final.mean(0) - pred.means[-1]) <= 0.25 * sd + 2e-3)
+    np.testing.assert_allclose(final.std(0), sd, rtol=0.25)
+
+
+def test_save_and_load_give_identical_predictions(tmp_path):
+    pytest.importorskip("pegtutor.moment_matching")
+    env = PuckEnv()
+    policy = LinearPolicy.zeros(D, F, u_max=1.0)
+    agent = PILCO(
+        env,
+        policy,
+        COSTS["saturating"],
+        horizon=15,
+        maxiter=10,
+        restarts=0,
+        gp_restarts=0,
+        save_dir=tmp_path,
+        progress=False,
+    )
+    agent.run(1)
+    before = agent.predict()
+    again = PILCO.load(tmp_path, env=PuckEnv(), progress=False)
+    after = again.predict()
+    np.testing.assert_array_equal(before.means, after.means)
+    np.testing.assert_array_equal(before.covs, after.covs)
+    assert [r.real_cost for r in again.history] == [r.real_cost for r in agent.history]
+    np.testing.assert_array_equal(again.X, agent.X)
+    # and it resumes: one more trial, numbered after the saved ones
+    again.run(1)
+    assert [r.trial for r in again.history] == [0, 1, 2]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_pilco_learns_the_puck_in_five_trials(seed):
+    pytest.importorskip("pegtutor.moment_matching")
+    env = PuckEnv()
+    cost = SaturatingCost(env.target, width=0.25)
+    agent = PILCO(
+        env,
+        LinearPolicy.zeros(D, F, u_max=1.0),
+        cost,
+        horizon=30,
+        seed=seed,
+        progress=False,
+        restarts=0,
+        maxiter=50,
+        gp_restarts=0,
+    )
+    history = agent.run(4)  # 1 random trial + 4 learned = 5 trials
+    assert any(r.success for r in history[1:]), [r.real_cost for r in history]
+
+
+def test_bad_input_raises(linear_model):
+    with pytest.raises(ValueError, match="horizon"):
+        rollout(linear_model, policies()["linear"], COSTS["saturating"], M0, S0, 0)
+    with pytest.raises(ValueError, match="policy maps"):
+        PILCO(PuckEnv(), LinearPolicy.zeros(3, 2), COSTS["saturating"], 10)
