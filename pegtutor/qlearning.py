@@ -1,0 +1,912 @@
+"""Tabular Q-learning (Eq 3-5, 3-6) for any Gymnasium environment with Discrete spaces.
+
+After each step ``(s, a, r, s')`` the table moves towards a one-step target:
+
+- Eq 3-5, the target: ``y = r + gamma * max_a' Q[s', a']``, or ``y = r`` when ``s'`` is
+  terminal (there is no future after the goal);
+- Eq 3-6, the update: ``Q[s, a] <- Q[s, a] + alpha * (y - Q[s, a])``.
+
+A *truncated* episode (a step limit, not the task, ended it) still bootstraps: the state it
+stopped in has a future, the learner just stopped watching.
+
+Actions are epsilon-greedy.  Every step draws ``u = rng.random()``; if ``u < epsilon`` the
+action is ``int(rng.random() * A)``; otherwise it is greedy, the ties (values within
+``TIE_TOL = 1e-9`` of the best) broken by one more draw, ``ties[int(rng.random() * k)]``,
+when there are ``k > 1`` of them.  Spelling out the draws is what lets two
+implementations -- the reference loop through ``env.step`` and the compiled fast path for
+:class:`~pegtutor.grid.PegGridEnv` -- take the same random stream and give identical Q.
+
+Why a compiled fast path.  The reference loop costs a few microseconds a step in Python
+(``env.step`` alone is about a microsecond); the grid-size sweeps of notebooks 02 and 04
+need tens of millions of steps.  The fast path runs the *same* loop, with the *same*
+draws from the same :class:`numpy.random.Generator` objects (numba calls their bit
+generators directly), over the arrays of :meth:`PegGridEnv.tabular_model`, compiled with
+numba.  ``tests/test_qlearning.py`` checks that both give identical Q, returns and lengths;
+``tests/benchmarks/bench_qlearning.py`` measures both.
+
+Randomness.  ``seed`` seeds ``rng = numpy.random.default_rng(seed)``; the environment is
+reset with ``seed=int(rng.integers(2**31))`` at the first episode (and unseeded later,
+Gymnasium's convention), then ``rng`` is the agent's.  The first ``k`` episodes of a run are
+therefore the same whatever ``n_episodes`` is.
+
+Reward shaping (used by notebook 04).  ``shaping`` adds ``F`` to every reward the learner
+sees (the returns recorded stay the environment's).  Either a potential ``Phi`` of shape
+(S,), giving ``F = gamma * Phi[s'] - Phi[s]`` with ``Phi[s'] = 0`` when ``s'`` is terminal
+(Ng, Harada & Russell 1999), or a callable ``F(s, s_next, terminated) -> float`` (reference
+path only).  Q-learning from ``Q0[s, a] = Phi[s]`` and Q-learning from zero with the
+potential make the same choices step for step, with ``Q = Q_shaped + Phi`` (Wiewiora 2003).
+
+Taught in ``02_q_learning.ipynb``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass, field
+
+import gymnasium as gym
+import numpy as np
+
+from pegtutor.mdp import TIE_TOL
+
+__all__ = [
+    "QLearningResult",
+    "SweepResult",
+    "VisitSchedule",
+    "exponential_decay",
+    "linear_decay",
+    "plot_learning_curve",
+    "plot_sweep",
+    "q_learning",
+    "sweep",
+]
+
+
+# -- schedules ------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class VisitSchedule:
+    """Step size ``alpha = scale / n(s, a) ** power``, ``n`` counting the updates of (s, a).
+
+    With ``1/2 < power <= 1`` the step sizes satisfy the Robbins-Monro conditions
+    (sum alpha = inf, sum alpha^2 < inf) under which Q-learning converges to Q*.
+    """
+
+    power: float = 0.8
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        if not 0 < self.power <= 1 or not 0 < self.scale <= 1:
+            raise ValueError(
+                f"VisitSchedule needs 0 < power <= 1 and 0 < scale <= 1, got power="
+                f"{self.power}, scale={self.scale}"
+            )
+
+
+def linear_decay(start: float, end: float, n: int) -> Callable[[int], float]:
+    """A schedule of the episode ``k``: from ``start`` to ``end`` linearly over ``n``
+    episodes, then ``end``."""
+    if n < 1:
+        raise ValueError(f"linear_decay needs n >= 1 episodes, got {n}")
+    return lambda k: start + (end - start) * min(k, n) / n
+
+
+def exponential_decay(start: float, end: float, half_life: float) -> Callable[[int], float]:
+    """A schedule of the episode ``k``: ``end + (start - end) * 0.5 ** (k / half_life)``."""
+    if not half_life > 0:
+        raise ValueError(f"half_life must be positive, got {half_life}")
+    return lambda k: end + (start - end) * 0.5 ** (k / half_life)
+
+
+def _per_episode(value, n: int, name: str, low: float, high: float, low_open: bool):
+    """A constant, a sequence of length n or a callable f(k) as an array of n floats."""
+    if callable(value):
+        arr = np.array([float(value(k)) for k in range(n)])
+    elif np.ndim(value) == 0:
+        arr = np.full(n, float(value))
+    else:
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (n,):
+            raise ValueError(
+                f"{name} as a sequence needs one value per episode ({n}), got {arr.shape}"
+            )
+    below = (arr <= low) if low_open else (arr < low)
+    if n and (np.any(below) or np.any(arr > high) or not np.all(np.isfinite(arr))):
+        bad = arr[below | (arr > high) | ~np.isfinite(arr)][0]
+        interval = f"({low}, {high}]" if low_open else f"[{low}, {high}]"
+        raise ValueError(f"{name} must lie in {interval}, got {bad}")
+    return arr
+
+
+# -- the result -----------------------------------------------------------------------------
+@dataclass
+class QLearningResult:
+    """What :func:`q_learning` returns.
+
+    Attributes
+    ----------
+    Q
+        The learned table, shape (S, A).
+    returns
+        Undiscounted sum of the environment's rewards per episode, shape (n_episodes,)
+        (shaping is not included).  On the peg grid this is minus the episode's length.
+    lengths
+        Steps per episode, shape (n_episodes,).
+    terminated
+        Whether each episode ended in a terminal state (rather than by truncation).
+    reaches_goal
+        Whether the final greedy policy (lowest-index ties) reaches the goal: on the peg
+        grid, ``greedy_lengths[-1] >= 0``; elsewhere one greedy episode on a copy of the
+        environment that ends ``terminated`` (in one of ``goal_states`` when given).
+    greedy_lengths
+        Peg grid only (None elsewhere): after each episode, the number of steps the greedy
+        policy takes from the start to the goal without slipping (:func:`greedy_path`),
+        or -1 if it does not get there.  Shape (n_episodes,).
+    optimal_length
+        Peg grid only: the fewest steps from start to goal (``env.optimal_length``).
+    visits
+        How often each (s, a) was updated, shape (S, A).
+    method
+        ``"fast"`` or ``"python"``: which implementation ran.
+    """
+
+    Q: np.ndarray
+    returns: np.ndarray
+    lengths: np.ndarray
+    terminated: np.ndarray
+    reaches_goal: bool
+    greedy_lengths: np.ndarray | None = None
+    optimal_length: int | None = None
+    visits: np.ndarray | None = None
+    method: str = "python"
+    params: dict = field(default_factory=dict)
+
+    @property
+    def n_episodes(self) -> int:
+        return len(self.lengths)
+
+    @property
+    def total_steps(self) -> int:
+        """Environment steps over all episodes."""
+        return int(np.sum(self.lengths))
+
+    @property
+    def first_success(self) -> int | None:
+        """The number of episodes after which the greedy policy first reached the goal
+        (1 = after the first episode), or None if it never did.  Peg grid only."""
+        if self.greedy_lengths is None:
+            raise ValueError("first_success needs greedy_lengths, recorded on the peg grid only")
+        hits = np.flatnonzero(self.greedy_lengths >= 0)
+        return int(hits[0]) + 1 if hits.size else None
+
+    @property
+    def converged_at(self) -> int | None:
+        """The number of episodes ``k`` after which the greedy policy reaches the goal in the
+        optimal number of steps and keeps doing so after every later episode of the run, or
+        None if it is not optimal after the last one.  Peg grid only.
+
+        It is "convergence of the greedy path": values elsewhere may still change, but the
+        path a learner would read off the table no longer does.
+        """
+        if self.greedy_lengths is None:
+            raise ValueError("converged_at needs greedy_lengths, recorded on the peg grid only")
+        ok = self.greedy_lengths == self.optimal_length
+        if not ok[-1]:
+            return None
+        bad = np.flatnonzero(~ok)
+        return int(bad[-1]) + 2 if bad.size else 1
+
+    @property
+    def episodes_used(self) -> int:
+        """``converged_at`` if the run converged, else every episode of the budget."""
+        c = self.converged_at
+        return self.n_episodes if c is None else c
+
+
+# -- the algorithm --------------------------------------------------------------------------
+def _is_peg_grid(env) -> bool:
+    from pegtutor.grid import PegGridEnv
+
+    return isinstance(env, PegGridEnv)
+
+
+def q_learning(
+    env: gym.Env,
+    n_episodes: int,
+    alpha: float | Callable[[int], float] | Sequence[float] | VisitSchedule = 0.5,
+    gamma: float = 0.99,
+    epsilon: float | Callable[[int], float] | Sequence[float] = 0.1,
+    Q0: np.ndarray | float | None = None,
+    seed: int | None = None,
+    max_steps: int | None = None,
+    shaping: np.ndarray | Callable[[int, int, bool], float] | None = None,
+    method: str = "auto",
+    goal_states: Iterable[int] | None = None,
+    progress: bool = False,
+) -> QLearningResult:
+    """Learn a Q-table by Q-learning (Eq 3-5, 3-6) with epsilon-greedy exploration.
+
+    Parameters
+    ----------
+    env
+        Any Gymnasium environment with ``Discrete`` observation and action spaces.
+    n_episodes
+        Number of episodes to run.
+    alpha
+        Step size in (0, 1]: a constant, one value per episode, a function of the episode
+        index ``k`` (see :func:`linear_decay`), or a :class:`VisitSchedule`.
+    gamma
+        Discount factor in [0, 1].
+    epsilon
+        Exploration probability in [0, 1]: a constant, one value per episode, or a function
+        of the episode index.
+    Q0
+        Initial table (S, A), or a constant; zeros by default.  Not modified.
+    seed
+        Seeds the agent and the environment (see the module docstring).
+    max_steps
+        The learner stops an episode after this many steps (a truncation: it bootstraps),
+        on top of any limit the environment has.
+    shaping
+        None, a potential ``Phi`` of shape (S,), or a callable ``F(s, s_next, terminated)``;
+        see the module docstring.
+    method
+        ``"auto"`` (the fast path on an unwrapped :class:`PegGridEnv` with no callable
+        shaping, otherwise the reference loop), ``"fast"`` or ``"python"``.
+    goal_states
+        States that count as success for ``reaches_goal`` on environments other than the
+        peg grid (default: any terminal state).
+    progress
+        Show a tqdm progress bar over episodes.
+
+    Returns
+    -------
+    QLearningResult
+        ``.Q``, ``.returns``, ``.lengths``, ``.reaches_goal`` and, on the peg grid,
+        ``.greedy_lengths``, ``.first_success`` and ``.converged_at``.
+
+    Taught in ``02_q_learning.ipynb``.
+    """
+    if not isinstance(env.observation_space, gym.spaces.Discrete) or not isinstance(
+        env.action_space, gym.spaces.Discrete
+    ):
+        raise ValueError(
+            "q_learning needs Discrete observation and action spaces, got "
+            f"{env.observation_space} and {env.action_space}"
+        )
+    if int(n_episodes) != n_episodes or n_episodes < 1:
+        raise ValueError(f"n_episodes must be a positive integer, got {n_episodes}")
+    n_episodes = int(n_episodes)
+    if not 0.0 <= float(gamma) <= 1.0:
+        raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
+    gamma = float(gamma)
+    if max_steps is not None and (int(max_steps) != max_steps or max_steps < 1):
+        raise ValueError(f"max_steps must be a positive integer or None, got {max_steps}")
+    if method not in ("auto", "fast", "python"):
+        raise ValueError(f"method must be 'auto', 'fast' or 'python', got {method!r}")
+    S, A = int(env.observation_space.n), int(env.action_space.n)
+
+    visit = alpha if isinstance(alpha, VisitSchedule) else None
+    alphas = (
+        np.ones(n_episodes)
+        if visit
+        else _per_episode(alpha, n_episodes, "alpha", 0.0, 1.0, low_open=True)
+    )
+    epsilons = _per_episode(epsilon, n_episodes, "epsilon", 0.0, 1.0, low_open=False)
+
+    if Q0 is None:
+        Q = np.zeros((S, A))
+    elif np.ndim(Q0) == 0:
+        Q = np.full((S, A), float(Q0))
+    else:
+        Q = np.array(Q0, dtype=float)
+        if Q.shape != (S, A):
+            raise ValueError(f"Q0 must have shape (S, A) = ({S}, {A}), got {Q.shape}")
+    if not np.all(np.isfinite(Q)):
+        raise ValueError("Q0 must be finite")
+
+    potential = None
+    if shaping is not None and not callable(shaping):
+        potential = np.asarray(shaping, dtype=float)
+        if potential.shape != (S,) or not np.all(np.isfinite(potential)):
+            raise ValueError(
+                f"shaping as a potential must be finite of shape (S,) = ({S},), got "
+                f"{potential.shape}"
+            )
+
+    grid = _is_peg_grid(env)
+    fast_ok = grid and not callable(shaping)
+    if method == "fast" and not fast_ok:
+        raise ValueError(
+            "method='fast' needs an unwrapped PegGridEnv and shaping that is None or a "
+            "potential array"
+        )
+    use_fast = method == "fast" or (method == "auto" and fast_ok)
+
+    rng = np.random.default_rng(seed)
+    env_seed = int(rng.integers(2**31))
+    params = {
+        "n_episodes": n_episodes,
+        "alpha": repr(alpha) if visit or callable(alpha) else alpha,
+        "gamma": gamma,
+        "epsilon": repr(epsilon) if callable(epsilon) else epsilon,
+        "seed": seed,
+        "max_steps": max_steps,
+    }
+    run = _run_fast if use_fast else _run_python
+    out = run(
+        env,
+        Q,
+        n_episodes,
+        alphas,
+        visit,
+        epsilons,
+        gamma,
+        rng,
+        env_seed,
+        max_steps,
+        potential,
+        shaping if callable(shaping) else None,
+        grid,
+        progress,
+    )
+    returns, lengths, terminated, greedy_lengths, visits = out
+    if grid:
+        reaches = bool(greedy_lengths[-1] >= 0)
+    else:
+        reaches = _greedy_episode_succeeds(env, Q, env_seed, max_steps, goal_states)
+    return QLearningResult(
+        Q=Q,
+        returns=returns,
+        lengths=lengths,
+        terminated=terminated,
+        reaches_goal=reaches,
+        greedy_lengths=greedy_lengths,
+        optimal_length=env.optimal_length if grid else None,
+        visits=visits,
+        method="fast" if use_fast else "python",
+        params=params,
+    )
+
+
+def _choose(Q_s: np.ndarray, eps: float, rng: np.random.Generator) -> int:
+    """Epsilon-greedy with tolerant random tie-breaking (the draws of the module docstring)."""
+    A = Q_s.shape[0]
+    if rng.random() < eps:
+        return min(int(rng.random() * A), A - 1)
+    ties = np.flatnonzero(Q_s >= Q_s.max() - TIE_TOL)
+    if ties.size == 1:
+        return int(ties[0])
+    return int(ties[min(int(rng.random() * ties.size), ties.size - 1)])
+
+
+def _greedy_length(Q: np.ndarray, next_state: np.ndarray, start: int, goal: int) -> int:
+    """Steps of the greedy path (lowest-index ties, no slip) from start to goal, -1 if none."""
+    seen = {start}
+    s, steps = start, 0
+    while s != goal:
+        row = Q[s]
+        a = int(np.argmax(row >= row.max() - TIE_TOL))
+        s = int(next_state[s, a])
+        steps += 1
+        if s in seen:
+            return -1
+        seen.add(s)
+    return steps
+
+
+def _bar(progress: bool, n: int):
+    if not progress:
+        return None
+    from tqdm.auto import tqdm
+
+    return tqdm(total=n, desc="Q-learning", unit="episode")
+
+
+def _run_python(
+    env,
+    Q,
+    n_episodes,
+    alphas,
+    visit,
+    epsilons,
+    gamma,
+    rng,
+    env_seed,
+    max_steps,
+    potential,
+    shaping_fn,
+    grid,
+    progress,
+):
+    """The reference implementation: a plain loop through ``env.reset`` and ``env.step``."""
+    obs_start = int(getattr(env.observation_space, "start", 0))
+    act_start = int(getattr(env.action_space, "start", 0))
+    S, A = Q.shape
+    returns = np.zeros(n_episodes)
+    lengths = np.zeros(n_episodes, dtype=np.int64)
+    terminated_out = np.zeros(n_episodes, dtype=bool)
+    visits = np.zeros((S, A), dtype=np.int64)
+    greedy_lengths = np.zeros(n_episodes, dtype=np.int64) if grid else None
+    bar = _bar(progress, n_episodes)
+    for k in range(n_episodes):
+        obs, _ = env.reset(seed=env_seed if k == 0 else None)
+        s = int(obs) - obs_start
+        eps, alpha = epsilons[k], alphas[k]
+        total, t = 0.0, 0
+        while True:
+            a = _choose(Q[s], eps, rng)
+            obs, r, terminated, truncated, _ = env.step(a + act_start)
+            s2 = int(obs) - obs_start
+            r = float(r)
+            t += 1
+            total += r
+            r_learn = r
+            if potential is not None:
+                r_learn = r + ((0.0 if terminated else gamma * potential[s2]) - potential[s])
+            elif shaping_fn is not None:
+                r_learn = r + float(shaping_fn(s, s2, bool(terminated)))
+            target = r_learn if terminated else r_learn + gamma * Q[s2].max()
+            visits[s, a] += 1
+            if visit is not None:
+                n = int(visits[s, a])
+                alpha = visit.scale / (n if visit.power == 1.0 else math.pow(n, visit.power))
+            Q[s, a] += alpha * (target - Q[s, a])
+            s = s2
+            if terminated or truncated or (max_steps is not None and t >= max_steps):
+                break
+        returns[k], lengths[k], terminated_out[k] = total, t, bool(terminated)
+        if grid:
+            greedy_lengths[k] = _greedy_length(Q, env.next_state, env.start_state, env.goal_state)
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return returns, lengths, terminated_out, greedy_lengths, visits
+
+
+def _run_fast(
+    env,
+    Q,
+    n_episodes,
+    alphas,
+    visit,
+    epsilons,
+    gamma,
+    rng,
+    env_seed,
+    max_steps,
+    potential,
+    shaping_fn,
+    grid,
+    progress,
+):
+    """The same loop compiled with numba over the grid's arrays (see the module docstring)."""
+    run_episodes = _compiled_kernel()
+    model = env.tabular_model()
+    env.reset(seed=env_seed)  # the env's np_random as the reference path's first reset
+    S, A = Q.shape
+    returns = np.zeros(n_episodes)
+    lengths = np.zeros(n_episodes, dtype=np.int64)
+    terminated_out = np.zeros(n_episodes, dtype=bool)
+    visits = np.zeros((S, A), dtype=np.int64)
+    greedy_lengths = np.zeros(n_episodes, dtype=np.int64)
+    phi = np.zeros(S) if potential is None else potential
+    cap = 0 if max_steps is None else int(max_steps)
+    power = 0.0 if visit is None else float(visit.power)
+    scale = 1.0 if visit is None else float(visit.scale)
+    bar = _bar(progress, n_episodes)
+    chunk = n_episodes if bar is None else max(1, n_episodes // 100)
+    seen = np.zeros(S, dtype=np.int64)
+    for k0 in range(0, n_episodes, chunk):
+        k1 = min(n_episodes, k0 + chunk)
+        run_episodes(
+            Q,
+            model.next_state,
+            model.start,
+            model.goal,
+            model.slip,
+            model.max_steps,
+            cap,
+            model.step_reward,
+            alphas,
+            epsilons,
+            visit is not None,
+            power,
+            scale,
+            gamma,
+            phi,
+            potential is not None,
+            rng,
+            env.np_random,
+            k0,
+            k1,
+            returns,
+            lengths,
+            terminated_out,
+            greedy_lengths,
+            visits,
+            seen,
+        )
+        if bar is not None:
+            bar.update(k1 - k0)
+    if bar is not None:
+        bar.close()
+    return returns, lengths, terminated_out, greedy_lengths, visits
+
+
+# -- the fast path: the same loop, compiled ---------------------------------------------------
+def _episodes_kernel(
+    Q,
+    next_state,
+    start,
+    goal,
+    slip,
+    env_max_steps,
+    cap,
+    step_reward,
+    alphas,
+    epsilons,
+    use_visits,
+    power,
+    scale,
+    gamma,
+    phi,
+    use_phi,
+    rng,
+    env_rng,
+    k0,
+    k1,
+    returns,
+    lengths,
+    terminated_out,
+    greedy_lengths,
+    visits,
+    seen,
+):  # pragma: no cover - compiled by numba; tested against _run_python
+    """Episodes ``k0..k1-1`` of Q-learning on a grid model, in place.  Line for line the
+    reference loop (``_run_python`` with ``_choose`` and ``PegGridEnv.step``), with the
+    same draws from ``rng`` (the agent) and ``env_rng`` (the environment's slip)."""
+    A = Q.shape[1]
+    ties = np.empty(A, np.int64)
+    tie_tol = 1e-9  # TIE_TOL
+    for k in range(k0, k1):
+        eps = epsilons[k]
+        alpha = alphas[k]
+        s = start
+        t = 0
+        total = 0.0
+        term = False
+        while True:
+            # epsilon-greedy with tolerant random tie-breaking (_choose)
+            if rng.random() < eps:
+                a = min(int(rng.random() * A), A - 1)
+            else:
+                m = Q[s, 0]
+                for b in range(1, A):
+                    if Q[s, b] > m:
+                        m = Q[s, b]
+                n_ties = 0
+                for b in range(A):
+                    if Q[s, b] >= m - tie_tol:
+                        ties[n_ties] = b
+                        n_ties += 1
+                if n_ties == 1:
+                    a = ties[0]
+                else:
+                    a = ties[min(int(rng.random() * n_ties), n_ties - 1)]
+            # the environment's step (PegGridEnv.step)
+            move = a
+            if slip > 0.0:
+                if env_rng.random() < slip:
+                    move = min(int(env_rng.random() * A), A - 1)
+            s2 = next_state[s, move]
+            t += 1
+            r = step_reward
+            total += r
+            term = s2 == goal
+            trunc = (not term) and t >= env_max_steps
+            # the update, Eq 3-5 and 3-6
+            r_learn = r
+            if use_phi:
+                if term:
+                    r_learn = r + (0.0 - phi[s])
+                else:
+                    r_learn = r + (gamma * phi[s2] - phi[s])
+            if term:
+                target = r_learn
+            else:
+                m2 = Q[s2, 0]
+                for b in range(1, A):
+                    if Q[s2, b] > m2:
+                        m2 = Q[s2, b]
+                target = r_learn + gamma * m2
+            visits[s, a] += 1
+            if use_visits:
+                n = visits[s, a]
+                if power == 1.0:
+                    alpha = scale / n
+                else:
+                    alpha = scale / math.pow(n, power)
+            Q[s, a] += alpha * (target - Q[s, a])
+            s = s2
+            if term or trunc or (cap > 0 and t >= cap):
+                break
+        returns[k] = total
+        lengths[k] = t
+        terminated_out[k] = term
+        # the greedy path without slip, lowest-index ties (_greedy_length)
+        stamp = k + 1
+        g = start
+        seen[g] = stamp
+        steps = 0
+        while g != goal:
+            m = Q[g, 0]
+            for b in range(1, A):
+                if Q[g, b] > m:
+                    m = Q[g, b]
+            best = 0
+            for b in range(A):
+                if Q[g, b] >= m - tie_tol:
+                    best = b
+                    break
+            g = next_state[g, best]
+            steps += 1
+            if seen[g] == stamp:
+                steps = -1
+                break
+            seen[g] = stamp
+        greedy_lengths[k] = steps
+
+
+_KERNEL = None
+
+
+def _compiled_kernel():
+    """``_episodes_kernel`` compiled by numba (once per machine: the result is cached)."""
+    global _KERNEL
+    if _KERNEL is None:
+        try:
+            import numba
+        except ImportError as err:  # pragma: no cover - numba is a dependency
+            raise ImportError(
+                "the fast Q-learning path needs numba (pip install numba); "
+                "method='python' runs without it"
+            ) from err
+        _KERNEL = numba.njit(cache=True, nogil=True)(_episodes_kernel)
+    return _KERNEL
+
+
+def _greedy_episode_succeeds(env, Q, seed, max_steps, goal_states) -> bool:
+    """One greedy episode (lowest-index ties) on a copy of ``env``: did it reach a goal?"""
+    try:
+        e = copy.deepcopy(env)
+    except Exception:  # pragma: no cover - environments that cannot be copied
+        e = env
+    obs_start = int(getattr(e.observation_space, "start", 0))
+    act_start = int(getattr(e.action_space, "start", 0))
+    goals = None if goal_states is None else {int(g) for g in goal_states}
+    obs, _ = e.reset(seed=seed)
+    limit = max_steps or 100_000
+    for _ in range(limit):
+        row = Q[int(obs) - obs_start]
+        a = int(np.argmax(row >= row.max() - TIE_TOL))
+        obs, _, terminated, truncated, _ = e.step(a + act_start)
+        if terminated:
+            return goals is None or int(obs) - obs_start in goals
+        if truncated:
+            return False
+    return False
+
+
+# -- plots ------------------------------------------------------------------------------------
+def plot_learning_curve(
+    result: QLearningResult, ax=None, label: str | None = None, window: int = 10
+):
+    """Episode length against episode (and its running mean over ``window``); return ax."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    k = np.arange(1, result.n_episodes + 1)
+    line = ax.plot(k, result.lengths, alpha=0.3, lw=0.8)[0]
+    if result.n_episodes >= window:
+        smooth = np.convolve(result.lengths, np.ones(window) / window, mode="valid")
+        ax.plot(k[window - 1 :], smooth, color=line.get_color(), lw=2, label=label)
+    if result.optimal_length is not None:
+        ax.axhline(result.optimal_length, color="k", ls="--", lw=1, label="shortest path")
+    ax.set_yscale("log")
+    ax.set_xlabel("episode")
+    ax.set_ylabel("steps in the episode")
+    if label or result.optimal_length is not None:
+        ax.legend(fontsize=8)
+    return ax
+
+
+# -- the grid-size sweep ----------------------------------------------------------------------
+@dataclass
+class SweepResult:
+    """Runs of Q-learning on peg grids of several sizes and seeds (see :func:`sweep`).
+
+    ``rows`` holds one dict per (size, seed) run; :meth:`summary` one dict per size.
+    """
+
+    rows: list[dict]
+    params: dict
+    label: str = "zero-initialised"
+
+    def sizes(self) -> list[int]:
+        return sorted({r["size"] for r in self.rows})
+
+    def summary(self) -> list[dict]:
+        """Per grid size: the number of runs, the share whose final greedy policy reaches the
+        goal, the share converged (:attr:`QLearningResult.converged_at`), median episodes to
+        first success and to convergence (over the runs that got there), mean episodes used
+        (``converged_at``, or the budget if not converged) and mean environment steps."""
+        out = []
+        for n in self.sizes():
+            rs = [r for r in self.rows if r["size"] == n]
+            first = [r["first_success"] for r in rs if r["first_success"] is not None]
+            conv = [r["converged_at"] for r in rs if r["converged_at"] is not None]
+            out.append(
+                {
+                    "size": n,
+                    "runs": len(rs),
+                    "success_rate": float(np.mean([r["reaches_goal"] for r in rs])),
+                    "converged_rate": len(conv) / len(rs),
+                    "median_first_success": float(np.median(first)) if first else None,
+                    "median_converged_at": float(np.median(conv)) if conv else None,
+                    "mean_episodes_used": float(np.mean([r["episodes_used"] for r in rs])),
+                    "mean_steps": float(np.mean([r["total_steps"] for r in rs])),
+                    "optimal_length": rs[0]["optimal_length"],
+                }
+            )
+        return out
+
+    def to_markdown(self) -> str:
+        """The summary as a Markdown table."""
+
+        def fmt(v):
+            return "–" if v is None else f"{v:.0f}"
+
+        lines = [
+            "| grid | free cells | shortest path | runs | greedy reaches goal | converged "
+            "| median episodes to first success | median episodes to convergence "
+            "| mean episodes used | mean steps |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        free = {r["size"]: r["free_cells"] for r in self.rows}
+        for row in self.summary():
+            lines.append(
+                f"| {row['size']}×{row['size']} | {free[row['size']]} | {row['optimal_length']} "
+                f"| {row['runs']} | {row['success_rate']:.0%} | {row['converged_rate']:.0%} "
+                f"| {fmt(row['median_first_success'])} | {fmt(row['median_converged_at'])} "
+                f"| {row['mean_episodes_used']:.0f} | {row['mean_steps']:,.0f} |"
+            )
+        return "\n".join(lines)
+
+    def to_csv(self, path) -> None:
+        """Write one line per run to a CSV file."""
+        import csv
+
+        keys = list(self.rows[0])
+        with open(path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=keys)
+            writer.writeheader()
+            writer.writerows(self.rows)
+
+
+def sweep(
+    sizes: Sequence[int] = (10, 15, 20, 30, 40),
+    seeds: Iterable[int] = range(10),
+    n_episodes: int = 400,
+    alpha=0.5,
+    gamma: float = 0.99,
+    epsilon=0.1,
+    max_steps: int | None = None,
+    scene=None,
+    moves: int = 4,
+    slip: float = 0.0,
+    init: Callable | None = None,
+    shaping: Callable | None = None,
+    label: str = "zero-initialised",
+    progress: bool = False,
+) -> SweepResult:
+    """Q-learning on :class:`PegGridEnv` grids of every size in ``sizes``, once per seed.
+
+    ``max_steps`` is the environment's step limit per episode (None: ``4 * N * N``).
+    ``init(env) -> Q0`` and ``shaping(env) -> Phi`` (both optional) let notebook 04 start
+    from a guided table or shape the reward; by default Q starts at zero.  Returns a
+    :class:`SweepResult`, whose :meth:`SweepResult.to_markdown` is the table of notebook 02.
+
+    Taught in ``02_q_learning.ipynb``.
+    """
+    from pegtutor.grid import PegGridEnv
+
+    seeds = list(seeds)
+    rows = []
+    total = len(sizes) * len(seeds)
+    bar = _bar(progress, total)
+    for n in sizes:
+        env = PegGridEnv(size=n, scene=scene, moves=moves, slip=slip, max_steps=max_steps)
+        Q0 = None if init is None else init(env)
+        phi = None if shaping is None else shaping(env)
+        for seed in seeds:
+            res = q_learning(
+                env,
+                n_episodes,
+                alpha=alpha,
+                gamma=gamma,
+                epsilon=epsilon,
+                Q0=Q0,
+                seed=seed,
+                shaping=phi,
+            )
+            rows.append(
+                {
+                    "size": n,
+                    "seed": seed,
+                    "free_cells": int(env.free.sum()),
+                    "optimal_length": env.optimal_length,
+                    "max_steps": env.max_steps,
+                    "reaches_goal": res.reaches_goal,
+                    "first_success": res.first_success,
+                    "converged_at": res.converged_at,
+                    "episodes_used": res.episodes_used,
+                    "total_steps": res.total_steps,
+                    "final_greedy_length": int(res.greedy_lengths[-1]),
+                    "truncated_episodes": int(np.sum(~res.terminated)),
+                }
+            )
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    params = {
+        "sizes": list(sizes),
+        "seeds": seeds,
+        "n_episodes": n_episodes,
+        "alpha": alpha if np.ndim(alpha) == 0 and not callable(alpha) else repr(alpha),
+        "gamma": gamma,
+        "epsilon": epsilon if np.ndim(epsilon) == 0 and not callable(epsilon) else repr(epsilon),
+        "max_steps": max_steps,
+        "moves": moves,
+        "slip": slip,
+    }
+    return SweepResult(rows, params, label)
+
+
+def plot_sweep(results: SweepResult | Sequence[SweepResult], axes=None):
+    """Success rate and episodes used against grid size, one line per sweep; returns axes."""
+    import matplotlib.pyplot as plt
+
+    if isinstance(results, SweepResult):
+        results = [results]
+    if axes is None:
+        _, axes = plt.subplots(1, 2, figsize=(11, 4))
+    for res in results:
+        summary = res.summary()
+        sizes = [r["size"] for r in summary]
+        axes[0].plot(
+            sizes, [r["success_rate"] for r in summary], "o-", label=f"{res.label}: reaches goal"
+        )
+        axes[0].plot(
+            sizes, [r["converged_rate"] for r in summary], "s--", label=f"{res.label}: converged"
+        )
+        per_size = [[r["episodes_used"] for r in res.rows if r["size"] == n] for n in sizes]
+        axes[1].plot(sizes, [np.mean(v) for v in per_size], "o-", label=res.label)
+        for n, v in zip(sizes, per_size, strict=True):
+            axes[1].scatter([n] * len(v), v, s=10, alpha=0.35, color=axes[1].lines[-1].get_color())
+    budget = max(r.params["n_episodes"] for r in results)
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[0].set_xlabel("grid size N (N × N cells)")
+    axes[0].set_ylabel("share of seeds")
+    axes[0].set_title("greedy policy after the budget")
+    axes[0].legend(fontsize=8)
+    axes[1].axhline(budget, color="k", ls=":", lw=1, label="budget")
+    axes[1].set_xlabel("grid size N (N × N cells)")
+    axes[1].set_ylabel("episodes to convergence (budget if never)")
+    axes[1].set_title("episodes used")
+    axes[1].legend(fontsize=8)
+    return axes
