@@ -40,8 +40,11 @@ __all__ = [
     "ConstrainedCost",
     "ExpectedCost",
     "SaturatingCost",
+    "draw_cost_map",
     "expected_bump",
     "expected_bump_product",
+    "figure_3_3_cost",
+    "plot_cost_1d",
 ]
 
 
@@ -410,3 +413,78 @@ class ConstrainedCost(_BumpSum):
 
     def __repr__(self) -> str:
         return f"ConstrainedCost({len(self.goals)} goals, {len(self.obstacles)} penalties)"
+
+
+# -- pictures ---------------------------------------------------------------------------------
+def figure_3_3_cost(
+    goal: float = 0.0,
+    goal_width: float = 1.0,
+    penalties: Sequence[float] = (-2.0, 1.0),
+    penalty_width: float = 0.5,
+    iota: float = 1.0,
+) -> ConstrainedCost:
+    """The one-dimensional cost of the source's Fig 3-3: one goal and two penalties (Eq 3-20)."""
+    return ConstrainedCost(
+        [Bump((goal,), goal_width)],
+        [Bump((float(p),), penalty_width, weight=iota) for p in penalties],
+    )
+
+
+def plot_cost_1d(cost: ConstrainedCost, xs: np.ndarray | None = None, ax=None):
+    """Draw a 1-D constrained cost: each term ``c+_k`` and ``-iota_j c-_j`` dashed, the sum solid.
+
+    Marks the goal's centre and the minimiser of the total cost (they differ when a penalty
+    is close to the goal).  Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 3.5))
+    xs = np.linspace(-4, 4, 801) if xs is None else np.asarray(xs, dtype=float)
+    X = xs[:, None]
+    for k, g in enumerate(cost.goals):
+        ax.plot(xs, -g(X), "--", color="tab:green", label="$c^+_k$ (goal)" if k == 0 else None)
+    for j, b in enumerate(cost.obstacles):
+        ax.plot(
+            xs,
+            b.weight * b(X),
+            "--",
+            color="tab:red",
+            label=r"$-\iota_j c^-_j$ (penalty)" if j == 0 else None,
+        )
+    total = cost(X)
+    ax.plot(xs, total, "k", lw=2, label="$c$ (Eq 3-20)")
+    best = xs[np.argmin(total)]
+    ax.axvline(cost.goals[0].centre[0], color="tab:green", lw=0.8, alpha=0.6)
+    ax.plot([best], [total.min()], "o", color="k", ms=6, label=f"argmin c = {best:.2f}")
+    ax.set_xlabel("state x")
+    ax.set_ylabel("cost")
+    ax.legend(fontsize=8, loc="upper right")
+    return ax
+
+
+def draw_cost_map(cost, scene, ax=None, resolution: int = 120, velocity=(0.0, 0.0)):
+    """The cost over the scene's workspace (block at rest unless ``velocity`` is given)."""
+    import matplotlib.pyplot as plt
+
+    from pegtutor.scene import draw_scene
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 5))
+    draw_scene(scene, ax=ax, show_start_target=True)
+    gx = np.linspace(0, scene.width, resolution)
+    gy = np.linspace(0, scene.height, resolution)
+    XX, YY = np.meshgrid(gx, gy)
+    states = np.stack(
+        [XX, YY, np.full_like(XX, velocity[0]), np.full_like(XX, velocity[1])], axis=-1
+    )
+    im = ax.imshow(
+        cost(states),
+        origin="lower",
+        extent=(0, scene.width, 0, scene.height),
+        cmap="viridis",
+        alpha=0.55,
+        zorder=2,
+    )
+    plt.colorbar(im, ax=ax, shrink=0.8, label="cost")
+    return ax

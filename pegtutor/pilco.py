@@ -52,9 +52,14 @@ __all__ = [
     "TrialRecord",
     "collision_probability",
     "cost_from_dict",
+    "cost_to_dict",
+    "draw_trial",
     "optimise_policy",
+    "plot_history",
+    "plot_prediction",
     "policy_from_dict",
     "propagate",
+    "replay",
     "rollout",
     "simulate_gp",
 ]
@@ -411,7 +416,7 @@ class TrialRecord:
     seconds: float  # wall time of fitting + optimising + running this trial
     states: list = field(default_factory=list)  # the real trajectory, (T+1, D)
     predicted_means: list = field(default_factory=list)  # (T+1, D) or empty
-    predicted_sds: list = field(default_factory=list)  # (T+1, D) marginal standard deviations
+    predicted_covs: list = field(default_factory=list)  # (T+1, D, D) or empty
 
 
 def _count_collisions(infos: list[dict]) -> int:
@@ -616,7 +621,7 @@ class PILCO:
             seconds=float(seconds),
             states=states.tolist(),
             predicted_means=[] if pred is None else pred.means.tolist(),
-            predicted_sds=[] if pred is None else np.sqrt(np.einsum("tii->ti", pred.covs)).tolist(),
+            predicted_covs=[] if pred is None else pred.covs.tolist(),
         )
         self.history.append(rec)
         if self.progress:
@@ -704,3 +709,155 @@ class PILCO:
         self.m0 = None if state["m0"] is None else np.array(state["m0"])
         self.history = [TrialRecord(**r) for r in state["history"]]
         return self
+
+
+# -- pictures -------------------------------------------------------------------------------------
+def _ellipse(ax, mean, cov, n_sd=2.0, **kw):
+    from matplotlib.patches import Ellipse
+
+    vals, vecs = np.linalg.eigh(cov)
+    vals = np.maximum(vals, 0.0)
+    angle = np.degrees(np.arctan2(vecs[1, 1], vecs[0, 1]))
+    w, h = 2 * n_sd * np.sqrt(vals[::-1])
+    ax.add_patch(Ellipse(mean, w, h, angle=angle, **kw))
+
+
+def plot_prediction(
+    pred: Prediction,
+    ax=None,
+    scene=None,
+    real: np.ndarray | None = None,
+    particles: np.ndarray | None = None,
+    dims: tuple[int, int] = (0, 1),
+    every: int = 1,
+    label: str = "predicted mean",
+):
+    """Draw a predicted trajectory: means joined by a line, 2-sd ellipses of ``p(x_t)``.
+
+    Optional: the ``scene`` underneath, a ``real`` trajectory (T+1, D) and Monte Carlo
+    ``particles`` (T+1, n, D) from :func:`simulate_gp`.  Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 5))
+    if scene is not None:
+        from pegtutor.scene import draw_scene
+
+        draw_scene(scene, ax=ax)
+    i, j = dims
+    if particles is not None:
+        pts = particles[::every, :200]
+        ax.plot(
+            pts[..., i].ravel(), pts[..., j].ravel(), ".", ms=1, color="0.4", alpha=0.3, zorder=4
+        )
+    ax.plot(
+        pred.means[:, i], pred.means[:, j], "-", color="tab:purple", lw=1.5, zorder=5, label=label
+    )
+    for t in range(0, len(pred.means), every):
+        _ellipse(
+            ax,
+            pred.means[t, [i, j]],
+            pred.covs[t][np.ix_([i, j], [i, j])],
+            fill=False,
+            color="tab:purple",
+            lw=0.8,
+            alpha=0.8,
+            zorder=5,
+        )
+    if real is not None:
+        real = np.asarray(real)
+        ax.plot(
+            real[:, i], real[:, j], "o-", ms=2.5, color="tab:orange", lw=1, zorder=6, label="real"
+        )
+    ax.legend(fontsize=8, loc="lower left")
+    return ax
+
+
+def plot_history(history: list[TrialRecord], ax=None):
+    """Real cost per trial, and the cost the model predicted (with its spread bound)."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    trials = [r.trial for r in history]
+    ax.plot(trials, [r.real_cost for r in history], "o-", color="tab:orange", label="real cost")
+    learned = [r for r in history if r.predicted_cost is not None]
+    if learned:
+        ax.errorbar(
+            [r.trial for r in learned],
+            [r.predicted_cost for r in learned],
+            yerr=[r.predicted_sd for r in learned],
+            fmt="s--",
+            color="tab:purple",
+            capsize=3,
+            label="predicted J (spread bound)",
+        )
+    for r in history:
+        if r.success:
+            ax.annotate(
+                "success",
+                (r.trial, r.real_cost),
+                textcoords="offset points",
+                xytext=(0, 8),
+                ha="center",
+                fontsize=7,
+                color="tab:green",
+            )
+    ax.set_xlabel("trial")
+    ax.set_ylabel("sum of costs over the horizon")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def draw_trial(record: TrialRecord, scene=None, ax=None):
+    """One trial of the history: the real trajectory and, for a learned trial, the model's
+    prediction for it (means and 2-sd ellipses)."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 5))
+    real = np.array(record.states)
+    if record.predicted_means:
+        means, covs = np.array(record.predicted_means), np.array(record.predicted_covs)
+        n = len(means)
+        pred = Prediction(
+            means, covs, np.zeros(n), np.zeros(n), np.zeros((0, 2)), np.zeros((0, 2, 2)), 0.0
+        )
+        plot_prediction(pred, ax=ax, scene=scene, real=real)
+    else:
+        if scene is not None:
+            from pegtutor.scene import draw_scene
+
+            draw_scene(scene, ax=ax)
+        ax.plot(
+            real[:, 0],
+            real[:, 1],
+            "o-",
+            ms=2.5,
+            color="tab:orange",
+            lw=1,
+            zorder=6,
+            label="real (random commands)",
+        )
+        ax.legend(fontsize=8, loc="lower left")
+    verdict = "success" if record.success else "no success"
+    ax.set_title(
+        f"trial {record.trial} ({record.kind}): cost {record.real_cost:.1f}, {verdict}, {record.collisions} collisions",
+        fontsize=9,
+    )
+    return ax
+
+
+def replay(env, policy: Policy, steps: int, seed: int = 0) -> tuple[np.ndarray, list]:
+    """Run ``policy`` on ``env`` for ``steps`` steps; return the states and rendered frames."""
+    obs, _ = env.reset(seed=seed)
+    states, frames = [np.asarray(obs, float)], [env.render()]
+    low, high = env.action_space.low, env.action_space.high
+    for _ in range(int(steps)):
+        obs, _, term, trunc, _ = env.step(np.clip(policy(np.asarray(obs, float)), low, high))
+        states.append(np.asarray(obs, float))
+        frames.append(env.render())
+        if term or trunc:
+            break
+    return np.array(states), frames
