@@ -35,7 +35,19 @@ from pegtutor.render import Camera, SceneRenderer
 from pegtutor.scene import COLORS, Scene, default_scene
 from pegtutor.video import tilted_camera, write_video
 
-__all__ = ["DEMOS", "Demo", "DemoRecipe", "demo_camera", "load_truth", "record_demo"]
+__all__ = [
+    "ASSETS",
+    "DEMOS",
+    "Demo",
+    "DemoRecipe",
+    "demo_camera",
+    "load_truth",
+    "record_demo",
+    "shipped_demo",
+]
+
+#: Folder of the shipped demo videos (``assets/`` beside the package in the course's repository).
+ASSETS = Path(__file__).resolve().parents[1] / "assets"
 
 _SHIFT = 4  # 1/16-pixel polygon vertices, as in pegtutor.render
 SKIN = (222, 168, 134)
@@ -205,6 +217,21 @@ def load_truth(path: str | Path) -> dict:
     out["fps"] = float(out["fps"])
     out["init_box"] = tuple(int(v) for v in out["init_box"])
     return out
+
+
+def shipped_demo(name: str) -> Path:
+    """Path of the shipped video ``assets/demo_<name>.mp4`` (its truth is the ``.npz`` beside it).
+
+    ``name`` is one of :data:`DEMOS` (``"good"``, ``"poor"``, ``"occluded"``, ``"phone"``).
+    """
+    if name not in DEMOS:
+        raise ValueError(f"unknown demo {name!r}; the shipped demos are {sorted(DEMOS)}")
+    path = ASSETS / f"demo_{name}.mp4"
+    if not path.is_file():
+        raise FileNotFoundError(
+            f"{str(path)!r} is missing: run `python assets/make_demos.py` to regenerate it"
+        )
+    return path
 
 
 def demo_camera(scene: Scene, tilted: bool = False) -> Camera:

@@ -51,6 +51,7 @@ __all__ = [
     "iter_frames",
     "lost_runs",
     "path_to_cells",
+    "plot_backprojection",
     "plot_cell_path",
     "plot_four_frames",
     "plot_track",
@@ -676,8 +677,8 @@ def fill_gaps(track: np.ndarray, max_gap: int | None = None) -> np.ndarray:
     for a, b in lost_runs(t):
         if a == 0 or b == len(t) - 1 or (max_gap is not None and b - a + 1 > max_gap):
             continue
-        w = np.arange(1, b - a + 2)[:, None] / (b - a + 2)
-        t[a : b + 1] = (1 - w[:-1]) * t[a - 1] + w[:-1] * t[b + 1]
+        w = np.arange(1, b - a + 2)[:, None] / (b - a + 2)  # k / (gap + 1), k = 1..gap
+        t[a : b + 1] = (1 - w) * t[a - 1] + w * t[b + 1]
     return t
 
 
@@ -809,6 +810,38 @@ def plot_track(
     if box is not None:
         x, y, w, h = box
         ax.add_patch(Rectangle((x - 0.5, y - 0.5), w, h, fill=False, ec="yellow", lw=1.5))
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def plot_backprojection(
+    prob: np.ndarray,
+    ax=None,
+    threshold: float | None = None,
+    window: Sequence[int] | None = None,
+    title: str | None = None,
+):
+    """Show a back-projection (H, W) (or a piece of one at ``window``'s corner) as an image.
+
+    With ``threshold`` the pixels the tracker keeps are outlined; ``window = (x0, y0, x1,
+    y1)`` draws the search window.  Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Rectangle
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.5, 4))
+    ax.imshow(prob, cmap="magma", vmin=0, vmax=1, interpolation="nearest")
+    if threshold is not None:
+        ax.contour(prob >= threshold, levels=[0.5], colors="cyan", linewidths=0.8)
+    if window is not None:
+        x0, y0, x1, y1 = window
+        ax.add_patch(
+            Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False, ec="w", ls="--", lw=1)
+        )
     ax.set_xticks([])
     ax.set_yticks([])
     if title:
