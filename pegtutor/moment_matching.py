@@ -1,0 +1,295 @@
+"""Exact moments of a GP prediction at a Gaussian input (Eq 3-12, 3-16, 3-17).
+
+If the input of a GP is uncertain, x ~ N(m, S), the prediction y = f(x) + eps has the
+distribution of Eq 3-12, an integral over x that has no closed form (it is generally not
+Gaussian).  Its first two moments, though, *are* closed-form for the SE-ARD kernel, and
+moment matching replaces p(y) by the Gaussian with exactly those moments.  PILCO chains
+these Gaussians to predict a whole trajectory.
+
+For the E independent GPs of :class:`pegtutor.gp.GaussianProcess` (inputs X (n, D), weights
+beta_a = (K_a + sigma_a^2 I)^-1 y_a, Lambda_a = diag(l_a^2), nu_i = x_i - m):
+
+* mean (Eq 3-16):  mu_a = beta_a^T q_a,
+  q_ai = alpha_a^2 |S Lambda_a^-1 + I|^-1/2 exp(-1/2 nu_i^T (S + Lambda_a)^-1 nu_i);
+* covariance (Eq 3-17, for every pair of outputs a, b):
+  Sigma_ab = beta_a^T Q^ab beta_b - mu_a mu_b
+             + delta_ab (alpha_a^2 - tr((K_a + sigma_a^2 I)^-1 Q^aa) + sigma_a^2 [noise]),
+  Q^ab_ij = k_a(x_i, m) k_b(x_j, m) |R|^-1/2 exp(1/2 z_ij^T R^-1 S z_ij),
+  R = S (Lambda_a^-1 + Lambda_b^-1) + I,  z_ij = Lambda_a^-1 nu_i + Lambda_b^-1 nu_j;
+* input-output covariance: Cov[x, y_a] = S (S + Lambda_a)^-1 sum_i beta_ai q_ai nu_i.
+
+Corrections to the source (see the notebook): in Q_ij the exponent holds R^-1 (the
+source drops the inverse); with E > 1 the covariance is a full E x E matrix whose
+off-diagonal entries mix the two outputs' length scales, and only the diagonal carries the
+trace term and the noise; and the cross-covariance is computed exactly, not only for the
+linear-policy case of Eq 3-15.
+
+Derivatives (``grad=True``) with respect to m and S are analytic.  **Convention for the
+derivatives with respect to S**: every ``d*_dS`` array is symmetric in its last two axes,
+and for any *symmetric* perturbation dS the change of the quantity F is
+dF = sum_ij dF/dS[..., i, j] dS_ij (so an off-diagonal pair S_ij = S_ji moved together by
+epsilon changes F by 2 epsilon dF/dS[..., i, j]).  This is the convention the chain rule of
+PILCO's long-term prediction needs.
+
+Taught in ``07_moment_matching.ipynb``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from pegtutor.gp import GaussianProcess, single_threaded_blas
+
+__all__ = ["SYMMETRY_TOL", "MomentMatch", "moment_match", "validate_gaussian"]
+
+#: Relative tolerance for accepting S: max|S - S^T| and -min eig(S) may be at most
+#: SYMMETRY_TOL times max|S_ij| (then S is symmetrised, and used as it is).
+SYMMETRY_TOL = 1e-8
+
+
+@dataclass(frozen=True)
+class MomentMatch:
+    """Moments of y = f(x) + eps for x ~ N(m, S), and (optionally) their derivatives.
+
+    Attributes
+    ----------
+    mean
+        (E,) E[y].
+    cov
+        (E, E) Cov[y] (Cov[f] if computed with ``noise=False``).
+    cross_cov
+        (D, E) Cov[x, y].
+    dmean_dm, dmean_dS
+        (E, D) and (E, D, D).
+    dcov_dm, dcov_dS
+        (E, E, D) and (E, E, D, D).
+    dcross_dm, dcross_dS
+        (D, E, D) and (D, E, D, D).
+
+    The derivatives are None unless requested; those with respect to S follow the
+    symmetric convention of the module docstring.
+    """
+
+    mean: np.ndarray
+    cov: np.ndarray
+    cross_cov: np.ndarray
+    dmean_dm: np.ndarray | None = None
+    dmean_dS: np.ndarray | None = None
+    dcov_dm: np.ndarray | None = None
+    dcov_dS: np.ndarray | None = None
+    dcross_dm: np.ndarray | None = None
+    dcross_dS: np.ndarray | None = None
+
+
+def validate_gaussian(m: np.ndarray, S: np.ndarray, D: int) -> tuple[np.ndarray, np.ndarray]:
+    """Check that (m, S) describe a D-dimensional Gaussian; return them as float arrays.
+
+    m must have shape (D,), S shape (D, D); both finite; S symmetric and positive
+    semi-definite within ``SYMMETRY_TOL`` (relative to its largest entry).  The returned S
+    is exactly symmetric.  Raises ``ValueError`` otherwise.
+    """
+    m = np.asarray(m, dtype=float)
+    S = np.asarray(S, dtype=float)
+    if m.shape != (D,):
+        raise ValueError(f"the input mean m must have shape ({D},); got {m.shape}")
+    if S.shape != (D, D):
+        raise ValueError(f"the input covariance S must have shape ({D}, {D}); got {S.shape}")
+    if not (np.all(np.isfinite(m)) and np.all(np.isfinite(S))):
+        raise ValueError("m and S must be finite (no NaN or inf)")
+    scale = float(np.abs(S).max()) if S.size else 0.0
+    asym = float(np.abs(S - S.T).max()) if S.size else 0.0
+    if asym > SYMMETRY_TOL * scale:
+        raise ValueError(
+            f"S must be symmetric: max|S - S^T| = {asym:.3g} exceeds {SYMMETRY_TOL:g} x max|S|"
+        )
+    S = 0.5 * (S + S.T)
+    if D and np.linalg.eigvalsh(S)[0] < -SYMMETRY_TOL * scale:
+        raise ValueError(
+            f"S must be positive semi-definite: its smallest eigenvalue is "
+            f"{np.linalg.eigvalsh(S)[0]:.3g}"
+        )
+    return m, S
+
+
+def moment_match(
+    gp: GaussianProcess,
+    m: np.ndarray,
+    S: np.ndarray,
+    noise: bool = True,
+    grad: bool = False,
+) -> MomentMatch:
+    """Exact mean, covariance and input-output covariance of a GP at x ~ N(m, S).
+
+    Parameters
+    ----------
+    gp
+        A :class:`~pegtutor.gp.GaussianProcess` with data (fitted or with hyperparameters
+        set); D inputs, E outputs.
+    m
+        (D,) input mean.
+    S
+        (D, D) input covariance, symmetric positive semi-definite (within
+        ``SYMMETRY_TOL``; S = 0 gives back ``gp.predict``).
+    noise
+        True: moments of the noisy y = f(x) + eps (each output's noise variance is added
+        to the diagonal of ``cov``); False: of the latent f (as the original PILCO ``gp0``).
+    grad
+        Also return the derivatives with respect to m and S (see :class:`MomentMatch` and
+        the module docstring for the convention on S).
+
+    Returns
+    -------
+    MomentMatch
+        ``.mean`` (E,), ``.cov`` (E, E), ``.cross_cov`` (D, E) = Cov[x, y].
+
+    Notes
+    -----
+    Implements Eq 3-16 and the corrected Eq 3-17.  The E (E + 1) / 2 output pairs are
+    handled together as stacked (pairs, n, n) arrays; the matrices (S + Lambda_a) and
+    R_ab are D x D.
+
+    Taught in ``07_moment_matching.ipynb``.
+    """
+    if not isinstance(gp, GaussianProcess):
+        raise TypeError(f"gp must be a pegtutor.gp.GaussianProcess; got {type(gp).__name__}")
+    gp._require_data()
+    X = gp.X_
+    m, S = validate_gaussian(m, S, X.shape[1])
+    with single_threaded_blas():
+        return _moment_match(gp, X, m, S, noise, grad)
+
+
+def _moment_match(
+    gp: GaussianProcess, X: np.ndarray, m: np.ndarray, S: np.ndarray, noise: bool, grad: bool
+) -> MomentMatch:
+    n, D = X.shape
+    beta = gp.beta_  # (E, n)
+    E = beta.shape[0]
+    ell2 = gp.lengthscales**2  # (E, D)
+    sf = gp.signal_var  # (E,)
+    eye = np.eye(D)
+    nu = X - m  # (n, D)
+
+    # ---- mean and input-output covariance (Eq 3-16) -----------------------------------
+    P = np.linalg.inv(S[None] + ell2[:, None, :] * eye)  # (E, D, D) = (S + Lambda_a)^-1
+    P = 0.5 * (P + P.transpose(0, 2, 1))
+    logdet_B = -np.linalg.slogdet(P)[1] - np.log(ell2).sum(1)  # log|S Lambda^-1 + I|
+    nuP = nu[None] @ P  # (E, n, D) rows (S + Lambda_a)^-1 nu_i
+    q = (sf * np.exp(-0.5 * logdet_B))[:, None] * np.exp(-0.5 * np.sum(nuP * nu, -1))
+    w = beta * q  # (E, n)
+    mean = w.sum(1)
+    g = w @ nu  # (E, D) = sum_i w_ai nu_i
+    Pg = np.einsum("ekl,el->ek", P, g)  # (E, D) = d mean / d m
+    cross_cov = S @ Pg.T  # (D, E)
+
+    # ---- covariance (Eq 3-17), output pairs a <= b ------------------------------------
+    ia, ib = np.triu_indices(E)
+    diag = ia == ib
+    Lab = 1.0 / ell2[ia] + 1.0 / ell2[ib]  # (pairs, D) diagonal of Lambda_a^-1 + Lambda_b^-1
+    R = S[None] * Lab[:, None, :] + eye  # S (Lambda_a^-1 + Lambda_b^-1) + I
+    Rinv = np.linalg.inv(R)
+    T = Rinv @ S  # R^-1 S, symmetric
+    T = 0.5 * (T + T.transpose(0, 2, 1))
+    logdet_R = np.linalg.slogdet(R)[1]
+    Z = nu[None] / ell2[:, None, :]  # (E, n, D) rows Lambda_a^-1 nu_i
+    logk = np.log(sf)[:, None] - 0.5 * np.sum(Z * nu, -1)  # (E, n) log k_a(x_i, m)
+    Za, Zb = Z[ia], Z[ib]
+    ZaT = Za @ T
+    row = logk[ia] + 0.5 * np.sum(ZaT * Za, -1) - 0.5 * logdet_R[:, None]
+    col = logk[ib] + 0.5 * np.sum((Zb @ T) * Zb, -1)
+    # log Q_ij = row_i + col_j + (T a_i)^T b_j: one matrix product of augmented factors
+    ones = np.ones((len(ia), n, 1))
+    left = np.concatenate([ZaT, row[:, :, None], ones], axis=2)  # (pairs, n, D + 2)
+    right = np.concatenate([Zb, ones, col[:, :, None]], axis=2)
+    Kinv = gp.Kinv_
+    if grad:
+        beta_Z = np.concatenate([beta[:, :, None], beta[:, :, None] * Z], axis=2)  # (E, n, D+1)
+        Az = np.empty((len(ia), D))  # sum_ij A_ij z_ij
+        Mzz = np.empty((len(ia), D, D))  # sum_ij A_ij z_ij z_ij^T
+    sum_A = np.empty(len(ia))  # sum_ij W_ij Q_ij, W = beta_a beta_b^T - delta_ab Kinv_a
+    Q = np.empty((n, n))
+    for p, (a, b) in enumerate(zip(ia, ib, strict=True)):
+        np.matmul(left[p], right[p].T, out=Q)
+        np.exp(Q, out=Q)
+        if not grad:
+            sum_A[p] = beta[a] @ (Q @ beta[b])
+            if a == b:
+                sum_A[p] -= np.vdot(Kinv[a], Q)
+            continue
+        # A = W o Q is never formed: its row/column sums and A Z_b come from Q and beta.
+        QbZ = Q @ beta_Z[b]  # (n, D + 1): Q beta_b and Q (beta_b o Z_b)
+        r = beta[a] * QbZ[:, 0]  # A 1
+        c = beta[b] * (beta[a] @ Q)  # A^T 1
+        ZaAZb = (beta[a][:, None] * Z[a]).T @ QbZ[:, 1:]
+        if a == b:
+            H = Kinv[a] * Q  # symmetric
+            h = H.sum(1)
+            r -= h
+            c -= h
+            ZaAZb -= Z[a].T @ (H @ Z[a])
+        sum_A[p] = r.sum()
+        Az[p] = Z[a].T @ r + Z[b].T @ c
+        Mzz[p] = (Z[a] * r[:, None]).T @ Z[a] + (Z[b] * c[:, None]).T @ Z[b] + ZaAZb + ZaAZb.T
+    second = sum_A.copy()  # E[f_a f_b] + delta_ab E[var_a]
+    second[diag] += sf
+    cov = np.empty((E, E))
+    cov[ia, ib] = second
+    cov[ib, ia] = second
+    cov -= np.outer(mean, mean)
+    if noise:
+        cov[np.diag_indices(E)] += gp.noise_var
+    if not grad:
+        return MomentMatch(mean=mean, cov=cov, cross_cov=cross_cov)
+
+    # ---- derivatives -------------------------------------------------------------------
+    # mean: d mu/dm = P g;  d mu/dS = 1/2 (P G P - mu P),  G = sum_i w_i nu_i nu_i^T
+    G = (nu.T[None] * w[:, None, :]) @ nu  # (E, D, D)
+    dmean_dm = Pg
+    dmean_dS = 0.5 * (P @ G @ P - mean[:, None, None] * P)
+
+    # cross-covariance C_a = S P_a g_a
+    SP = S[None] @ P  # (E, D, D)
+    dcross_dm = (SP @ (G @ P - mean[:, None, None] * eye)).transpose(1, 0, 2)  # (D, E, D)
+    LP = ell2[:, :, None] * P  # Lambda_a P_a
+    term1 = 0.5 * (
+        LP[:, :, :, None] * Pg[:, None, None, :] + LP[:, :, None, :] * Pg[:, None, :, None]
+    )
+    SnuP = nuP @ S  # (E, n, D) rows S P nu_i
+    outer = (nuP[:, :, :, None] * nuP[:, :, None, :]).reshape(E, n, D * D)
+    term2 = 0.5 * ((SnuP * w[:, :, None]).transpose(0, 2, 1) @ outer).reshape(E, D, D, D)
+    term3 = -0.5 * cross_cov.T[:, :, None, None] * P[:, None, :, :]
+    dcross_dS = (term1 + term2 + term3).transpose(1, 0, 2, 3)  # (D, E, D, D)
+
+    # covariance: d E_ab/dm = R^-T sum_ij A_ij z_ij;
+    # d E_ab/dS = 1/2 R^-T (sum_ij A_ij z_ij z_ij^T) R^-1 - 1/2 sum(A) Lab R^-1
+    dE_dm = np.einsum("pkl,pk->pl", Rinv, Az)  # R^-T Az
+    dE_dS = 0.5 * Rinv.transpose(0, 2, 1) @ Mzz @ Rinv
+    dE_dS -= 0.5 * sum_A[:, None, None] * (Lab[:, :, None] * Rinv)
+    dcov_dm = np.empty((E, E, D))
+    dcov_dS = np.empty((E, E, D, D))
+    dcov_dm[ia, ib] = dE_dm
+    dcov_dm[ib, ia] = dE_dm
+    dcov_dS[ia, ib] = dE_dS
+    dcov_dS[ib, ia] = dE_dS
+    # minus d(mu_a mu_b)
+    dcov_dm -= mean[:, None, None] * dmean_dm[None] + mean[None, :, None] * dmean_dm[:, None]
+    dcov_dS -= (
+        mean[:, None, None, None] * dmean_dS[None] + mean[None, :, None, None] * dmean_dS[:, None]
+    )
+
+    def sym(F: np.ndarray) -> np.ndarray:
+        return 0.5 * (F + np.swapaxes(F, -1, -2))
+
+    return MomentMatch(
+        mean=mean,
+        cov=cov,
+        cross_cov=cross_cov,
+        dmean_dm=dmean_dm,
+        dmean_dS=sym(dmean_dS),
+        dcov_dm=dcov_dm,
+        dcov_dS=sym(dcov_dS),
+        dcross_dm=dcross_dm,
+        dcross_dS=sym(dcross_dS),
+    )
