@@ -53,8 +53,11 @@ __all__ = [
     "path_to_cells",
     "plot_backprojection",
     "plot_cell_path",
+    "plot_color_model",
     "plot_four_frames",
+    "plot_frame_grid",
     "plot_track",
+    "plot_track_vs_time",
     "read_frames",
     "smooth_track",
     "tilted_camera",
@@ -846,6 +849,71 @@ def plot_backprojection(
     ax.set_yticks([])
     if title:
         ax.set_title(title, fontsize=9)
+    return ax
+
+
+def plot_color_model(model: ColorModel, ax=None, title: str | None = None):
+    """The learned ``P(object | hue, saturation)`` table as an image; return the axes."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(4.5, 3.5))
+    n_h, n_s = model.bins
+    extent = (model.s_min, 255, 180, 0)
+    im = ax.imshow(model.table, cmap="magma", vmin=0, vmax=1, aspect="auto", extent=extent)
+    ax.figure.colorbar(im, ax=ax, label="P(object | colour)")
+    ax.set_xlabel("saturation")
+    ax.set_ylabel("hue (OpenCV: 0..180)")
+    ax.set_title(title or f"colour model ({n_h} hue x {n_s} saturation bins)", fontsize=9)
+    return ax
+
+
+def plot_frame_grid(frame: np.ndarray, step: int = 20, ax=None, title: str | None = None):
+    """Show a frame with pixel coordinates and a grid every ``step`` pixels; return the axes.
+
+    Use it to read off the pixels of reference points (for calibration) or a box around
+    the object, when you cannot click on the picture.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 5.4))
+    ax.imshow(frame)
+    h, w = frame.shape[:2]
+    ax.set_xticks(np.arange(0, w, step))
+    ax.set_yticks(np.arange(0, h, step))
+    ax.tick_params(labelsize=7)
+    ax.tick_params(axis="x", labelrotation=90)
+    ax.grid(True, color="k", lw=0.3, alpha=0.5)
+    ax.set_xlabel("u (pixels)")
+    ax.set_ylabel("v (pixels)")
+    if title:
+        ax.set_title(title, fontsize=9)
+    return ax
+
+
+def plot_track_vs_time(
+    tracks: dict[str, np.ndarray], fps: float, ax=None, shade: Sequence[tuple[int, int]] = ()
+):
+    """Both coordinates of pixel tracks (T, 2) against time, one line style per track.
+
+    ``shade`` lists frame ranges ``(first, last)`` to grey out (the lost stretches).
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 3))
+    for a, b in shade:
+        ax.axvspan((a - 0.5) / fps, (b + 0.5) / fps, color="0.85", zorder=0)
+    styles = ["-", "--", ":", "-."]
+    for k, (label, track) in enumerate(tracks.items()):
+        t = np.arange(len(track)) / fps
+        ls = styles[k % len(styles)]
+        ax.plot(t, track[:, 0], ls, color="C0", label=f"u, {label}")
+        ax.plot(t, track[:, 1], ls, color="C1", label=f"v, {label}")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("pixels")
+    ax.legend(fontsize=7, ncol=2)
     return ax
 
 
