@@ -878,35 +878,49 @@ def sweep(
 
 
 def plot_sweep(results: SweepResult | Sequence[SweepResult], axes=None):
-    """Success rate and episodes used against grid size, one line per sweep; returns axes."""
+    """Success rate and episodes used against grid size, one colour per sweep; returns axes.
+
+    Left: the share of seeds whose final greedy policy reaches the goal (solid) and the share
+    converged (dashed).  Right: episodes used per run (dots), their mean (line) and the
+    budget (dotted).
+    """
     import matplotlib.pyplot as plt
 
     if isinstance(results, SweepResult):
         results = [results]
     if axes is None:
         _, axes = plt.subplots(1, 2, figsize=(11, 4))
-    for res in results:
+    for i, res in enumerate(results):
+        color = f"C{i}"
         summary = res.summary()
         sizes = [r["size"] for r in summary]
         axes[0].plot(
-            sizes, [r["success_rate"] for r in summary], "o-", label=f"{res.label}: reaches goal"
+            sizes,
+            [r["success_rate"] for r in summary],
+            "o-",
+            color=color,
+            label=f"{res.label}: reaches goal",
         )
         axes[0].plot(
-            sizes, [r["converged_rate"] for r in summary], "s--", label=f"{res.label}: converged"
+            sizes,
+            [r["converged_rate"] for r in summary],
+            "s--",
+            color=color,
+            alpha=0.7,
+            label=f"{res.label}: converged",
         )
         per_size = [[r["episodes_used"] for r in res.rows if r["size"] == n] for n in sizes]
-        axes[1].plot(sizes, [np.mean(v) for v in per_size], "o-", label=res.label)
+        axes[1].plot(sizes, [np.mean(v) for v in per_size], "o-", color=color, label=res.label)
         for n, v in zip(sizes, per_size, strict=True):
-            axes[1].scatter([n] * len(v), v, s=10, alpha=0.35, color=axes[1].lines[-1].get_color())
-    budget = max(r.params["n_episodes"] for r in results)
+            axes[1].scatter([n] * len(v), v, s=10, alpha=0.35, color=color)
+        axes[1].axhline(res.params["n_episodes"], color=color, ls=":", lw=1)
     axes[0].set_ylim(-0.05, 1.05)
     axes[0].set_xlabel("grid size N (N × N cells)")
     axes[0].set_ylabel("share of seeds")
     axes[0].set_title("greedy policy after the budget")
     axes[0].legend(fontsize=8)
-    axes[1].axhline(budget, color="k", ls=":", lw=1, label="budget")
     axes[1].set_xlabel("grid size N (N × N cells)")
     axes[1].set_ylabel("episodes to convergence (budget if never)")
-    axes[1].set_title("episodes used")
+    axes[1].set_title("episodes used (dotted: the budget)")
     axes[1].legend(fontsize=8)
     return axes
