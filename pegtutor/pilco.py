@@ -48,6 +48,7 @@ from pegtutor.policies import LinearPolicy, Policy, RBFPolicy
 
 __all__ = [
     "PILCO",
+    "DynamicsGP",
     "Prediction",
     "TrialRecord",
     "collision_probability",
@@ -74,6 +75,46 @@ def _moment_match(gp, m, S, grad):
 def _td(J: np.ndarray, d: np.ndarray, k: int) -> np.ndarray:
     """Contract the last ``k`` axes of a Jacobian with the first ``k`` axes of a derivative."""
     return np.tensordot(J, d, axes=k)
+
+
+# -- the dynamics model ---------------------------------------------------------------------------
+class DynamicsGP(GaussianProcess):
+    """The GP of :mod:`pegtutor.gp` with two curbs on its hyperparameters, as PILCO uses.
+
+    A smooth, almost linear system (the puck, the arm's velocity loop) lets evidence
+    maximisation run the length scales off towards infinity while the signal variance grows
+    to match: the predictions stay right, but the moment-matching variance (Eq 3-17) becomes
+    the difference of huge numbers and loses its digits -- predicted covariances stop being
+    positive definite.  So, as in Deisenroth's PILCO code:
+
+    - length scales are bounded above by ``max_lengthscale`` times the input's standard
+      deviation (a function that varies that slowly is already linear across the data);
+    - the signal-to-noise ratio ``alpha / sigma_eps`` is at most ``max_snr``: after fitting,
+      a smaller noise variance is raised to ``alpha^2 / max_snr^2``.
+
+    Both only matter for fitting; a saved model reloads as a plain ``GaussianProcess``.
+    """
+
+    def __init__(self, *args, max_lengthscale: float = 30.0, max_snr: float = 500.0, **kwargs):
+        super().__init__(*args, **kwargs)
+        if max_lengthscale <= 0 or max_snr <= 0:
+            raise ValueError("max_lengthscale and max_snr must be positive")
+        self.max_lengthscale, self.max_snr = float(max_lengthscale), float(max_snr)
+
+    def _bounds(self, a: int) -> list[tuple[float, float]]:
+        bounds = super()._bounds(a)
+        for d, sd in enumerate(self._input_scale()):
+            lo, hi = bounds[d]
+            bounds[d] = (lo, min(hi, np.log(self.max_lengthscale * sd)))
+        return bounds
+
+    def fit(self, X: np.ndarray, Y: np.ndarray, optimize: bool = True) -> DynamicsGP:
+        super().fit(X, Y, optimize)
+        if optimize:
+            floor = self.signal_var / self.max_snr**2
+            if np.any(self.noise_var < floor):
+                self.noise_var = np.maximum(self.noise_var, floor)
+        return self
 
 
 # -- one step -------------------------------------------------------------------------------------
@@ -542,10 +583,11 @@ class PILCO:
         return self.X[-self.max_data :], self.Y[-self.max_data :]
 
     def fit_model(self) -> GaussianProcess:
-        """Fit the GP dynamics model on the training set (evidence maximisation)."""
+        """Fit the GP dynamics model on the training set (evidence maximisation, with the
+        curbs of :class:`DynamicsGP`)."""
         X, Y = self.training_set()
         seed = self.seed * 1000 + len(self.history)
-        self.gp = GaussianProcess(n_restarts=self.gp_restarts, seed=seed).fit(X, Y)
+        self.gp = DynamicsGP(n_restarts=self.gp_restarts, seed=seed).fit(X, Y)
         return self.gp
 
     def predict(self, grad: bool = False) -> Prediction:

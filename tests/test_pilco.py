@@ -8,8 +8,7 @@ import pytest
 
 import pegtutor.pilco as pilco
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
-from pegtutor.gp import GaussianProcess
-from pegtutor.pilco import PILCO, rollout, simulate_gp
+from pegtutor.pilco import PILCO, DynamicsGP, rollout, simulate_gp
 from pegtutor.policies import LinearPolicy, RBFPolicy, _sym
 from pegtutor.puck import PuckEnv
 
@@ -68,16 +67,17 @@ COSTS = {
 
 
 def fd_gradient(policy, J, h=1e-6):
+    """Five-point central differences of J with respect to each parameter (error O(h^4))."""
     p0 = policy.params.copy()
     g = np.zeros(p0.size)
     for k in range(p0.size):
         e = np.zeros(p0.size)
         e[k] = h
-        policy.params = p0 + e
-        a = J()
-        policy.params = p0 - e
-        b = J()
-        g[k] = (a - b) / (2 * h)
+        values = []
+        for step in (2, 1, -1, -2):
+            policy.params = p0 + step * e
+            values.append(J())
+        g[k] = (-values[0] + 8 * values[1] - 8 * values[2] + values[3]) / (12 * h)
     policy.params = p0
     return g
 
@@ -129,17 +129,22 @@ def puck_data(n_trials=3, steps=25, seed=0):
 def puck_gp():
     pytest.importorskip("pegtutor.moment_matching")
     X, Y = puck_data()
-    return GaussianProcess(n_restarts=0, seed=0).fit(X, Y)
+    return DynamicsGP(n_restarts=0, seed=0).fit(X, Y)
 
 
 @pytest.mark.parametrize("cost", list(COSTS))
 @pytest.mark.parametrize("name", ["linear", "rbf"])
 def test_policy_gradient_matches_finite_differences(puck_gp, name, cost):
-    """The acceptance test of Eq 3-19: relative error <= 1e-5, both policies, both costs."""
+    """The acceptance test of Eq 3-19: relative error <= 1e-5, both policies, both costs.
+
+    The moment-matching variance (Eq 3-17) is a difference of large terms, so J carries
+    round-off of about 1e-10: steps of 1e-6 would measure that noise, not the slope.  We use
+    h = 1e-3 with a five-point stencil (truncation error O(h^4)).
+    """
     policy = policies()[name]
     c = COSTS[cost]
     pred = rollout(puck_gp, policy, c, M0, S0, 10, grad=True)
-    fd = fd_gradient(policy, lambda: rollout(puck_gp, policy, c, M0, S0, 10).J)
+    fd = fd_gradient(policy, lambda: rollout(puck_gp, policy, c, M0, S0, 10).J, h=1e-3)
     assert np.linalg.norm(pred.dJ - fd) <= 1e-5 * np.linalg.norm(fd)
 
 
@@ -188,7 +193,7 @@ def test_save_and_load_give_identical_predictions(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("seed", [0, 1, 2])
+@pytest.mark.parametrize("seed", [0, 1, 2, 3, 4])
 def test_pilco_learns_the_puck_in_five_trials(seed):
     pytest.importorskip("pegtutor.moment_matching")
     env = PuckEnv()
@@ -204,8 +209,13 @@ def test_pilco_learns_the_puck_in_five_trials(seed):
         maxiter=50,
         gp_restarts=0,
     )
-    history = agent.run(4)  # 1 random trial + 4 learned = 5 trials
-    assert any(r.success for r in history[1:]), [r.real_cost for r in history]
+    for _ in range(4):  # 1 random trial + at most 4 learned ones = 5 trials
+        agent.run(1)
+        if agent.history[-1].success:
+            break
+    assert agent.history[-1].success, [r.real_cost for r in agent.history]
+    final = np.array(agent.history[-1].states[-1][:2])
+    assert np.linalg.norm(final - env.target) <= env.success_radius
 
 
 def test_bad_input_raises(linear_model):
