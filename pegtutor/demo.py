@@ -33,7 +33,7 @@ from scipy import ndimage
 
 from pegtutor.render import Camera, SceneRenderer
 from pegtutor.scene import COLORS, Scene, default_scene
-from pegtutor.video import tilted_camera, write_video
+from pegtutor.video import tilted_camera, video_to_cells, write_video
 
 __all__ = [
     "ASSETS",
@@ -41,6 +41,7 @@ __all__ = [
     "Demo",
     "DemoRecipe",
     "demo_camera",
+    "demo_cells",
     "load_truth",
     "record_demo",
     "shipped_demo",
@@ -232,6 +233,17 @@ def shipped_demo(name: str) -> Path:
             f"{str(path)!r} is missing: run `python assets/make_demos.py` to regenerate it"
         )
     return path
+
+
+def demo_cells(name: str, n: int, scene: Scene | None = None) -> np.ndarray:
+    """The guided cell path (k, 2) of ``(ix, iy)`` tracked from the shipped demo ``name``.
+
+    Tracks the video from the box stored in its ground truth and maps it through its camera
+    (:func:`pegtutor.video.video_to_cells`): what ``04_guided_q_learning.ipynb`` starts from.
+    """
+    path = shipped_demo(name)
+    truth = load_truth(path)
+    return video_to_cells(path, truth["init_box"], truth["camera"], scene or default_scene(), n)
 
 
 def demo_camera(scene: Scene, tilted: bool = False) -> Camera:

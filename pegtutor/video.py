@@ -65,6 +65,7 @@ __all__ = [
     "track_frames",
     "track_object",
     "video_info",
+    "video_to_cells",
     "write_video",
 ]
 
@@ -778,6 +779,26 @@ def path_to_cells(world_xy: np.ndarray, scene: Scene, n: int) -> np.ndarray:
             where[c] = len(simple)
             simple.append(c)
     return np.array(simple, dtype=int).reshape(-1, 2)
+
+
+def video_to_cells(
+    video_path: str | Path,
+    init_box: Sequence[float],
+    camera: Camera,
+    scene: Scene,
+    n: int,
+    sigma: float = 1.0,
+    max_gap: int | None = None,
+) -> np.ndarray:
+    """The whole pipeline in one call: video file -> guided cell path (k, 2) of ``(ix, iy)``.
+
+    :func:`track_object` from ``init_box``, :func:`fill_gaps` (gaps up to ``max_gap``
+    frames), :func:`smooth_track` (``sigma`` frames), ``camera.pixel_to_world``, then
+    :func:`path_to_cells` on the N x N grid of ``scene``.
+    """
+    track = track_object(video_path, init_box)
+    world = camera.pixel_to_world(smooth_track(fill_gaps(track, max_gap), sigma))
+    return path_to_cells(world, scene, n)
 
 
 # -- plots -----------------------------------------------------------------------------------

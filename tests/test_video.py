@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from pegtutor.demo import DemoRecipe, load_truth, record_demo
+from pegtutor.demo import DemoRecipe, demo_cells, load_truth, record_demo
 from pegtutor.render import Camera
 from pegtutor.scene import default_scene, obstacle_scene
 from pegtutor.video import (
@@ -353,3 +353,23 @@ def test_fig31_moments_are_in_order_and_mean_what_they_say():
     half = scene.block_size / 2
     assert world[idx["edge"], 1] - half < scene.table_height <= world[idx["edge"] - 1, 1] - half
     assert np.linalg.norm(world[idx["target"]] - scene.target) < 0.01
+
+
+def test_the_whole_pipeline_in_one_call_matches_the_ground_truth_path():
+    scene = default_scene()
+    for name in ("good", "poor"):
+        truth = load_truth(ASSETS / f"demo_{name}.npz")
+        from_truth = path_to_cells(truth["world"], scene, 20)
+        cells = demo_cells(name, 20)
+        assert_guided_path(cells, scene, 20)
+        # tracking is sub-pixel, so the cell path can differ only where the block skims a cell edge
+        shared = {tuple(c) for c in cells} & {tuple(c) for c in from_truth}
+        assert len(shared) >= 0.8 * len(from_truth)
+
+
+def test_progress_bar_on_request(capsys):
+    truth = load_truth(ASSETS / "demo_good.npz")
+    track_object(ASSETS / "demo_good.mp4", truth["init_box"], progress=True)
+    assert "tracking" in capsys.readouterr().err
+    track_object(ASSETS / "demo_good.mp4", truth["init_box"])  # short video: no bar by default
+    assert "tracking" not in capsys.readouterr().err

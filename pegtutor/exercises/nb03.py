@@ -69,7 +69,7 @@ def _pixel_to_cell(answer: object) -> tuple[bool, str]:
         )
     if got.shape == (1, 2) and np.array_equal(got[0], right[::-1]):
         return False, "you swapped the two indices: give (ix, iy), column first."
-    return False, f"{tuple(got.ravel())} is not the cell under that pixel."
+    return False, f"{tuple(got.ravel().tolist())} is not the cell under that pixel."
 
 
 @exercise(
