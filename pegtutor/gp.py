@@ -36,7 +36,9 @@ from scipy.optimize import minimize
 __all__ = [
     "GaussianProcess",
     "cholesky_with_jitter",
+    "evidence_over_lengthscale",
     "log_evidence",
+    "plot_gp_1d",
     "sample_prior",
     "se_ard_kernel",
     "single_threaded_blas",
@@ -468,11 +470,14 @@ class GaussianProcess:
         """Set the data and maximise the evidence of each output over its hyperparameters.
 
         L-BFGS-B on theta = (log l, log alpha^2, log sigma^2) with the analytic gradient of
-        :func:`log_evidence`, within the bounds of ``_bounds``; the first start is the
-        data-scaled default of :meth:`set_data`, the second a smooth explanation of the data
-        (length scales 30 times longer), the remaining ones are drawn log-uniformly
-        around it (length scales from 0.3 to 100 times, signal variance within a factor 10, noise variance
-        between 1e-4 and 0.1 of the signal's; seeded by ``seed``).  The best evidence wins.  ``optimize=False`` only stores the data (like ``set_data``).
+        :func:`log_evidence`, within the bounds of ``_bounds``.  The first start is the
+        data-scaled default of :meth:`set_data`; the next two are a smooth and a wiggly
+        explanation of the data (length scales 30 times longer and 0.3 times shorter, noise
+        1/100 of the signal); any further ones are drawn log-uniformly around the default
+        (length scales 0.3 to 100 times, signal variance within a factor 10, noise variance
+        1e-4 to 0.1 of the signal's; seeded by ``seed``).  ``n_restarts`` counts the starts
+        after the first.  The best evidence wins.  ``optimize=False`` only stores the data
+        (like ``set_data``).
         Returns self.
         """
         X = _as_finite_2d("X", X)
@@ -498,9 +503,13 @@ class GaussianProcess:
             box_hi = np.minimum(
                 np.r_[np.log(100 * ell[a]), np.log(10 * sf[a]), np.log(0.1 * sf[a])], hi
             )
-            smooth = np.concatenate([np.log(30 * ell[a]), [np.log(sf[a]), np.log(1e-2 * sf[a])]])
+            shapes = [  # a smooth and a wiggly explanation of the data, then random ones
+                np.concatenate([np.log(f * ell[a]), [np.log(sf[a]), np.log(1e-2 * sf[a])]])
+                for f in (30.0, 0.3)
+            ]
             randoms = [rng.uniform(box_lo, box_hi) for _ in range(self.n_restarts)]
-            starts = [theta0, np.clip(smooth, lo, hi), *randoms][: self.n_restarts + 1]
+            starts = [theta0, *(np.clip(t, lo, hi) for t in shapes), *randoms]
+            starts = starts[: self.n_restarts + 1]
             best_theta, best_value = theta0, np.inf
             y = self.Y_[:, a]
 
@@ -656,3 +665,76 @@ def sample_prior(
     Xs = _as_finite_2d("Xs", Xs)
     K = se_ard_kernel(Xs, Xs, lengthscales, signal_var)
     return _sample_gaussian(np.zeros(Xs.shape[0]), K, n_samples, seed)
+
+
+# --------------------------------------------------------------------------- pictures
+def plot_gp_1d(
+    gp: GaussianProcess,
+    xs: np.ndarray | None = None,
+    ax=None,
+    output: int = 0,
+    n_samples: int = 0,
+    seed: int | None = None,
+    noise: bool = False,
+    truth=None,
+    title: str | None = None,
+):
+    """Draw a GP with one input: data, posterior mean, a 2-sd band and optional samples.
+
+    Parameters
+    ----------
+    gp
+        A GP with D = 1.
+    xs
+        (m,) where to draw; default the data range widened by a third on each side.
+    output
+        Which output to draw.
+    n_samples
+        Posterior functions to draw on top (seeded by ``seed``).
+    noise
+        Draw the band of y (True) or of the latent f (False, default).
+    truth
+        Optional function x -> f(x) drawn dashed, for comparison.
+
+    Returns the Axes.  Taught in ``06_gaussian_processes.ipynb``.
+    """
+    import matplotlib.pyplot as plt
+
+    if gp.n_inputs != 1:
+        raise ValueError(f"plot_gp_1d needs a GP with one input; this one has {gp.n_inputs}")
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 3.5))
+    x = gp.X_[:, 0]
+    if xs is None:
+        lo, hi = x.min(), x.max()
+        pad = (hi - lo) / 3 if hi > lo else 1.0
+        xs = np.linspace(lo - pad, hi + pad, 300)
+    xs = np.asarray(xs, dtype=float)
+    mean, var = gp.predict(xs[:, None], noise=noise)
+    mu, sd = mean[:, output], np.sqrt(var[:, output])
+    ax.fill_between(xs, mu - 2 * sd, mu + 2 * sd, color="#9ecae1", alpha=0.6, label="mean ± 2 sd")
+    if n_samples:
+        draws = gp.sample_posterior(xs[:, None], n_samples=n_samples, output=output, seed=seed)
+        ax.plot(xs, draws.T, color="#3182bd", lw=0.8, alpha=0.6)
+    if truth is not None:
+        ax.plot(xs, truth(xs), "k--", lw=1, label="true function")
+    ax.plot(xs, mu, color="#08519c", lw=2, label="posterior mean")
+    ax.plot(x, gp.Y_[:, output], "o", color="#d95f02", ms=4, label="data")
+    ax.set_xlabel("x")
+    ax.set_ylabel("f(x)" if not noise else "y")
+    if title:
+        ax.set_title(title)
+    ax.legend(loc="best", fontsize=8)
+    return ax
+
+
+def evidence_over_lengthscale(
+    X: np.ndarray, y: np.ndarray, lengthscales: np.ndarray, signal_var: float, noise_var: float
+) -> np.ndarray:
+    """Log evidence of a one-input GP for each length scale in ``lengthscales``: (k,).
+
+    Taught in ``06_gaussian_processes.ipynb`` (the evidence landscape).
+    """
+    return np.array(
+        [log_evidence(X, y, [ell], signal_var, noise_var) for ell in np.asarray(lengthscales)]
+    )

@@ -42,7 +42,14 @@ import numpy as np
 
 from pegtutor.gp import GaussianProcess, single_threaded_blas
 
-__all__ = ["SYMMETRY_TOL", "MomentMatch", "moment_match", "validate_gaussian"]
+__all__ = [
+    "SYMMETRY_TOL",
+    "MomentMatch",
+    "moment_match",
+    "plot_fig_3_2",
+    "sample_outputs",
+    "validate_gaussian",
+]
 
 #: Relative tolerance for accepting S: max|S - S^T| and -min eig(S) may be at most
 #: SYMMETRY_TOL times max|S_ij| (then S is symmetrised, and used as it is).
@@ -293,3 +300,116 @@ def _moment_match(
         dcross_dm=dcross_dm,
         dcross_dS=sym(dcross_dS),
     )
+
+
+# --------------------------------------------------------------------------- pictures
+def sample_outputs(
+    gp: GaussianProcess, m: np.ndarray, S: np.ndarray, n_samples: int, seed: int | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    """Monte Carlo of Eq 3-12: x ~ N(m, S), then y | x ~ N(m_f(x), var_f(x) + sigma^2).
+
+    Returns the inputs (n_samples, D) and outputs (n_samples, E).  The output draws are
+    independent per output given x, as the E GPs are.  Taught in ``07_moment_matching.ipynb``.
+    """
+    m, S = validate_gaussian(m, S, gp.n_inputs)
+    rng = np.random.default_rng(seed)
+    w, V = np.linalg.eigh(S)
+    x = m + rng.standard_normal((int(n_samples), m.size)) @ (V * np.sqrt(np.maximum(w, 0))).T
+    mean, var = gp.predict(x, noise=True)
+    return x, mean + np.sqrt(var) * rng.standard_normal(mean.shape)
+
+
+def plot_fig_3_2(
+    gp: GaussianProcess,
+    m: float,
+    s2: float,
+    n_samples: int = 20000,
+    seed: int | None = 0,
+    xlim: tuple[float, float] | None = None,
+    fig=None,
+):
+    """The source's Fig 3-2 for a GP with one input and one output.
+
+    Bottom right: the input density N(m, s2).  Top right: the GP posterior (mean, 2-sd band
+    of y) with the input's 2-sd range shaded.  Top left: the distribution of the output,
+    p(Delta) of Eq 3-12, as a histogram of ``n_samples`` Monte Carlo draws, with the
+    moment-matched Gaussian (exact mean and variance, Eq 3-16 and 3-17).  Bottom left: the
+    numbers.  Returns the Figure.  Taught in ``07_moment_matching.ipynb``.
+    """
+    import matplotlib.pyplot as plt
+
+    if gp.n_inputs != 1 or gp.n_outputs != 1:
+        raise ValueError("plot_fig_3_2 needs a GP with one input and one output")
+    if not (np.isfinite(s2) and s2 > 0):
+        raise ValueError(f"the input variance must be positive; got {s2}")
+    if fig is None:
+        fig = plt.figure(figsize=(9, 6.5))
+    grid = fig.add_gridspec(2, 2, width_ratios=(1, 2.2), height_ratios=(2.2, 1))
+    ax_out = fig.add_subplot(grid[0, 0])
+    ax_gp = fig.add_subplot(grid[0, 1], sharey=ax_out)
+    ax_in = fig.add_subplot(grid[1, 1], sharex=ax_gp)
+    ax_txt = fig.add_subplot(grid[1, 0])
+
+    sd = np.sqrt(s2)
+    x_data = gp.X_[:, 0]
+    if xlim is None:
+        xlim = (min(x_data.min(), m - 3 * sd) - 0.3, max(x_data.max(), m + 3 * sd) + 0.3)
+    xs = np.linspace(*xlim, 400)
+    mean, var = gp.predict(xs[:, None])
+    mu, band = mean[:, 0], 2 * np.sqrt(var[:, 0])
+    ax_gp.fill_between(
+        xs, mu - band, mu + band, color="#9ecae1", alpha=0.6, label="GP: mean ± 2 sd"
+    )
+    ax_gp.plot(xs, mu, color="#08519c", lw=2)
+    ax_gp.plot(x_data, gp.Y_[:, 0], "o", color="#d95f02", ms=3, label="data")
+    ax_gp.axvspan(m - 2 * sd, m + 2 * sd, color="#fdd0a2", alpha=0.5, label="input ± 2 sd")
+    ax_gp.legend(loc="upper left", fontsize=8)
+    ax_gp.set_title("GP model of f")
+    plt.setp(ax_gp.get_yticklabels(), visible=False)
+
+    dens = np.exp(-0.5 * (xs - m) ** 2 / s2) / np.sqrt(2 * np.pi * s2)
+    ax_in.fill_between(xs, dens, color="#fdae6b", alpha=0.7)
+    ax_in.set_xlabel("input x")
+    ax_in.set_ylabel("p(x)")
+    ax_in.set_xlim(*xlim)
+    ax_in.set_title("input distribution N(m, s²)", fontsize=10)
+
+    mm = moment_match(gp, [m], [[s2]])
+    _, y = sample_outputs(gp, [m], [[s2]], n_samples, seed)
+    y = y[:, 0]
+    mu_y, sd_y = mm.mean[0], np.sqrt(mm.cov[0, 0])
+    ax_out.hist(
+        y, bins=80, density=True, orientation="horizontal", color="#bcbddc", label="Monte Carlo"
+    )
+    lim = (min(y.min(), (mu - band).min()), max(y.max(), (mu + band).max()))
+    ys = np.linspace(*lim, 400)
+    ax_out.plot(
+        np.exp(-0.5 * (ys - mu_y) ** 2 / sd_y**2) / np.sqrt(2 * np.pi * sd_y**2),
+        ys,
+        color="#54278f",
+        lw=2,
+        label="moment matched",
+    )
+    ax_out.invert_xaxis()
+    ax_out.set_ylim(*lim)
+    ax_out.set_ylabel("output Δ")
+    ax_out.set_xlabel("p(Δ)")
+    ax_out.legend(loc="lower left", fontsize=8)
+    ax_out.set_title("output distribution")
+
+    ax_txt.axis("off")
+    se = y.std() / np.sqrt(y.size)
+    ax_txt.text(
+        0.0,
+        0.9,
+        "moment matching (exact):\n"
+        f"  mean {mu_y:+.4f}\n  var   {mm.cov[0, 0]:.4f}\n\n"
+        f"Monte Carlo ({y.size} draws):\n"
+        f"  mean {y.mean():+.4f} ± {se:.4f}\n  var   {y.var():.4f}",
+        va="top",
+        family="monospace",
+        fontsize=9,
+        transform=ax_txt.transAxes,
+    )
+    fig.tight_layout()
+    return fig
