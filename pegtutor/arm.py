@@ -1,0 +1,741 @@
+"""The continuous world of the course: a simulated arm carries the block into the hole.
+
+This is the sandbox of section 3-3 of the source.  A three-link arm (geometry, kinematics and
+the low-level controller are in :mod:`pegtutor.arm_control`) holds the block in its gripper;
+the block is attached, not grasped, and is kept level.  The physics is pymunk 7:
+
+- the table, the hole, the side walls and any walls or obstacles come from
+  :meth:`pegtutor.scene.Scene.solids` (plus a ceiling at the top of the workspace that only
+  the block touches, so it stays in the picture);
+- the upper arm and forearm move in a plane just behind the scene and touch nothing; the
+  hand and the block move in the scene's plane and collide with every solid;
+- each joint has a velocity motor with a torque limit; gravity pulls on everything;
+- time advances in control periods of ``dt`` seconds (default 0.1 s), each split into
+  ``substeps`` fixed physics steps (default 10 of 0.01 s).  With a fixed step the simulation
+  is deterministic: the same start and the same commands give the same trajectory.
+
+**The command** ``u = (u_x, u_y)`` is a velocity set-point for the block's centre in m/s,
+held for one control period; each component lies in ``[-u_max, u_max]`` (default 0.3 m/s).
+The block's velocity follows it with a first-order lag (time constant 0.1 s), as far as the
+torque limits and contacts allow.
+
+**The state** the learner sees is ``x = (x_c, y_c, x'_c, y'_c)``: the block centre's position
+(m) and velocity (m/s) -- never the joint angles (the source's second assumption).
+
+:class:`PegArmEnv` wraps the simulation as a Gymnasium environment; :func:`collect_transitions`
+gathers the ``(x_t, u_t, x_{t+1})`` data that the Gaussian process of notebook 06 learns from.
+
+Taught in ``05_arm_sandbox.ipynb``.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import ClassVar, NamedTuple
+
+import gymnasium as gym
+import numpy as np
+import pymunk
+
+from pegtutor.arm_control import (
+    ArmGeometry,
+    TaskSpaceController,
+    forward_kinematics,
+    inverse_kinematics,
+)
+from pegtutor.render import Camera, SceneRenderer
+from pegtutor.scene import COLORS, Rect, Scene, default_scene
+
+__all__ = [
+    "ArmSim",
+    "PegArmEnv",
+    "Recorder",
+    "StepContacts",
+    "Transitions",
+    "arm_polygons",
+    "collect_transitions",
+    "draw_arm",
+    "saturating_cost",
+]
+
+GRAVITY = 9.81
+FRICTION = 0.3  # block and hand against the solids
+CONTACT_MEMORY = 5  # substeps a contact is remembered after the surfaces last touched
+_STATIC, _BLOCK, _HAND = 1, 2, 3  # pymunk collision types
+_CAT_SOLID, _CAT_CEILING, _CAT_ARM = 0b001, 0b010, 0b100
+
+
+def saturating_cost(xy: np.ndarray, target: np.ndarray, width: float) -> np.ndarray:
+    """The source's saturating cost ``c = 1 - exp(-d^2 / sigma_c^2)`` (section 3-3-1).
+
+    ``d`` is the distance from the block's centre ``xy (..., 2)`` to ``target (2,)`` and
+    ``sigma_c = width``.  Returns shape (...,).  (PILCO's :mod:`pegtutor.costs` has the same
+    cost with its expectations under a Gaussian state; this is the plain value.)
+    """
+    d2 = np.sum((np.asarray(xy, dtype=float) - np.asarray(target, dtype=float)) ** 2, axis=-1)
+    return 1.0 - np.exp(-d2 / width**2)
+
+
+@dataclass
+class StepContacts:
+    """What touched what during one control period.
+
+    Attributes
+    ----------
+    block, hand
+        Names of the solids (``"table left"``, ``"wall at x=0.45"``, ...) the block / the hand
+        touched at any substep, in the order first touched.
+    new_contacts
+        How many collisions *began*: the block or hand hit a solid it had not touched during
+        the last ``CONTACT_MEMORY`` substeps.
+    impact_impulse
+        Largest impulse (N s) of the first substep of a collision: how hard it hit.
+    """
+
+    block: list[str] = field(default_factory=list)
+    hand: list[str] = field(default_factory=list)
+    new_contacts: int = 0
+    impact_impulse: float = 0.0
+
+
+class ArmSim:
+    """The pymunk simulation of the arm holding the block in a :class:`Scene`.
+
+    Parameters
+    ----------
+    scene
+        The world (default :func:`pegtutor.scene.default_scene`).
+    start
+        Initial block centre ``(2,)``; default ``scene.start``.  The arm starts at rest in the
+        pose :func:`pegtutor.arm_control.inverse_kinematics` gives for it.
+    geometry, controller
+        The arm and its low-level controller (defaults of :mod:`pegtutor.arm_control`).
+    dt, substeps
+        Control period (s) and physics steps per period.
+
+    Use :meth:`step` with a command ``u (2,)``; read :attr:`state` (the learner's
+    ``(x_c, y_c, x'_c, y'_c)``), :attr:`q` (joint angles) and :attr:`contacts`.
+    """
+
+    def __init__(
+        self,
+        scene: Scene | None = None,
+        start: np.ndarray | None = None,
+        geometry: ArmGeometry | None = None,
+        controller: TaskSpaceController | None = None,
+        dt: float = 0.1,
+        substeps: int = 10,
+    ):
+        self.scene = scene or default_scene()
+        self.geometry = geometry or ArmGeometry()
+        self.controller = controller or TaskSpaceController()
+        if not (dt > 0 and int(substeps) == substeps and substeps >= 1):
+            raise ValueError(
+                f"need dt > 0 and a whole number of substeps >= 1, got {dt}, {substeps}"
+            )
+        self.dt, self.substeps = float(dt), int(substeps)
+        self.h = self.dt / self.substeps
+        start = self.scene.start_xy if start is None else np.asarray(start, dtype=float)
+        if self.scene.block_collides(start):
+            raise ValueError(f"the start {tuple(start)} puts the block inside solid material")
+        self.space = pymunk.Space()
+        self.space.gravity = (0.0, -GRAVITY)
+        self.space.iterations = 30
+        self.space.collision_slop = 0.0005  # metres: the default 0.1 is meant for pixels
+        self._names: dict[pymunk.Shape, str] = {}
+        self._add_solids()
+        self._build_arm(inverse_kinematics(start, self.geometry))
+        self.space.on_collision(_BLOCK, _STATIC, begin=self._begin, post_solve=self._post)
+        self.space.on_collision(_HAND, _STATIC, begin=self._begin, post_solve=self._post)
+        self.contacts = StepContacts()
+        self._touching: dict[tuple[str, str], tuple[np.ndarray, int]] = {}
+        self._substep = 0
+        self.collisions = 0  # collisions since the start
+        self.time = 0.0
+
+    # -- building ----------------------------------------------------------------------
+    def solids(self) -> tuple[Rect, ...]:
+        """The scene's solids plus the ceiling (which only the block touches)."""
+        s = self.scene
+        ceiling = Rect(-0.05, s.height, s.width + 0.05, s.height + 0.05, "wall", "ceiling")
+        return (*s.solids(), ceiling)
+
+    def _add_solids(self) -> None:
+        body = self.space.static_body
+        for rect in self.solids():
+            corners = [
+                (rect.x0, rect.y0),
+                (rect.x1, rect.y0),
+                (rect.x1, rect.y1),
+                (rect.x0, rect.y1),
+            ]
+            shape = pymunk.Poly(body, corners)
+            shape.friction = FRICTION
+            shape.collision_type = _STATIC
+            cat = _CAT_CEILING if rect.name == "ceiling" else _CAT_SOLID
+            shape.filter = pymunk.ShapeFilter(categories=cat)
+            self.space.add(shape)
+            self._names[shape] = rect.name
+
+    def _build_arm(self, q: np.ndarray) -> None:
+        g = self.geometry
+        L, W, M = g.lengths, g.widths, g.masses
+        joints = forward_kinematics(q, g)
+        angles = np.cumsum(q)
+        self.links: list[pymunk.Body] = []
+        for i in range(2):  # upper arm, forearm: behind the scene, no shapes
+            moment = M[i] * (L[i] ** 2 + W[i] ** 2) / 12 + M[i] * (L[i] / 2) ** 2
+            body = pymunk.Body(M[i], moment)
+            body.center_of_gravity = (L[i] / 2, 0.0)
+            self.links.append(body)
+        # the hand: a bar from the wrist to the top of the block, and the block at its end
+        hand = pymunk.Body()
+        b = self.scene.block_size
+        bar = pymunk.Poly(
+            hand,
+            [(0, -W[2] / 2), (L[2] - b / 2, -W[2] / 2), (L[2] - b / 2, W[2] / 2), (0, W[2] / 2)],
+        )
+        bar.mass = M[2]
+        bar.collision_type = _HAND
+        block = pymunk.Poly(
+            hand,
+            [
+                (L[2] - b / 2, -b / 2),
+                (L[2] + b / 2, -b / 2),
+                (L[2] + b / 2, b / 2),
+                (L[2] - b / 2, b / 2),
+            ],
+        )
+        block.mass = g.block_mass
+        block.collision_type = _BLOCK
+        for shape, mask in ((bar, _CAT_SOLID), (block, _CAT_SOLID | _CAT_CEILING)):
+            shape.friction = FRICTION
+            shape.filter = pymunk.ShapeFilter(categories=_CAT_ARM, mask=mask)
+        self.links.append(hand)
+        self.hand, self.block_shape = hand, block
+        for body, pos, angle in zip(self.links, joints[:3], angles, strict=True):
+            body.angle = float(angle)  # first: pymunk turns a body about its centre of gravity
+            body.position = tuple(pos)
+        self.space.add(*self.links, bar, block)
+        # joints: pivots at shoulder, elbow, wrist; the elbow's limit; three motors
+        static = self.space.static_body
+        parents = [static, self.links[0], self.links[1]]
+        anchors = [tuple(g.base), (L[0], 0.0), (L[1], 0.0)]
+        self.motors: list[pymunk.SimpleMotor] = []
+        for parent, child, anchor, torque in zip(
+            parents, self.links, anchors, g.max_torque, strict=True
+        ):
+            pivot = pymunk.PivotJoint(parent, child, anchor, (0.0, 0.0))
+            motor = pymunk.SimpleMotor(parent, child, 0.0)
+            motor.max_force = torque
+            self.space.add(pivot, motor)
+            self.motors.append(motor)
+        lo, hi = g.elbow_limits
+        self.space.add(pymunk.RotaryLimitJoint(self.links[0], self.links[1], lo, hi))
+
+    # -- contact bookkeeping -------------------------------------------------------------
+    def _pair(self, arbiter: pymunk.Arbiter) -> tuple[str, str, np.ndarray]:
+        """(``"block"`` or ``"hand"``, the solid's name, unit normal from the mover into it)."""
+        a, b = arbiter.shapes
+        n = np.array(arbiter.normal)  # points from shape a to shape b
+        if a in self._names:
+            a, b, n = b, a, -n
+        who = "block" if a.collision_type == _BLOCK else "hand"
+        return who, self._names[b], n / max(np.linalg.norm(n), 1e-12)
+
+    def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        who, name, _ = self._pair(arbiter)
+        last = self._touching.get((who, name))
+        if last is None or self._substep - last[1] > CONTACT_MEMORY:
+            self.contacts.new_contacts += 1
+            self.collisions += 1
+
+    def _post(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
+        who, name, normal = self._pair(arbiter)
+        names = getattr(self.contacts, who)
+        if name not in names:
+            names.append(name)
+        if arbiter.is_first_contact:
+            impulse = float(np.hypot(*arbiter.total_impulse))
+            self.contacts.impact_impulse = max(self.contacts.impact_impulse, impulse)
+        self._touching[(who, name)] = (normal, self._substep)
+
+    def _guard(self, v: np.ndarray) -> np.ndarray:
+        """Drop the parts of the wanted velocity ``v (2,)`` that push into touched surfaces.
+
+        The arm feels its contacts (as a real arm with force sensing does) and does not fight
+        them: against the table the block slides along it, against a wall it stops.
+        """
+        recent = [n for n, k in self._touching.values() if self._substep - k <= CONTACT_MEMORY]
+        for _ in range(2):  # twice: in a corner, removing one normal can add to the other
+            for n in recent:
+                push = float(v @ n)
+                if push > 0:
+                    v = v - push * n
+        return v
+
+    # -- reading the state ---------------------------------------------------------------
+    @property
+    def q(self) -> np.ndarray:
+        """Joint angles (3,) from the simulated bodies (relative angles, unwrapped)."""
+        a = np.array([body.angle for body in self.links])
+        return np.diff(a, prepend=0.0)
+
+    @property
+    def qdot(self) -> np.ndarray:
+        """Joint rates (3,) in rad/s."""
+        w = np.array([body.angular_velocity for body in self.links])
+        return np.diff(w, prepend=0.0)
+
+    @property
+    def block_xy(self) -> np.ndarray:
+        """The block's centre (2,) in metres, from the simulated hand body."""
+        return np.array(self.hand.local_to_world((self.geometry.lengths[2], 0.0)))
+
+    @property
+    def block_velocity(self) -> np.ndarray:
+        """The block centre's velocity (2,) in m/s."""
+        return np.array(self.hand.velocity_at_local_point((self.geometry.lengths[2], 0.0)))
+
+    @property
+    def block_tilt(self) -> float:
+        """The block's tilt from level (rad)."""
+        tilt = self.hand.angle + np.pi / 2
+        return float((tilt + np.pi) % (2 * np.pi) - np.pi)
+
+    @property
+    def state(self) -> np.ndarray:
+        """The learner's state ``(x_c, y_c, x'_c, y'_c)`` (4,)."""
+        return np.concatenate([self.block_xy, self.block_velocity])
+
+    def joint_positions(self) -> np.ndarray:
+        """Shoulder, elbow, wrist and block centre (4, 2) as the simulated bodies place them."""
+        L = self.geometry.lengths
+        return np.array(
+            [
+                self.links[0].position,
+                self.links[1].position,
+                self.hand.position,
+                self.hand.local_to_world((L[2], 0.0)),
+            ]
+        )
+
+    # -- advancing -------------------------------------------------------------------------
+    def step(self, u: np.ndarray) -> StepContacts:
+        """Hold the command ``u (2,)`` (m/s) for one control period; return its contacts."""
+        u = np.asarray(u, dtype=float)
+        self.contacts = StepContacts()
+        plan = self.controller.velocity_plan(self.block_velocity, u, self.h, self.substeps)
+        for v_wanted in plan:
+            v_wanted = self._guard(v_wanted)
+            rates = self.controller.joint_rates(self.q, v_wanted, self.h, self.geometry)
+            for motor, rate in zip(self.motors, rates, strict=True):
+                # pymunk's SimpleMotor drives  w_parent - w_child  to its rate
+                motor.rate = -float(rate)
+            self.space.step(self.h)
+            self._substep += 1
+        self.time += self.dt
+        return self.contacts
+
+
+# -- pictures -----------------------------------------------------------------------------
+def arm_polygons(points: np.ndarray, geometry: ArmGeometry, block_size: float) -> list[np.ndarray]:
+    """World polygons of the arm's links for joint positions ``points (4, 2)``.
+
+    Returns a list of (4, 2) rectangles: the mount, the upper arm, the forearm and the hand
+    (which stops at the top of the block).
+    """
+    p = np.asarray(points, dtype=float)
+    out = []
+    m = 0.03
+    base = p[0]
+    out.append(base + np.array([[-m, -m], [m, -m], [m, m], [-m, m]]))
+    hand_end = p[3] + (p[2] - p[3]) * (block_size / 2) / np.linalg.norm(p[2] - p[3])
+    ends = [(p[0], p[1]), (p[1], p[2]), (p[2], hand_end)]
+    for (a, b), w in zip(ends, geometry.widths, strict=True):
+        d = b - a
+        n = np.array([-d[1], d[0]]) / max(np.linalg.norm(d), 1e-12) * (w / 2)
+        out.append(np.array([a - n, b - n, b + n, a + n]))
+    return out
+
+
+def draw_arm(sim: ArmSim, ax=None, trail: np.ndarray | None = None, title: str | None = None):
+    """Draw the scene, the arm and the block with matplotlib; return the axes.
+
+    ``trail`` (k, 2) draws a path of the block's centre (say, the episode so far).
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.patches import Polygon
+
+    from pegtutor.scene import draw_scene
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 5))
+    draw_scene(sim.scene, ax=ax, block_at=sim.block_xy, title=title)
+    colour = tuple(c / 255 for c in COLORS["arm"])
+    polys = arm_polygons(sim.joint_positions(), sim.geometry, sim.scene.block_size)
+    for i, poly in enumerate(polys):
+        behind = i < 3  # mount, upper arm, forearm are behind the scene's plane
+        ax.add_patch(Polygon(poly, color=colour, alpha=0.45 if behind else 0.95, zorder=2.5))
+    if trail is not None and len(trail):
+        t = np.asarray(trail, dtype=float)
+        ax.plot(t[:, 0], t[:, 1], "-", color=tuple(c / 255 for c in COLORS["start"]), lw=1.5)
+    return ax
+
+
+# -- the Gymnasium environment -------------------------------------------------------------
+class PegArmEnv(gym.Env):
+    """Gymnasium environment: carry the block into the hole (section 3-3 of the source).
+
+    Observation ``x = (x_c, y_c, x'_c, y'_c)`` (float32, m and m/s), plus Gaussian noise of
+    standard deviation ``obs_noise`` if asked.  Action ``u (2,)``: the block's velocity
+    set-point in m/s, each component in ``[-u_max, u_max]``; values outside are clipped (the
+    motors saturate), a wrong shape or a NaN raises ``ValueError``.  One step lasts ``dt``.
+
+    Reward ``-c(x)`` with the source's saturating cost ``c = 1 - exp(-d^2 / sigma_c^2)``
+    (``d`` = distance of the block's centre to the target, ``sigma_c = cost_width``).
+    Terminated when the block rests at the target (in the hole, within ``target_tol`` of the
+    target, slower than ``rest_speed``); truncated after ``horizon`` steps.
+
+    ``info`` holds ``state`` (the true state), ``block_contacts`` and ``hand_contacts`` (names
+    of the solids touched this step), ``collisions`` (contacts that began this step),
+    ``n_collisions`` (so far this episode), ``impact_impulse`` (N s), ``in_hole``,
+    ``at_target``, ``distance`` (m), ``cost``, ``action`` (the applied, clipped command).
+
+    Parameters
+    ----------
+    scene
+        The world (default scene; :func:`pegtutor.scene.obstacle_scene` adds a wall).
+    horizon
+        Steps per episode (default 50, i.e. 5 s).
+    obs_noise
+        Standard deviation of the observation noise (same units as the state).
+    start_noise
+        Standard deviation (m) of a Gaussian perturbation of the start position.
+    render_mode
+        ``None`` or ``"rgb_array"`` (:meth:`render` returns an RGB ``uint8`` frame).
+    u_max, dt, substeps, cost_width, target_tol, rest_speed
+        See above and :class:`ArmSim`.
+    geometry, controller, camera
+        Passed on to the simulation and the renderer.
+    """
+
+    metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}
+
+    def __init__(
+        self,
+        scene: Scene | None = None,
+        horizon: int = 50,
+        obs_noise: float = 0.0,
+        start_noise: float = 0.0,
+        render_mode: str | None = None,
+        u_max: float = 0.3,
+        dt: float = 0.1,
+        substeps: int = 10,
+        cost_width: float = 0.25,
+        target_tol: float = 0.02,
+        rest_speed: float = 0.05,
+        geometry: ArmGeometry | None = None,
+        controller: TaskSpaceController | None = None,
+        camera: Camera | None = None,
+    ):
+        super().__init__()
+        if render_mode not in (None, "rgb_array"):
+            raise ValueError(f"render_mode must be None or 'rgb_array', got {render_mode!r}")
+        if int(horizon) != horizon or horizon < 1:
+            raise ValueError(f"horizon must be a whole number of steps >= 1, got {horizon}")
+        for name, value in (("obs_noise", obs_noise), ("start_noise", start_noise)):
+            if not (np.isfinite(value) and value >= 0):
+                raise ValueError(f"{name} must be >= 0, got {value}")
+        for name, value in (
+            ("u_max", u_max),
+            ("cost_width", cost_width),
+            ("target_tol", target_tol),
+        ):
+            if not (np.isfinite(value) and value > 0):
+                raise ValueError(f"{name} must be positive, got {value}")
+        self.scene = scene or default_scene()
+        self.horizon = int(horizon)
+        self.obs_noise, self.start_noise = float(obs_noise), float(start_noise)
+        self.render_mode = render_mode
+        self.u_max, self.dt, self.substeps = float(u_max), float(dt), int(substeps)
+        self.cost_width, self.target_tol = float(cost_width), float(target_tol)
+        self.rest_speed = float(rest_speed)
+        self.geometry = geometry or ArmGeometry()
+        self.controller = controller or TaskSpaceController()
+        self.camera = camera or Camera.orthographic(self.scene)
+        self._renderer: SceneRenderer | None = None
+        s = self.scene
+        vmax = 2.0
+        low = np.array([-0.05, -0.05, -vmax, -vmax], dtype=np.float32)
+        high = np.array([s.width + 0.05, s.height + 0.05, vmax, vmax], dtype=np.float32)
+        self.observation_space = gym.spaces.Box(low, high, dtype=np.float32)
+        self.action_space = gym.spaces.Box(-self.u_max, self.u_max, shape=(2,), dtype=np.float32)
+        self.sim: ArmSim | None = None
+        self.t = 0
+        self.n_collisions = 0
+
+    # -- fixed facts the learner may use -----------------------------------------------------
+    @property
+    def target(self) -> np.ndarray:
+        """Target of the block's centre (2,): resting on the hole's floor."""
+        return self.scene.target
+
+    @property
+    def start_state(self) -> np.ndarray:
+        """The (unperturbed) start state ``(x_c, y_c, 0, 0)`` (4,)."""
+        return np.concatenate([self.scene.start_xy, [0.0, 0.0]])
+
+    @property
+    def target_state(self) -> np.ndarray:
+        """The target state ``(x_target, y_target, 0, 0)`` (4,)."""
+        return np.concatenate([self.target, [0.0, 0.0]])
+
+    @property
+    def state(self) -> np.ndarray:
+        """The true (noise-free) state (4,)."""
+        self._need_reset()
+        return self.sim.state
+
+    def _need_reset(self) -> None:
+        if self.sim is None:
+            raise RuntimeError("call reset() before step(), state or render()")
+
+    # -- the Gymnasium interface -----------------------------------------------------------
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        """Start a new episode at the start (perturbed by ``start_noise``, or ``options["start"]``)."""
+        super().reset(seed=seed)
+        options = options or {}
+        if "start" in options:
+            start = np.asarray(options["start"], dtype=float)
+        else:
+            start = self.scene.start_xy.copy()
+            if self.start_noise > 0:
+                for _ in range(100):  # redraw the rare perturbation that lands in solid
+                    trial = start + self.start_noise * self.np_random.standard_normal(2)
+                    if not self.scene.block_collides(trial):
+                        start = trial
+                        break
+        self.sim = ArmSim(self.scene, start, self.geometry, self.controller, self.dt, self.substeps)
+        self.t = 0
+        self.n_collisions = 0
+        state = self.sim.state
+        return self._observe(state), self._info(state, StepContacts(), np.zeros(2))
+
+    def step(self, action):
+        """Apply the command ``action (2,)`` (m/s) for ``dt`` seconds."""
+        self._need_reset()
+        u = self.check_action(action)
+        contacts = self.sim.step(u)
+        self.t += 1
+        self.n_collisions += contacts.new_contacts
+        state = self.sim.state
+        info = self._info(state, contacts, u)
+        terminated = bool(info["at_target"])
+        truncated = self.t >= self.horizon
+        return self._observe(state), -float(info["cost"]), terminated, truncated, info
+
+    def check_action(self, action) -> np.ndarray:
+        """The command as a float array (2,), clipped to the action box; raise on bad input."""
+        try:
+            u = np.asarray(action, dtype=float)
+        except (TypeError, ValueError) as err:
+            raise TypeError(f"the action must be two numbers (u_x, u_y) in m/s: {err}") from None
+        if u.shape != (2,):
+            raise ValueError(f"the action must have shape (2,) = (u_x, u_y) in m/s, got {u.shape}")
+        if not np.all(np.isfinite(u)):
+            raise ValueError(f"the action must be finite, got {u.tolist()}")
+        return np.clip(u, -self.u_max, self.u_max)
+
+    def _observe(self, state: np.ndarray) -> np.ndarray:
+        obs = state
+        if self.obs_noise > 0:
+            obs = state + self.obs_noise * self.np_random.standard_normal(4)
+        s = self.observation_space
+        return np.clip(obs, s.low, s.high).astype(np.float32)
+
+    def _info(self, state: np.ndarray, contacts: StepContacts, u: np.ndarray) -> dict:
+        xy = state[:2]
+        distance = float(np.linalg.norm(xy - self.target))
+        in_hole = bool(self.scene.block_in_hole(xy))
+        speed = float(np.linalg.norm(state[2:]))
+        return {
+            "state": state.copy(),
+            "block_contacts": list(contacts.block),
+            "hand_contacts": list(contacts.hand),
+            "collisions": contacts.new_contacts,
+            "n_collisions": self.n_collisions,
+            "impact_impulse": contacts.impact_impulse,
+            "in_hole": in_hole,
+            "at_target": in_hole and distance <= self.target_tol and speed <= self.rest_speed,
+            "distance": distance,
+            "cost": float(saturating_cost(xy, self.target, self.cost_width)),
+            "action": np.asarray(u, dtype=float).copy(),
+        }
+
+    def render(self):
+        """An RGB frame (height, width, 3) ``uint8`` of the scene, the arm and the block."""
+        self._need_reset()
+        if self._renderer is None:
+            self._renderer = SceneRenderer(self.scene, self.camera)
+        polys = arm_polygons(self.sim.joint_positions(), self.geometry, self.scene.block_size)
+        return self._renderer.frame(self.sim.block_xy, polygons=polys)
+
+    def frame(self) -> np.ndarray:
+        """The same RGB frame as :meth:`render`, whatever the ``render_mode``."""
+        return PegArmEnv.render(self)
+
+
+# -- data for learning ---------------------------------------------------------------------
+class Transitions(NamedTuple):
+    """Transition data ``(x_t, u_t, x_{t+1})`` for learning the dynamics (notebook 06).
+
+    ``X`` (n, 4) states, ``U`` (n, 2) applied commands, ``X_next`` (n, 4) next states,
+    ``episode`` (n,) the episode each transition came from.  ``deltas`` = ``X_next - X``
+    are the GP's training targets (the source's Delta_t).
+    """
+
+    X: np.ndarray
+    U: np.ndarray
+    X_next: np.ndarray
+    episode: np.ndarray
+
+    @property
+    def deltas(self) -> np.ndarray:
+        """``X_next - X`` (n, 4)."""
+        return self.X_next - self.X
+
+
+def collect_transitions(
+    env: gym.Env,
+    policy: Callable[[np.ndarray], np.ndarray] | None = None,
+    n_episodes: int = 1,
+    seed: int | None = None,
+    max_steps: int | None = None,
+) -> Transitions:
+    """Run ``n_episodes`` episodes and return every transition.
+
+    Parameters
+    ----------
+    env
+        Any Gymnasium environment with ``Box`` observations and actions (e.g. :class:`PegArmEnv`).
+    policy
+        ``policy(obs) -> u``; ``None`` draws each command uniformly from the action box
+        (random exploration).  A policy with a ``reset()`` method is reset every episode.
+    n_episodes
+        Number of episodes; episode ``k`` is reset with seed ``seed + k``.
+    seed
+        Makes the start perturbations, observation noise and random commands reproducible.
+    max_steps
+        Stop an episode after this many steps (default: when the environment ends it).
+
+    Returns
+    -------
+    Transitions
+        ``X`` (n, 4), ``U`` (n, 2) (the commands as applied, after clipping to the box),
+        ``X_next`` (n, 4), ``episode`` (n,).  States are the observations the learner saw.
+    """
+    if int(n_episodes) != n_episodes or n_episodes < 1:
+        raise ValueError(f"n_episodes must be a whole number >= 1, got {n_episodes}")
+    rng = np.random.default_rng(seed)
+    box = env.action_space
+    X, U, Xn, E = [], [], [], []
+    for k in range(int(n_episodes)):
+        obs, _ = env.reset(seed=None if seed is None else seed + k)
+        if hasattr(policy, "reset"):
+            policy.reset()
+        steps = 0
+        while True:
+            if policy is None:
+                u = rng.uniform(box.low, box.high)
+            else:
+                u = np.asarray(policy(np.asarray(obs, dtype=float)), dtype=float)
+            u = np.clip(u, box.low, box.high)
+            nxt, _, terminated, truncated, _ = env.step(u)
+            X.append(np.asarray(obs, dtype=float))
+            U.append(u)
+            Xn.append(np.asarray(nxt, dtype=float))
+            E.append(k)
+            obs = nxt
+            steps += 1
+            if terminated or truncated or (max_steps is not None and steps >= max_steps):
+                break
+    return Transitions(np.array(X), np.array(U), np.array(Xn), np.array(E))
+
+
+# -- recording a demonstration ---------------------------------------------------------------
+class Recorder:
+    """Records a sandbox run as a video plus the block's true trajectory.
+
+    Call :meth:`add` after every step (``recorder.add(env)``), then :meth:`save`.  The video
+    shows the same scene and colours as the demo videos of notebook 03, so the tracker there
+    reads it; the ``.npz`` (and ``.csv``) beside it hold the ground truth: time ``t`` (k,),
+    block centre ``xy`` (k, 2) and velocity ``v`` (k, 2) in world metres, its pixel position
+    ``pixels`` (k, 2), the commands ``u`` (k, 2), and the camera homography ``H`` (3, 3).
+    """
+
+    def __init__(self, fps: float | None = None):
+        self.fps = fps
+        self.frames: list[np.ndarray] = []
+        self.times: list[float] = []
+        self.states: list[np.ndarray] = []
+        self.commands: list[np.ndarray] = []
+        self.camera: Camera | None = None
+
+    def __len__(self) -> int:
+        return len(self.frames)
+
+    def add(self, env: PegArmEnv, u: np.ndarray | None = None) -> None:
+        """Append the environment's current frame and true state (and the command just applied)."""
+        env = env.unwrapped
+        self.camera = env.camera
+        if self.fps is None:
+            self.fps = 1.0 / env.dt
+        self.frames.append(env.frame())
+        self.times.append(env.t * env.dt)
+        self.states.append(env.state.copy())
+        self.commands.append(np.zeros(2) if u is None else np.asarray(u, dtype=float))
+
+    def save(self, path: str | Path) -> tuple[Path, Path]:
+        """Write ``path`` (``.mp4``, OpenCV ``mp4v``) and ``path`` with ``.npz`` and ``.csv``.
+
+        Returns the video's and the ``.npz``'s paths.  Raises ``ValueError`` with no frames.
+        """
+        import cv2
+
+        if not self.frames:
+            raise ValueError("nothing recorded: call add(env) after each step first")
+        path = Path(path)
+        if path.suffix.lower() != ".mp4":
+            raise ValueError(f"the video must be an .mp4 file, got {path.name!r}")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        h, w = self.frames[0].shape[:2]
+        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (w, h))
+        if not writer.isOpened():
+            raise OSError(f"OpenCV could not open {path} for writing")
+        for frame in self.frames:
+            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
+        writer.release()
+        states = np.array(self.states)
+        truth = {
+            "t": np.array(self.times),
+            "xy": states[:, :2],
+            "v": states[:, 2:],
+            "pixels": self.camera.world_to_pixel(states[:, :2]),
+            "u": np.array(self.commands),
+            "H": self.camera.H,
+            "fps": np.array(self.fps),
+        }
+        npz = path.with_suffix(".npz")
+        np.savez(npz, **truth)
+        with open(path.with_suffix(".csv"), "w", newline="") as f:
+            out = csv.writer(f)
+            out.writerow(["t", "x", "y", "vx", "vy", "px", "py", "ux", "uy"])
+            for row in zip(
+                truth["t"], truth["xy"], truth["v"], truth["pixels"], truth["u"], strict=True
+            ):
+                out.writerow([f"{row[0]:.3f}", *(f"{v:.6f}" for r in row[1:] for v in r)])
+        return path, npz
