@@ -376,15 +376,17 @@ class Detection:
 
 
 class Tracker:
-    """A colour-blob tracker: back-projection, threshold, nearest blob, centre of mass.
+    """A colour-blob tracker: back-projection, threshold, largest blob, centre of mass.
 
     Every frame:
 
     1. predict where the object is (last position plus last velocity);
-    2. back-project the colour model and keep pixels with ``P(object | colour) >= threshold``
-       inside a search window around the prediction (``search`` times the box size; it
-       grows while the object is lost, so the tracker finds it again after an occlusion);
-    3. take the largest connected blob there; if it is smaller than ``min_area`` times the
+    2. back-project the colour model inside a search window around the prediction (its
+       half-size is ``search`` times the box size; it grows while the object is lost, so the
+       tracker finds it again after an occlusion) and keep the connected regions of pixels
+       with ``P(object | colour) >= threshold / 2`` that hold at least one pixel above
+       ``threshold`` (a hysteresis: the paler, blurred rim of a moving object stays in);
+    3. take the largest such blob; if it is smaller than ``min_area`` times the
        object's usual size (the median of recent frames), the object is hidden: report NaN
        rather than a biased centre;
     4. the centre is the probability-weighted centroid of the blob from image moments,
