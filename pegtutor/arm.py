@@ -46,6 +46,7 @@ from pegtutor.arm_control import (
     forward_kinematics,
     inverse_kinematics,
 )
+from pegtutor.demo import demo_camera
 from pegtutor.render import Camera, SceneRenderer
 from pegtutor.scene import COLORS, Rect, Scene, default_scene
 
@@ -419,8 +420,11 @@ class PegArmEnv(gym.Env):
         ``None`` or ``"rgb_array"`` (:meth:`render` returns an RGB ``uint8`` frame).
     u_max, dt, substeps, cost_width, target_tol, rest_speed
         See above and :class:`ArmSim`.
-    geometry, controller, camera
-        Passed on to the simulation and the renderer.
+    geometry, controller
+        Passed on to the simulation.
+    camera
+        The camera of :meth:`render`; default the demo videos' camera
+        (:func:`pegtutor.demo.demo_camera`, 320 x 290 pixels), so recordings look like demos.
     """
 
     metadata: ClassVar[dict] = {"render_modes": ["rgb_array"], "render_fps": 10}
@@ -466,7 +470,7 @@ class PegArmEnv(gym.Env):
         self.rest_speed = float(rest_speed)
         self.geometry = geometry or ArmGeometry()
         self.controller = controller or TaskSpaceController()
-        self.camera = camera or Camera.orthographic(self.scene)
+        self.camera = camera or demo_camera(self.scene)
         self._renderer: SceneRenderer | None = None
         s = self.scene
         vmax = 2.0
@@ -670,11 +674,13 @@ def collect_transitions(
 class Recorder:
     """Records a sandbox run as a video plus the block's true trajectory.
 
-    Call :meth:`add` after every step (``recorder.add(env)``), then :meth:`save`.  The video
-    shows the same scene and colours as the demo videos of notebook 03, so the tracker there
-    reads it; the ``.npz`` (and ``.csv``) beside it hold the ground truth: time ``t`` (k,),
-    block centre ``xy`` (k, 2) and velocity ``v`` (k, 2) in world metres, its pixel position
-    ``pixels`` (k, 2), the commands ``u`` (k, 2), and the camera homography ``H`` (3, 3).
+    Call :meth:`add` after every step (``recorder.add(env, u)``), then :meth:`save`.  The
+    video shows the same scene, colours and camera as the demo videos of notebook 03, and the
+    ``.npz`` beside it has the keys of :func:`pegtutor.demo.load_truth` (``world``,
+    ``pixels``, ``visible``, ``distractor``, ``H``, ``size``, ``fps``, ``init_box``), so a
+    sandbox recording goes through the same tracking pipeline as a demo.  It also holds the
+    time ``t`` (k,), the block's velocity ``v`` (k, 2) and the commands ``u`` (k, 2); a
+    ``.csv`` with the same trajectory is written for spreadsheets.
     """
 
     def __init__(self, fps: float | None = None):
@@ -684,6 +690,7 @@ class Recorder:
         self.states: list[np.ndarray] = []
         self.commands: list[np.ndarray] = []
         self.camera: Camera | None = None
+        self.block_size = 0.0
 
     def __len__(self) -> int:
         return len(self.frames)
@@ -691,7 +698,7 @@ class Recorder:
     def add(self, env: PegArmEnv, u: np.ndarray | None = None) -> None:
         """Append the environment's current frame and true state (and the command just applied)."""
         env = env.unwrapped
-        self.camera = env.camera
+        self.camera, self.block_size = env.camera, env.scene.block_size
         if self.fps is None:
             self.fps = 1.0 / env.dt
         self.frames.append(env.frame())
@@ -699,43 +706,50 @@ class Recorder:
         self.states.append(env.state.copy())
         self.commands.append(np.zeros(2) if u is None else np.asarray(u, dtype=float))
 
-    def save(self, path: str | Path) -> tuple[Path, Path]:
-        """Write ``path`` (``.mp4``, OpenCV ``mp4v``) and ``path`` with ``.npz`` and ``.csv``.
+    def init_box(self) -> tuple[int, int, int, int]:
+        """A pixel box ``(x, y, w, h)`` around the block in the first frame, for the tracker."""
+        centre = self.camera.world_to_pixel(self.states[0][:2])
+        side = self.block_size / self.camera.metres_per_pixel(self.states[0][:2])
+        x0, y0 = np.floor(centre - side / 2).astype(int)
+        return int(x0), int(y0), int(np.ceil(side)), int(np.ceil(side))
 
-        Returns the video's and the ``.npz``'s paths.  Raises ``ValueError`` with no frames.
+    def save(self, path: str | Path) -> tuple[Path, Path]:
+        """Write the video ``path`` (``.mp4``) and its truth (``.npz``, ``.csv``) beside it.
+
+        Returns the video's and the ``.npz``'s paths.  Raises ``ValueError`` with no frames or
+        a path that does not end in ``.mp4``.
         """
-        import cv2
+        from pegtutor.video import write_video
 
         if not self.frames:
             raise ValueError("nothing recorded: call add(env) after each step first")
         path = Path(path)
         if path.suffix.lower() != ".mp4":
             raise ValueError(f"the video must be an .mp4 file, got {path.name!r}")
-        path.parent.mkdir(parents=True, exist_ok=True)
-        h, w = self.frames[0].shape[:2]
-        writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"mp4v"), self.fps, (w, h))
-        if not writer.isOpened():
-            raise OSError(f"OpenCV could not open {path} for writing")
-        for frame in self.frames:
-            writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
-        writer.release()
+        video = write_video(path, np.stack(self.frames), self.fps)
         states = np.array(self.states)
+        k = len(states)
         truth = {
-            "t": np.array(self.times),
-            "xy": states[:, :2],
-            "v": states[:, 2:],
+            "world": states[:, :2],
             "pixels": self.camera.world_to_pixel(states[:, :2]),
-            "u": np.array(self.commands),
+            "visible": np.ones(k),
+            "distractor": np.full((k, 2), np.nan),
             "H": self.camera.H,
+            "size": np.array(self.camera.size),
             "fps": np.array(self.fps),
+            "init_box": np.array(self.init_box()),
+            "t": np.array(self.times),
+            "v": states[:, 2:],
+            "u": np.array(self.commands),
         }
         npz = path.with_suffix(".npz")
-        np.savez(npz, **truth)
+        np.savez_compressed(npz, **truth)
         with open(path.with_suffix(".csv"), "w", newline="") as f:
             out = csv.writer(f)
             out.writerow(["t", "x", "y", "vx", "vy", "px", "py", "ux", "uy"])
-            for row in zip(
-                truth["t"], truth["xy"], truth["v"], truth["pixels"], truth["u"], strict=True
-            ):
-                out.writerow([f"{row[0]:.3f}", *(f"{v:.6f}" for r in row[1:] for v in r)])
-        return path, npz
+            rows = zip(
+                truth["t"], truth["world"], truth["v"], truth["pixels"], truth["u"], strict=True
+            )
+            for t, *arrays in rows:
+                out.writerow([f"{t:.3f}", *(f"{v:.6f}" for a in arrays for v in a)])
+        return video, npz

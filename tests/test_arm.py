@@ -24,7 +24,9 @@ from pegtutor.arm_control import (
     inverse_kinematics,
     jacobian,
 )
+from pegtutor.demo import load_truth
 from pegtutor.scene import COLORS, default_scene, obstacle_scene
+from pegtutor.video import track_object
 
 
 def overlap_depth(scene, xy: np.ndarray) -> float:
@@ -307,8 +309,8 @@ def test_recorder_writes_a_video_whose_block_matches_the_trajectory(tmp_path):
         env.step(u)
         rec.add(env, u)
     video, npz = rec.save(tmp_path / "demo.mp4")
-    truth = np.load(npz, allow_pickle=False)
-    assert truth["xy"].shape == (13, 2)
+    truth = load_truth(npz)
+    assert truth["world"].shape == (13, 2) and truth["camera"].size == (320, 290)
     cap = cv2.VideoCapture(str(video))
     frames = []
     while True:
@@ -325,3 +327,24 @@ def test_recorder_writes_a_video_whose_block_matches_the_trajectory(tmp_path):
     assert (tmp_path / "demo.csv").read_text().count("\n") == 14
     with pytest.raises(ValueError, match="mp4"):
         rec.save(tmp_path / "demo.avi")
+
+
+def test_a_sandbox_recording_goes_through_the_demo_tracker(tmp_path):
+    scene = default_scene()
+    env = PegArmEnv(scene, horizon=60)
+    obs, _ = env.reset()
+    policy = WaypointController(hole_waypoints(scene))
+    rec = Recorder()
+    rec.add(env)
+    for _ in range(45):
+        u = policy(obs)
+        obs, _, terminated, _, _ = env.step(u)
+        rec.add(env, u)
+        if terminated:
+            break
+    video, npz = rec.save(tmp_path / "sandbox.mp4")
+    truth = load_truth(npz)
+    track = track_object(video, truth["init_box"], progress=False)
+    world = truth["camera"].pixel_to_world(track)
+    assert np.all(np.isfinite(track))
+    assert np.max(np.linalg.norm(world - truth["world"], axis=1)) < 0.01  # within 1 cm
