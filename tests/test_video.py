@@ -373,3 +373,22 @@ def test_progress_bar_on_request(capsys):
     assert "tracking" in capsys.readouterr().err
     track_object(ASSETS / "demo_good.mp4", truth["init_box"])  # short video: no bar by default
     assert "tracking" not in capsys.readouterr().err
+
+
+def test_tracker_reads_the_sandbox_renderer_pictures():
+    # the arm sandbox draws with SceneRenderer: a clean block and grey arm links
+    from pegtutor.render import SceneRenderer
+
+    scene = default_scene()
+    renderer = SceneRenderer(scene)
+    s = np.linspace(0, 1, 25)[:, None]
+    world = (1 - s) * scene.start_xy + s * np.array([0.7, 0.5])
+    frames = []
+    for c in world:
+        top = c + np.array([0.0, 0.02])
+        link = np.array([top - [0.01, 0], top + [0.01, 0], [0.91, 0.99], [0.89, 0.99]])
+        frames.append(renderer.frame(block_at=c, polygons=[link]))
+    pixels = renderer.camera.world_to_pixel(world)
+    box = box_around(pixels[0], side=15, margin=2)
+    err = np.linalg.norm(track_frames(np.stack(frames), box) - pixels, axis=1)
+    assert err.mean() < 0.25 and err.max() < 0.5
