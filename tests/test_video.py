@@ -393,3 +393,22 @@ def test_tracker_reads_the_sandbox_renderer_pictures():
     err = np.linalg.norm(track_frames(np.stack(frames), box) - pixels, axis=1)
     # cv2's anti-aliased polygons are themselves only ~0.25 px true to their vertices
     assert err.mean() < 0.35 and err.max() < 0.6
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", NAMES)
+def test_make_demos_regenerates_the_shipped_files(name, tmp_path):
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("make_demos", ASSETS / "make_demos.py")
+    make_demos = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(make_demos)
+    demo = record_demo(name, seed=make_demos.SEEDS[name])
+    video, truth = demo.save(tmp_path / f"demo_{name}")
+    shipped = load_truth(ASSETS / f"demo_{name}.npz")
+    fresh = load_truth(truth)
+    for key in ("world", "pixels", "visible", "distractor", "init_box"):
+        np.testing.assert_array_equal(fresh[key], shipped[key])
+    # same frames through the same codec: identical with this OpenCV build, close with any other
+    diff = np.abs(read_frames(video).astype(int) - read_frames(ASSETS / f"demo_{name}.mp4"))
+    assert diff.mean() < 0.5
