@@ -5,17 +5,18 @@ state ``s`` earns the expected reward ``R[s, a]`` and moves to ``s'`` with proba
 ``P[s, a, s']`` (Eq 3-1 of the source: the next state depends only on the current state
 and action).  Rewards are discounted by ``gamma`` per step.
 
-The three equations of the notebook, in matrix form:
+The equations of the notebook, in matrix form:
 
-- value of a fixed policy pi (Eq 3-2, 3-3 with ``a = pi(s)``):
-  ``V_pi = R_pi + gamma P_pi V_pi``, a linear system solved exactly by
-  :func:`policy_evaluation`;
-- Bellman optimality (Eq 3-3, 3-4, with the source's typo corrected -- inside the max the
-  reward and the transition probabilities belong to the action ``a`` being maximised over,
-  ``R[s, a]`` and ``P[s, a, :]``, not to ``pi(x)``):
-  ``V*(s) = max_a ( R[s, a] + gamma sum_s' P[s, a, s'] V*(s') )``;
-- value iteration applies the right-hand side (:func:`bellman_backup`) until it stops
-  changing (:func:`value_iteration`).
+- the value of a fixed policy pi (Eq 3-2): ``V_pi = R_pi + gamma P_pi V_pi``, a linear
+  system solved exactly by :func:`policy_evaluation`;
+- the value of an action (Eq 3-4): ``Q_pi[s, a] = R[s, a] + gamma sum_s' P[s, a, s']
+  V_pi[s']`` -- the source writes ``P_xy[pi(x)]`` here; the transition belongs to the action
+  ``a`` taken first, ``P[s, a, :]`` (:func:`bellman_backup`);
+- Bellman optimality (Eq 3-3): ``V*(s) = max_a ( R[s, a] + gamma sum_s' P[s, a, s'] V*(s') )``
+  -- the source writes ``R_x(pi(a))`` and ``P_xy[pi(a)]`` inside the max; they are
+  ``R[s, a]`` and ``P[s, a, :]`` of the action ``a`` being maximised over;
+- value iteration applies the right-hand side of Eq 3-3 until it stops changing
+  (:func:`value_iteration`).
 
 Greedy policies break ties *tolerantly*: actions whose values are within ``tol = 1e-9`` of
 the best count as equally good (:func:`greedy_actions`).  Exact float comparison would make
@@ -126,9 +127,10 @@ def _check_values(mdp: FiniteMDP, V: np.ndarray, name: str = "V") -> np.ndarray:
 def bellman_backup(mdp: FiniteMDP, V: np.ndarray) -> np.ndarray:
     """One-step look-ahead ``Q[s, a] = R[s, a] + gamma sum_s' P[s, a, s'] V[s']``.
 
-    ``V`` has shape (S,); the result has shape (S, A).  Its maximum over ``a`` is the
-    right-hand side of the Bellman optimality equation (Eq 3-3, corrected: ``R[s, a]`` and
-    ``P[s, a, :]`` inside the max).
+    ``V`` has shape (S,); the result has shape (S, A).  With ``V = V_pi`` this is
+    ``Q_pi`` (Eq 3-4, corrected: ``P[s, a, :]``, not ``P[s, pi(s), :]``); its maximum over
+    ``a`` is the right-hand side of the Bellman optimality equation (Eq 3-3, corrected:
+    ``R[s, a]`` and ``P[s, a, :]`` inside the max).
     """
     V = _check_values(mdp, V)
     return mdp.R + mdp.gamma * (mdp.P @ V)
@@ -167,8 +169,8 @@ def policy_evaluation(mdp: FiniteMDP, policy: np.ndarray) -> np.ndarray:
     """Exact value ``V_pi`` of a policy, shape (S,), by solving ``(I - gamma P_pi) V = R_pi``.
 
     ``policy`` is either an action per state, shape (S,) of ints, or probabilities
-    ``pi[s, a]`` of shape (S, A).  This is Eq 3-2 summed in closed form: the expected
-    discounted return when actions are drawn from ``pi``.  The matrix is invertible because
+    ``pi[s, a]`` of shape (S, A).  This solves Eq 3-2 exactly: the expected discounted
+    return when actions are drawn from ``pi``.  The matrix is invertible because
     ``gamma < 1``.
 
     Taught in ``01_mdps_and_bellman.ipynb``.

@@ -1,10 +1,12 @@
 """Tabular Q-learning (Eq 3-5, 3-6) for any Gymnasium environment with Discrete spaces.
 
-After each step ``(s, a, r, s')`` the table moves towards a one-step target:
+After each step ``(s, a, r, s')`` only the entry ``Q[s, a]`` changes:
 
-- Eq 3-5, the target: ``y = r + gamma * max_a' Q[s', a']``, or ``y = r`` when ``s'`` is
-  terminal (there is no future after the goal);
-- Eq 3-6, the update: ``Q[s, a] <- Q[s, a] + alpha * (y - Q[s, a])``.
+- Eq 3-5: ``Q[s, a] <- (1 - alpha) Q[s, a] + alpha (r + gamma V(s'))``, written here as
+  ``Q[s, a] += alpha * (target - Q[s, a])`` with ``target = r + gamma V(s')``;
+- Eq 3-6: ``V(s') = max_b Q[s', b]``, the best the table says can be done from ``s'`` --
+  except when ``s'`` is terminal, where ``V(s') = 0`` (there is no future after the goal;
+  the source does not say, and bootstrapping from a terminal entry would be wrong).
 
 A *truncated* episode (a step limit, not the task, ended it) still bootstraps: the state it
 stopped in has a future, the learner just stopped watching.
@@ -16,13 +18,16 @@ when there are ``k > 1`` of them.  Spelling out the draws is what lets two
 implementations -- the reference loop through ``env.step`` and the compiled fast path for
 :class:`~pegtutor.grid.PegGridEnv` -- take the same random stream and give identical Q.
 
-Why a compiled fast path.  The reference loop costs a few microseconds a step in Python
-(``env.step`` alone is about a microsecond); the grid-size sweeps of notebooks 02 and 04
-need tens of millions of steps.  The fast path runs the *same* loop, with the *same*
+Why a compiled fast path (and numba as a dependency).  The reference loop costs about
+13 microseconds a step in Python (``env.step`` alone about 5: some 200,000 steps/s at
+best), while the grid-size sweeps of notebooks 02 and 04 need tens of millions of steps and
+the course's target is 1,000,000 steps/s.  No NumPy vectorisation helps: every update
+depends on the previous one.  The fast path runs the *same* loop, with the *same*
 draws from the same :class:`numpy.random.Generator` objects (numba calls their bit
 generators directly), over the arrays of :meth:`PegGridEnv.tabular_model`, compiled with
-numba.  ``tests/test_qlearning.py`` checks that both give identical Q, returns and lengths;
-``tests/benchmarks/bench_qlearning.py`` measures both.
+numba (about 20 million steps/s on a 40 x 40 grid).  ``tests/test_qlearning.py`` checks
+that both give identical Q, returns and lengths; ``tests/benchmarks/bench_qlearning.py``
+measures both.
 
 Randomness.  ``seed`` seeds ``rng = numpy.random.default_rng(seed)``; the environment is
 reset with ``seed=int(rng.integers(2**31))`` at the first episode (and unseeded later,
@@ -226,6 +231,9 @@ def q_learning(
     progress: bool = False,
 ) -> QLearningResult:
     """Learn a Q-table by Q-learning (Eq 3-5, 3-6) with epsilon-greedy exploration.
+
+    The source's episodes are single steps; here an episode is a Gymnasium episode, from
+    ``reset`` to termination or truncation, with one update per step.
 
     Parameters
     ----------
@@ -607,7 +615,7 @@ def _episodes_kernel(
             total += r
             term = s2 == goal
             trunc = (not term) and t >= env_max_steps
-            # the update, Eq 3-5 and 3-6
+            # the target with Eq 3-6 (no future after a terminal state), the update Eq 3-5
             r_learn = r
             if use_phi:
                 if term:

@@ -24,6 +24,7 @@ matplotlib.use("Agg")
 @pytest.mark.parametrize(
     "kwargs", [{}, {"moves": 8}, {"slip": 0.3}, {"size": 10, "moves": 8, "slip": 0.5}]
 )
+@pytest.mark.filterwarnings("ignore:.*alternative render modes")  # no registry spec: fine
 def test_passes_gymnasium_env_checker(kwargs):
     env = PegGridEnv(**{"size": 12, **kwargs, "render_mode": "rgb_array"})
     check_env(env.unwrapped, skip_render_check=False)

@@ -26,6 +26,7 @@ def test_stepping_shows_the_iterates_of_value_iteration():
     panel.k.value = env.optimal_length
     assert panel.info["reaches_goal"]
     assert "reaches the goal in 10 steps" in panel.figure.axes[0].get_title()
+    panel.figure.canvas.draw()  # renders every text (mathtext errors show up only here)
 
 
 def test_gamma_and_slip_change_the_values():

@@ -35,3 +35,4 @@ def test_every_control_is_used():
     assert panel.env.size == 15 and panel.result.Q.shape == (225, 4)
     assert "of (s, a) updated" in panel.figure.axes[0].get_title()
     assert panel.n_draws == 6
+    panel.figure.canvas.draw()  # renders every text (mathtext errors show up only here)

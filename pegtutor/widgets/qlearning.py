@@ -44,7 +44,7 @@ def draw_q_learning(
         else "greedy path: does not reach the goal"
     )
     ax.set_title(
-        f"$\\mathrm{max}_a\\, Q$ after {n_episodes} episodes; {filled:.0%} of (s, a) updated\n{verdict}",
+        f"$\\mathrm{{max}}_a\\, Q$ after {n_episodes} episodes; {filled:.0%} of (s, a) updated\n{verdict}",
         fontsize=10,
     )
     plot_learning_curve(res, ax=ax2, window=min(10, int(n_episodes)))
