@@ -48,6 +48,7 @@ from __future__ import annotations
 
 import copy
 import math
+import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 
@@ -211,9 +212,24 @@ class QLearningResult:
 
 # -- the algorithm --------------------------------------------------------------------------
 def _is_peg_grid(env) -> bool:
+    """An unwrapped PegGridEnv (or subclass): greedy paths can be followed on its tables."""
     from pegtutor.grid import PegGridEnv
 
     return isinstance(env, PegGridEnv)
+
+
+def _fast_path_applies(env) -> bool:
+    """An unwrapped PegGridEnv whose class keeps the grid's own reset and step (a subclass
+    that changes them would not be what the fast path simulates)."""
+    from pegtutor.grid import PegGridEnv
+
+    cls = type(env)
+    return (
+        isinstance(env, PegGridEnv)
+        and cls.step is PegGridEnv.step
+        and cls.reset is PegGridEnv.reset
+        and cls.tabular_model is PegGridEnv.tabular_model
+    )
 
 
 def q_learning(
@@ -260,8 +276,9 @@ def q_learning(
         None, a potential ``Phi`` of shape (S,), or a callable ``F(s, s_next, terminated)``;
         see the module docstring.
     method
-        ``"auto"`` (the fast path on an unwrapped :class:`PegGridEnv` with no callable
-        shaping, otherwise the reference loop), ``"fast"`` or ``"python"``.
+        ``"auto"`` (the fast path on an unwrapped :class:`PegGridEnv` whose class keeps the
+        grid's ``reset`` and ``step``, with no callable shaping; otherwise the reference
+        loop), ``"fast"`` or ``"python"``.  Both give identical results.
     goal_states
         States that count as success for ``reaches_goal`` on environments other than the
         peg grid (default: any terminal state).
@@ -273,6 +290,18 @@ def q_learning(
     QLearningResult
         ``.Q``, ``.returns``, ``.lengths``, ``.reaches_goal`` and, on the peg grid,
         ``.greedy_lengths``, ``.first_success`` and ``.converged_at``.
+
+    Examples
+    --------
+    >>> from pegtutor.grid import PegGridEnv
+    >>> env = PegGridEnv(size=10)
+    >>> res = q_learning(env, 400, alpha=0.5, gamma=0.99, epsilon=0.1, seed=0)
+    >>> res.reaches_goal, res.greedy_lengths[-1] == env.optimal_length
+    (True, np.True_)
+
+    Starting from a potential ``phi`` (S,) is the same as shaping with it (notebook 04):
+    ``q_learning(env, n, Q0=np.repeat(phi[:, None], env.n_moves, 1), seed=s)`` and
+    ``q_learning(env, n, shaping=phi, seed=s)`` take the same actions.
 
     Taught in ``02_q_learning.ipynb``.
     """
@@ -324,13 +353,19 @@ def q_learning(
             )
 
     grid = _is_peg_grid(env)
-    fast_ok = grid and not callable(shaping)
+    fast_ok = _fast_path_applies(env) and not callable(shaping)
     if method == "fast" and not fast_ok:
         raise ValueError(
             "method='fast' needs an unwrapped PegGridEnv and shaping that is None or a "
             "potential array"
         )
     use_fast = method == "fast" or (method == "auto" and fast_ok)
+    if use_fast and method == "auto":
+        try:
+            _compiled_kernel()
+        except ImportError as err:  # pragma: no cover - numba is a dependency
+            warnings.warn(f"{err}; using the reference loop", stacklevel=2)
+            use_fast = False
 
     rng = np.random.default_rng(seed)
     env_seed = int(rng.integers(2**31))

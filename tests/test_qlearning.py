@@ -288,6 +288,15 @@ def test_bad_arguments_raise(kwargs, message):
         q_learning(env, **{"n_episodes": 5, **kwargs})
 
 
+def test_a_subclass_that_changes_step_gets_the_reference_loop():
+    class Windy(PegGridEnv):
+        def step(self, action):
+            return super().step(1 if self.np_random.random() < 0.5 else action)
+
+    res = q_learning(Windy(10), 5, seed=0)
+    assert res.method == "python" and res.greedy_lengths is not None
+
+
 def test_needs_discrete_spaces_and_fast_needs_the_grid():
     with pytest.raises(ValueError, match="Discrete"):
         q_learning(gym.make("CartPole-v1"), 5)
