@@ -52,6 +52,7 @@ from pegtutor.scene import COLORS, Rect, Scene, default_scene
 
 __all__ = [
     "ArmSim",
+    "Episode",
     "PegArmEnv",
     "Recorder",
     "StepContacts",
@@ -59,6 +60,10 @@ __all__ = [
     "arm_polygons",
     "collect_transitions",
     "draw_arm",
+    "plot_episode",
+    "plot_transitions",
+    "plot_velocity_response",
+    "run_episode",
     "saturating_cost",
 ]
 
@@ -594,6 +599,53 @@ class PegArmEnv(gym.Env):
 
 
 # -- data for learning ---------------------------------------------------------------------
+class Episode(NamedTuple):
+    """One episode: ``observations`` (k+1, 4) from the reset on, ``actions`` (k, 2) as applied,
+    ``rewards`` (k,), and the ``infos`` of the k steps (contacts, collisions, in-hole, ...)."""
+
+    observations: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    infos: list[dict]
+
+
+def run_episode(
+    env: gym.Env,
+    policy: Callable[[np.ndarray], np.ndarray] | None = None,
+    seed: int | None = None,
+    max_steps: int | None = None,
+    rng: np.random.Generator | None = None,
+) -> Episode:
+    """Run one episode of ``policy`` (``policy(obs) -> u``) from ``env.reset(seed=seed)``.
+
+    ``policy=None`` draws each command uniformly from the action box with ``rng`` (default
+    ``numpy.random.default_rng(seed)``).  A policy with a ``reset()`` method is reset first.
+    The episode ends when the environment terminates or truncates, or after ``max_steps``.
+    """
+    box = env.action_space
+    rng = rng if rng is not None else np.random.default_rng(seed)
+    obs, _ = env.reset(seed=seed)
+    if hasattr(policy, "reset"):
+        policy.reset()
+    observations, actions, rewards, infos = [np.asarray(obs, dtype=float)], [], [], []
+    while max_steps is None or len(actions) < max_steps:
+        if policy is None:
+            u = rng.uniform(box.low, box.high)
+        else:
+            u = np.asarray(policy(observations[-1]), dtype=float)
+        u = np.clip(u, box.low, box.high)
+        obs, reward, terminated, truncated, info = env.step(u)
+        observations.append(np.asarray(obs, dtype=float))
+        actions.append(u)
+        rewards.append(float(reward))
+        infos.append(info)
+        if terminated or truncated:
+            break
+    return Episode(
+        np.array(observations), np.array(actions).reshape(-1, 2), np.array(rewards), infos
+    )
+
+
 class Transitions(NamedTuple):
     """Transition data ``(x_t, u_t, x_{t+1})`` for learning the dynamics (notebook 06).
 
@@ -645,29 +697,96 @@ def collect_transitions(
     if int(n_episodes) != n_episodes or n_episodes < 1:
         raise ValueError(f"n_episodes must be a whole number >= 1, got {n_episodes}")
     rng = np.random.default_rng(seed)
-    box = env.action_space
     X, U, Xn, E = [], [], [], []
     for k in range(int(n_episodes)):
-        obs, _ = env.reset(seed=None if seed is None else seed + k)
-        if hasattr(policy, "reset"):
-            policy.reset()
-        steps = 0
-        while True:
-            if policy is None:
-                u = rng.uniform(box.low, box.high)
-            else:
-                u = np.asarray(policy(np.asarray(obs, dtype=float)), dtype=float)
-            u = np.clip(u, box.low, box.high)
-            nxt, _, terminated, truncated, _ = env.step(u)
-            X.append(np.asarray(obs, dtype=float))
-            U.append(u)
-            Xn.append(np.asarray(nxt, dtype=float))
-            E.append(k)
-            obs = nxt
-            steps += 1
-            if terminated or truncated or (max_steps is not None and steps >= max_steps):
-                break
-    return Transitions(np.array(X), np.array(U), np.array(Xn), np.array(E))
+        ep = run_episode(env, policy, None if seed is None else seed + k, max_steps, rng)
+        X.append(ep.observations[:-1])
+        U.append(ep.actions)
+        Xn.append(ep.observations[1:])
+        E.append(np.full(len(ep.actions), k))
+    return Transitions(np.concatenate(X), np.concatenate(U), np.concatenate(Xn), np.concatenate(E))
+
+
+# -- figures ---------------------------------------------------------------------------------
+def plot_episode(scene: Scene, episode: Episode, ax=None, title: str | None = None):
+    """The scene with an episode's path of the block's centre; collisions marked with x.
+
+    Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+
+    from pegtutor.scene import draw_scene
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 5))
+    obs = episode.observations
+    draw_scene(scene, ax=ax, block_at=obs[-1, :2], title=title)
+    ax.plot(obs[:, 0], obs[:, 1], ".-", color="k", lw=1, ms=3, label="block centre", zorder=5)
+    hits = [k + 1 for k, info in enumerate(episode.infos) if info["collisions"]]
+    if hits:
+        ax.plot(*obs[hits, :2].T, "x", color="crimson", ms=10, mew=2, label="collision", zorder=6)
+    ax.legend(loc="upper right", fontsize=8)
+    return ax
+
+
+def plot_velocity_response(
+    times: np.ndarray, velocities: np.ndarray, command: np.ndarray, tau: float, ax=None
+):
+    """Measured block velocities (k, 2) against the first-order response to ``command (2,)``.
+
+    The ideal response from rest is ``v(t) = u (1 - exp(-t / tau))``.  Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    t = np.asarray(times, dtype=float)
+    fine = np.linspace(0, t.max(), 200)
+    for i, (name, colour) in enumerate((("x", "C0"), ("y", "C1"))):
+        ax.plot(t, velocities[:, i], "o", color=colour, label=rf"measured $\dot {name}_c$")
+        ax.plot(fine, command[i] * (1 - np.exp(-fine / tau)), "-", color=colour, alpha=0.6)
+    ax.plot([], [], "-", color="gray", label=r"$u\,(1 - e^{-t/\tau})$")
+    ax.set_xlabel("time (s)")
+    ax.set_ylabel("velocity (m/s)")
+    ax.legend(fontsize=8)
+    return ax
+
+
+def plot_transitions(data: Transitions, dt: float = 0.1, axes=None):
+    """Three views of transition data: the paths, the position change against ``u dt``, and
+    the velocity change against ``u - v``.  Returns the axes (3,)."""
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    for k in np.unique(data.episode):
+        pts = np.concatenate(
+            [data.X[data.episode == k, :2], data.X_next[data.episode == k][-1:, :2]]
+        )
+        axes[0].plot(pts[:, 0], pts[:, 1], ".-", lw=0.8, ms=2)
+    axes[0].set_aspect("equal")
+    axes[0].set_title("paths of the block's centre")
+    axes[0].set_xlabel("x (m)")
+    axes[0].set_ylabel("y (m)")
+    d = data.deltas
+    for i, name in enumerate(("x", "y")):
+        axes[1].plot(data.U[:, i] * dt, d[:, i], ".", ms=3, label=rf"$\Delta {name}_c$")
+        axes[2].plot(
+            data.U[:, i] - data.X[:, 2 + i],
+            d[:, 2 + i],
+            ".",
+            ms=3,
+            label=rf"$\Delta \dot {name}_c$",
+        )
+    axes[1].set_xlabel(r"$u\,\Delta t$ (m)")
+    axes[1].set_ylabel("change of position (m)")
+    axes[1].set_title("position changes")
+    axes[2].set_xlabel(r"$u - \dot x$ (m/s)")
+    axes[2].set_ylabel("change of velocity (m/s)")
+    axes[2].set_title("velocity changes")
+    for ax in axes[1:]:
+        ax.legend(fontsize=8)
+    return axes
 
 
 # -- recording a demonstration ---------------------------------------------------------------

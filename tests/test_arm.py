@@ -12,6 +12,7 @@ from pegtutor.arm import (
     PegArmEnv,
     Recorder,
     collect_transitions,
+    run_episode,
     saturating_cost,
 )
 from pegtutor.arm_control import (
@@ -348,3 +349,15 @@ def test_a_sandbox_recording_goes_through_the_demo_tracker(tmp_path):
     world = truth["camera"].pixel_to_world(track)
     assert np.all(np.isfinite(track))
     assert np.max(np.linalg.norm(world - truth["world"], axis=1)) < 0.01  # within 1 cm
+
+
+def test_run_episode_keeps_observations_actions_and_infos_aligned():
+    env = PegArmEnv(horizon=8)
+    ep = run_episode(env, lambda obs: np.array([0.3, 0.0]), seed=0)
+    assert ep.observations.shape == (9, 4) and ep.actions.shape == (8, 2)
+    assert len(ep.infos) == 8 and len(ep.rewards) == 8
+    for obs, info, reward in zip(ep.observations[1:], ep.infos, ep.rewards, strict=True):
+        np.testing.assert_allclose(obs, info["state"], atol=1e-6)  # no noise: obs is the state
+        assert reward == pytest.approx(-info["cost"])
+    # a constant command moves the block right at (almost) that speed after the lag
+    assert ep.observations[-1, 2] == pytest.approx(0.3, abs=0.01)
