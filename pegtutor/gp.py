@@ -39,6 +39,7 @@ __all__ = [
     "evidence_over_lengthscale",
     "log_evidence",
     "plot_gp_1d",
+    "plot_held_out",
     "sample_prior",
     "se_ard_kernel",
     "single_threaded_blas",
@@ -738,3 +739,37 @@ def evidence_over_lengthscale(
     return np.array(
         [log_evidence(X, y, [ell], signal_var, noise_var) for ell in np.asarray(lengthscales)]
     )
+
+
+def plot_held_out(
+    gp: GaussianProcess,
+    X_test: np.ndarray,
+    Y_test: np.ndarray,
+    names: list[str] | None = None,
+    axes=None,
+):
+    """Predicted against true outputs on held-out data, one panel per output, 2-sd bars.
+
+    A perfect model puts every point on the diagonal; the bars (of y, noise included) should
+    cross it for about 95 % of the points.  Returns the array of Axes.
+    Taught in ``06_gaussian_processes.ipynb``.
+    """
+    import matplotlib.pyplot as plt
+
+    Y_test = _as_finite_2d("Y_test", Y_test)
+    mean, var = gp.predict(X_test)
+    E = mean.shape[1]
+    names = names or [f"output {a}" for a in range(E)]
+    if axes is None:
+        _, axes = plt.subplots(1, E, figsize=(3.2 * E, 3.2))
+    axes = np.atleast_1d(axes)
+    for a, ax in enumerate(axes):
+        t, mu, sd = Y_test[:, a], mean[:, a], np.sqrt(var[:, a])
+        ax.errorbar(t, mu, yerr=2 * sd, fmt="o", ms=2.5, lw=0.6, color="#3182bd", alpha=0.7)
+        lo, hi = min(t.min(), mu.min()), max(t.max(), mu.max())
+        ax.plot([lo, hi], [lo, hi], "k--", lw=0.8)
+        inside = np.mean(np.abs(mu - t) <= 2 * sd)
+        ax.set_title(f"{names[a]}\n{100 * inside:.0f}% within 2 sd", fontsize=9)
+        ax.set_xlabel("true")
+    axes[0].set_ylabel("predicted")
+    return axes
