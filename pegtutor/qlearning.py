@@ -19,13 +19,12 @@ implementations -- the reference loop through ``env.step`` and the compiled fast
 :class:`~pegtutor.grid.PegGridEnv` -- take the same random stream and give identical Q.
 
 Why a compiled fast path (and numba as a dependency).  The reference loop costs about
-13 microseconds a step in Python (``env.step`` alone about 5: some 200,000 steps/s at
-best), while the grid-size sweeps of notebooks 02 and 04 need tens of millions of steps and
+10 microseconds a step in Python (``env.step`` alone 3-5: a few 100,000 steps/s at best), while the grid-size sweeps of notebooks 02 and 04 need tens of millions of steps and
 the course's target is 1,000,000 steps/s.  No NumPy vectorisation helps: every update
 depends on the previous one.  The fast path runs the *same* loop, with the *same*
 draws from the same :class:`numpy.random.Generator` objects (numba calls their bit
 generators directly), over the arrays of :meth:`PegGridEnv.tabular_model`, compiled with
-numba (about 20 million steps/s on a 40 x 40 grid).  ``tests/test_qlearning.py`` checks
+numba (20-40 million steps/s on a 40 x 40 grid, some 100 times the bare ``env.step`` loop).  ``tests/test_qlearning.py`` checks
 that both give identical Q, returns and lengths; ``tests/benchmarks/bench_qlearning.py``
 measures both.
 
@@ -707,7 +706,11 @@ _KERNEL = None
 
 
 def _compiled_kernel():
-    """``_episodes_kernel`` compiled by numba (once per machine: the result is cached)."""
+    """``_episodes_kernel`` compiled by numba, once per process (about a second).
+
+    Not cached on disk: numba's cache pickles, and a cache written while the module was
+    imported under another name (``python -m doctest``) breaks later imports.
+    """
     global _KERNEL
     if _KERNEL is None:
         try:
@@ -717,7 +720,7 @@ def _compiled_kernel():
                 "the fast Q-learning path needs numba (pip install numba); "
                 "method='python' runs without it"
             ) from err
-        _KERNEL = numba.njit(cache=True, nogil=True)(_episodes_kernel)
+        _KERNEL = numba.njit(nogil=True)(_episodes_kernel)
     return _KERNEL
 
 

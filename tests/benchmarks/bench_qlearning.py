@@ -1,6 +1,6 @@
 """Speed of tabular Q-learning on ``PegGridEnv(size=40)``, in environment steps per second.
 
-    python tests/benchmarks/bench_qlearning.py [--episodes 2000] [--repeat 3]
+    python tests/benchmarks/bench_qlearning.py [--episodes 20000] [--repeat 3]
 
 Measured in the same run:
 
@@ -40,7 +40,7 @@ def best_rate(fn, repeat: int) -> tuple[float, int]:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--size", type=int, default=40)
-    parser.add_argument("--episodes", type=int, default=2000, help="episodes of the fast path")
+    parser.add_argument("--episodes", type=int, default=20000, help="episodes of the fast path")
     parser.add_argument("--repeat", type=int, default=3)
     args = parser.parse_args(argv)
     env = PegGridEnv(size=args.size)
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> None:
 
     t0 = time.perf_counter()
     q_learning(env, 1, seed=0, **SETTINGS)
-    print(f"first call (compiles, or loads numba's cache): {time.perf_counter() - t0:.2f} s")
+    print(f"first call (numba compiles the loop): {time.perf_counter() - t0:.2f} s")
 
     def fast() -> int:
         return q_learning(env, args.episodes, seed=0, **SETTINGS).total_steps
