@@ -19,14 +19,15 @@ implementations -- the reference loop through ``env.step`` and the compiled fast
 :class:`~pegtutor.grid.PegGridEnv` -- take the same random stream and give identical Q.
 
 Why a compiled fast path (and numba as a dependency).  The reference loop costs about
-10 microseconds a step in Python (``env.step`` alone 3-5: a few 100,000 steps/s at best), while the grid-size sweeps of notebooks 02 and 04 need tens of millions of steps and
-the course's target is 1,000,000 steps/s.  No NumPy vectorisation helps: every update
-depends on the previous one.  The fast path runs the *same* loop, with the *same*
-draws from the same :class:`numpy.random.Generator` objects (numba calls their bit
-generators directly), over the arrays of :meth:`PegGridEnv.tabular_model`, compiled with
-numba (20-40 million steps/s on a 40 x 40 grid, some 100 times the bare ``env.step`` loop).  ``tests/test_qlearning.py`` checks
-that both give identical Q, returns and lengths; ``tests/benchmarks/bench_qlearning.py``
-measures both.
+10 microseconds a step in Python (``env.step`` alone 3-5: a few 100,000 steps/s at best),
+while the grid-size sweeps of notebooks 02 and 04 need tens of millions of steps and the
+course's target is 1,000,000 steps/s.  No NumPy vectorisation helps: every update depends
+on the previous one.  The fast path runs the *same* loop, with the *same* draws from the
+same :class:`numpy.random.Generator` objects (numba calls their bit generators directly),
+over the arrays of :meth:`PegGridEnv.tabular_model`, compiled with numba: 20-40 million
+steps/s on a 40 x 40 grid, some 100 times the bare ``env.step`` loop.
+``tests/test_qlearning.py`` checks that both give identical Q, returns and lengths;
+``tests/benchmarks/bench_qlearning.py`` measures both.
 
 Randomness.  ``seed`` seeds ``rng = numpy.random.default_rng(seed)``; the environment is
 reset with ``seed=int(rng.integers(2**31))`` at the first episode (and unseeded later,
