@@ -69,7 +69,9 @@ __all__ = [
 
 GRAVITY = 9.81
 FRICTION = 0.3  # block and hand against the solids
-CONTACT_MEMORY = 5  # substeps a contact is remembered after the surfaces last touched
+CONTACT_MEMORY = 5  # substeps a hand contact is remembered after the surfaces last touched
+TOUCH = 2e-4  # m: the block touches a solid when the gap is smaller than this
+NEAR = 0.002  # m: a collision counts again only after the block was this far from the solid
 _STATIC, _BLOCK, _HAND = 1, 2, 3  # pymunk collision types
 _CAT_SOLID, _CAT_CEILING, _CAT_ARM = 0b001, 0b010, 0b100
 
@@ -95,8 +97,9 @@ class StepContacts:
         Names of the solids (``"table left"``, ``"wall at x=0.45"``, ...) the block / the hand
         touched at any substep, in the order first touched.
     new_contacts
-        How many collisions *began*: the block or hand hit a solid it had not touched during
-        the last ``CONTACT_MEMORY`` substeps.
+        How many collisions *began*: the block hit a solid after having been more than
+        ``NEAR`` (2 mm) away from it, or the hand hit one it had not touched during the last
+        ``CONTACT_MEMORY`` substeps.  Resting or sliding contact is not a new collision.
     impact_impulse
         Largest impulse (N s) of the first substep of a collision: how hard it hit.
     """
@@ -158,6 +161,8 @@ class ArmSim:
         self.space.on_collision(_HAND, _STATIC, begin=self._begin, post_solve=self._post)
         self.contacts = StepContacts()
         self._touching: dict[tuple[str, str], tuple[np.ndarray, int]] = {}
+        self._boxes = [(r.name, r.x0, r.y0, r.x1, r.y1) for r in self.solids()]
+        self._armed = {r.name: True for r in self.solids()}  # block apart since its last hit?
         self._substep = 0
         self.collisions = 0  # collisions since the start
         self.time = 0.0
@@ -254,8 +259,13 @@ class ArmSim:
 
     def _begin(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
         who, name, _ = self._pair(arbiter)
-        last = self._touching.get((who, name))
-        if last is None or self._substep - last[1] > CONTACT_MEMORY:
+        if who == "block":
+            new = self._armed[name]
+            self._armed[name] = False
+        else:
+            last = self._touching.get((who, name))
+            new = last is None or self._substep - last[1] > CONTACT_MEMORY
+        if new:
             self.contacts.new_contacts += 1
             self.collisions += 1
 
@@ -269,15 +279,45 @@ class ArmSim:
             self.contacts.impact_impulse = max(self.contacts.impact_impulse, impulse)
         self._touching[(who, name)] = (normal, self._substep)
 
+    def _block_normals(self, p: np.ndarray) -> list[np.ndarray]:
+        """Unit normals from the block at ``p`` into every solid it touches (gap < ``TOUCH``).
+
+        Also re-arms the collision counter of every solid the block is more than ``NEAR`` from.
+        """
+        half = self.scene.block_size / 2
+        x, y = float(p[0]), float(p[1])
+        normals = []
+        for name, x0, y0, x1, y1 in self._boxes:
+            # signed gaps along each axis (negative: the projections overlap)
+            gx = max(x0 - (x + half), (x - half) - x1)
+            gy = max(y0 - (y + half), (y - half) - y1)
+            gap = max(gx, gy)
+            if gap > NEAR:
+                self._armed[name] = True
+            if gap > TOUCH:
+                continue
+            if gx >= gy:  # beside the solid: the normal is horizontal
+                normals.append(np.array([1.0 if x0 > x else -1.0, 0.0]))
+            else:  # above or below it
+                normals.append(np.array([0.0, 1.0 if y0 > y else -1.0]))
+        return normals
+
     def _guard(self, v: np.ndarray) -> np.ndarray:
         """Drop the parts of the wanted velocity ``v (2,)`` that push into touched surfaces.
 
         The arm feels its contacts (as a real arm with force sensing does) and does not fight
-        them: against the table the block slides along it, against a wall it stops.
+        them: against the table the block slides along it, against a wall it stops.  The
+        block's contacts come from the geometry (solids within ``TOUCH``), the hand's from the
+        contacts pymunk reported in the last ``CONTACT_MEMORY`` substeps.
         """
-        recent = [n for n, k in self._touching.values() if self._substep - k <= CONTACT_MEMORY]
+        normals = self._block_normals(self.block_xy)
+        normals += [
+            n
+            for (who, _), (n, k) in self._touching.items()
+            if who == "hand" and self._substep - k <= CONTACT_MEMORY
+        ]
         for _ in range(2):  # twice: in a corner, removing one normal can add to the other
-            for n in recent:
+            for n in normals:
                 push = float(v @ n)
                 if push > 0:
                     v = v - push * n
