@@ -449,7 +449,8 @@ class PegArmEnv(gym.Env):
     ``info`` holds ``state`` (the true state), ``block_contacts`` and ``hand_contacts`` (names
     of the solids touched this step), ``collisions`` (contacts that began this step),
     ``n_collisions`` (so far this episode), ``impact_impulse`` (N s), ``in_hole``,
-    ``at_target``, ``distance`` (m), ``cost``, ``action`` (the applied, clipped command).
+    ``at_target`` (and its alias ``success``), ``distance`` (m), ``cost``, ``action`` (the
+    applied, clipped command).
 
     Parameters
     ----------
@@ -611,6 +612,7 @@ class PegArmEnv(gym.Env):
         distance = float(np.linalg.norm(xy - self.target))
         in_hole = bool(self.scene.block_in_hole(xy))
         speed = float(np.linalg.norm(state[2:]))
+        at_target = in_hole and distance <= self.target_tol and speed <= self.rest_speed
         return {
             "state": state.copy(),
             "block_contacts": list(contacts.block),
@@ -619,7 +621,8 @@ class PegArmEnv(gym.Env):
             "n_collisions": self.n_collisions,
             "impact_impulse": contacts.impact_impulse,
             "in_hole": in_hole,
-            "at_target": in_hole and distance <= self.target_tol and speed <= self.rest_speed,
+            "at_target": at_target,
+            "success": at_target,
             "distance": distance,
             "cost": float(saturating_cost(xy, self.target, self.cost_width)),
             "action": np.asarray(u, dtype=float).copy(),
