@@ -258,6 +258,15 @@ class GaussianProcess:
         Seed of the restarts (``random_state`` is accepted as an alias).
     max_iter
         Iteration limit of each L-BFGS-B run.
+    max_snr
+        ``fit`` keeps the signal-to-noise ratio alpha_a / sigma_a at most this (PILCO's
+        default 500).  A nearly noise-free, nearly linear system otherwise drives the noise
+        to nothing and the signal variance and length scales up without end: predictions
+        stay fine, but K + sigma^2 I becomes so ill-conditioned that moment matching
+        (Eq 3-17, a difference of large numbers) loses all its digits.
+    max_lengthscale
+        ``fit`` keeps every length scale within this many standard deviations of its input
+        (1000 switches an input off just as well as infinity does).
 
     Attributes
     ----------
@@ -288,9 +297,17 @@ class GaussianProcess:
         seed: int | None = None,
         max_iter: int = 200,
         random_state: int | None = None,
+        max_snr: float = 500.0,
+        max_lengthscale: float = 1000.0,
     ):
         if int(n_restarts) != n_restarts or n_restarts < 0:
             raise ValueError(f"n_restarts must be a whole number >= 0; got {n_restarts!r}")
+        if not (max_snr > 1 and max_lengthscale > 1):
+            raise ValueError(
+                f"max_snr and max_lengthscale must exceed 1; got {max_snr} and {max_lengthscale}"
+            )
+        self.max_snr = float(max_snr)
+        self.max_lengthscale = float(max_lengthscale)
         self.n_restarts = int(n_restarts)
         self.seed = seed if seed is not None else random_state
         self.max_iter = int(max_iter)
@@ -362,19 +379,20 @@ class GaussianProcess:
         return ell, v, v / 100.0
 
     def _bounds(self, a: int) -> list[tuple[float, float]]:
-        """Bounds on (log l, log alpha^2, log sigma^2) of output a, relative to the data.
+        """Bounds on the optimiser's variables (log l, log alpha^2, log(alpha^2/sigma^2)).
 
-        l_d in [1e-3, 1e5] x std(x_d); alpha^2 in [1e-6, 1e6] x mean(y^2);
-        sigma^2 in [1e-6, 10] x mean(y^2): the noise cannot collapse to zero (a
-        signal-to-noise ratio above 1000 is not believed) and length scales cannot run off
-        to infinity (1e5 standard deviations already switches an input off, ARD) or shrink
-        below the spacing of the data.
+        For output a, relative to the data: l_d in [1e-3, max_lengthscale] x std(x_d);
+        alpha^2 in [1e-6, 1e6] x mean(y^2); the ratio alpha^2 / sigma^2 in
+        [1e-2, max_snr^2].  So the noise cannot collapse to zero relative to the signal, and
+        length scales can neither run off to infinity nor shrink far below the spread of
+        the data.  (The noise variance is optimised through the ratio so that the
+        signal-to-noise bound is a box constraint.)
         """
         s = self._input_scale()
         v = self._target_scale()[a]
-        b = [(np.log(1e-3 * sd), np.log(1e5 * sd)) for sd in s]
+        b = [(np.log(1e-3 * sd), np.log(self.max_lengthscale * sd)) for sd in s]
         b.append((np.log(1e-6 * v), np.log(1e6 * v)))
-        b.append((np.log(1e-6 * v), np.log(10.0 * v)))
+        b.append((np.log(1e-2), 2.0 * np.log(self.max_snr)))
         return b
 
     @property
@@ -470,8 +488,8 @@ class GaussianProcess:
     def fit(self, X: np.ndarray, Y: np.ndarray, optimize: bool = True) -> GaussianProcess:
         """Set the data and maximise the evidence of each output over its hyperparameters.
 
-        L-BFGS-B on theta = (log l, log alpha^2, log sigma^2) with the analytic gradient of
-        :func:`log_evidence`, within the bounds of ``_bounds``.  The first start is the
+        L-BFGS-B on (log l, log alpha^2, log(alpha^2 / sigma^2)) with the analytic gradient
+        of :func:`log_evidence`, within the bounds of ``_bounds``.  The first start is the
         data-scaled default of :meth:`set_data`; the next two are a smooth and a wiggly
         explanation of the data (length scales 30 times longer and 0.3 times shorter, noise
         1/100 of the signal); any further ones are drawn log-uniformly around the default
@@ -497,21 +515,18 @@ class GaussianProcess:
         for a in range(E):
             bounds = self._bounds(a)
             lo, hi = np.array(bounds).T
-            theta0 = np.concatenate([np.log(ell[a]), [np.log(sf[a]), np.log(sn[a])]])
-            box_lo = np.maximum(
-                np.r_[np.log(0.3 * ell[a]), np.log(0.1 * sf[a]), np.log(1e-4 * sf[a])], lo
-            )
-            box_hi = np.minimum(
-                np.r_[np.log(100 * ell[a]), np.log(10 * sf[a]), np.log(0.1 * sf[a])], hi
-            )
+            # variables: log l (D), log alpha^2, log r with r = alpha^2 / sigma^2
+            theta0 = np.concatenate([np.log(ell[a]), [np.log(sf[a]), np.log(100.0)]])
+            box_lo = np.maximum(np.r_[np.log(0.3 * ell[a]), np.log(0.1 * sf[a]), np.log(10.0)], lo)
+            box_hi = np.minimum(np.r_[np.log(100 * ell[a]), np.log(10 * sf[a]), np.log(1e4)], hi)
             shapes = [  # a smooth and a wiggly explanation of the data, then random ones
-                np.concatenate([np.log(f * ell[a]), [np.log(sf[a]), np.log(1e-2 * sf[a])]])
+                np.concatenate([np.log(f * ell[a]), [np.log(sf[a]), np.log(100.0)]])
                 for f in (30.0, 0.3)
             ]
             randoms = [rng.uniform(box_lo, box_hi) for _ in range(self.n_restarts)]
-            starts = [theta0, *(np.clip(t, lo, hi) for t in shapes), *randoms]
+            starts = [np.clip(theta0, lo, hi), *(np.clip(t, lo, hi) for t in shapes), *randoms]
             starts = starts[: self.n_restarts + 1]
-            best_theta, best_value = theta0, np.inf
+            best_theta, best_value = starts[0], np.inf
             y = self.Y_[:, a]
 
             def objective(theta: np.ndarray, y: np.ndarray = y) -> tuple[float, np.ndarray]:
@@ -523,11 +538,13 @@ class GaussianProcess:
                             y,
                             np.exp(theta[:D]),
                             np.exp(theta[D]),
-                            np.exp(theta[D + 1]),
+                            np.exp(theta[D] - theta[D + 1]),
                             grad=True,
                         )
                     except np.linalg.LinAlgError:
                         return 1e300, np.zeros_like(theta)
+                # chain rule: log sigma^2 = log alpha^2 - log r
+                g = np.r_[g[:D], g[D] + g[D + 1], -g[D + 1]]
                 return -value, -g
 
             for start in starts:
@@ -543,7 +560,7 @@ class GaussianProcess:
                     best_theta, best_value = res.x, res.fun
             ell[a] = np.exp(best_theta[:D])
             sf[a] = np.exp(best_theta[D])
-            sn[a] = np.exp(best_theta[D + 1])
+            sn[a] = np.exp(best_theta[D] - best_theta[D + 1])
         self._lengthscales = _positive("lengthscales", ell, (E, D))
         self._signal_var = _positive("signal_var", sf, (E,))
         self._noise_var = _positive("noise_var", sn, (E,))
@@ -609,6 +626,7 @@ class GaussianProcess:
         self._require_data()
         np.savez(
             path,
+            limits=np.array([self.max_snr, self.max_lengthscale]),
             X=self.X_,
             Y=self.Y_,
             lengthscales=self._lengthscales,
@@ -624,7 +642,14 @@ class GaussianProcess:
         """Read a GP written by :meth:`save`."""
         with np.load(path, allow_pickle=False) as f:
             n_restarts, max_iter, seed = (int(v) for v in f["settings"])
-            gp = cls(n_restarts=n_restarts, seed=None if seed < 0 else seed, max_iter=max_iter)
+            limits = f["limits"] if "limits" in f.files else (500.0, 1000.0)
+            gp = cls(
+                n_restarts=n_restarts,
+                seed=None if seed < 0 else seed,
+                max_iter=max_iter,
+                max_snr=float(limits[0]),
+                max_lengthscale=float(limits[1]),
+            )
             gp.set_data(f["X"], f["Y"])
             gp.lengthscales = f["lengthscales"]
             gp.signal_var = f["signal_var"]

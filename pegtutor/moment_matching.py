@@ -46,6 +46,7 @@ __all__ = [
     "SYMMETRY_TOL",
     "MomentMatch",
     "moment_match",
+    "monte_carlo_moments",
     "plot_fig_3_2",
     "sample_outputs",
     "validate_gaussian",
@@ -413,3 +414,31 @@ def plot_fig_3_2(
     )
     fig.tight_layout()
     return fig
+
+
+def monte_carlo_moments(x: np.ndarray, y: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Sample moments of Monte Carlo draws and their standard errors.
+
+    Parameters
+    ----------
+    x, y
+        (N, D) inputs and (N, E) outputs, e.g. from :func:`sample_outputs`.
+
+    Returns
+    -------
+    dict
+        ``"mean"``: (E,) sample mean of y and its standard error; ``"cov"``: (E, E) sample
+        covariance and standard errors; ``"cross_cov"``: (D, E) sample Cov[x, y] and
+        standard errors.  A standard error is the standard deviation of the averaged terms
+        over sqrt(N).  Taught in ``07_moment_matching.ipynb``.
+    """
+    N = x.shape[0]
+    dx, dy = x - x.mean(0), y - y.mean(0)
+    yy = dy[:, :, None] * dy[:, None, :]
+    xy = dx[:, :, None] * dy[:, None, :]
+    root = np.sqrt(N)
+    return {
+        "mean": (y.mean(0), y.std(0) / root),
+        "cov": (yy.mean(0), yy.std(0) / root),
+        "cross_cov": (xy.mean(0), xy.std(0) / root),
+    }

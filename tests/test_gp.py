@@ -85,16 +85,38 @@ def test_evidence_gradient_equals_finite_differences():
     assert np.max(np.abs(g - num) / np.maximum(np.abs(num), 1.0)) < 1e-6
 
 
-@pytest.mark.parametrize("seed", [3, 5, 7])
+@pytest.mark.parametrize("seed", [3, 5, 7, 8])
 def test_fit_reaches_at_least_sklearns_evidence(seed):
+    """Wherever scikit-learn's optimum lies within our bounds, we reach its evidence."""
     X, Y = toy_data(n=50, seed=seed)
     gp = GaussianProcess(n_restarts=2, seed=0).fit(X, Y)
     ours = gp.log_marginal_likelihood(per_output=True)
+    compared = 0
     for a in range(2):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             sk = sklearn_gp(X, Y[:, a], X.std(0), 1.0, 0.1, optimizer="fmin_l_bfgs_b", restarts=2)
-        assert ours[a] >= sk.log_marginal_likelihood_value_ - 1e-6
+        params = sk.kernel_.get_params()
+        ell = params["k1__k2__length_scale"]
+        snr2 = params["k1__k1__constant_value"] / params["k2__noise_level"]
+        if np.all(ell <= gp.max_lengthscale * X.std(0)) and snr2 <= gp.max_snr**2:
+            compared += 1
+            assert ours[a] >= sk.log_marginal_likelihood_value_ - 1e-6
+    assert compared >= 1  # (else sklearn's optimum used its wider box: nothing to compare)
+
+
+def test_fit_respects_the_signal_to_noise_and_length_scale_limits():
+    rng = np.random.default_rng(9)
+    X = rng.uniform(-1, 1, size=(60, 3))
+    Y = X @ np.array([[1.0], [0.5], [0.0]])  # noise-free and linear: the fit wants to run off
+    gp = GaussianProcess(seed=0).fit(X, Y)
+    assert np.sqrt(gp.signal_var / gp.noise_var)[0] <= 500 * (1 + 1e-9)
+    assert np.all(gp.lengthscales <= 1000 * X.std(0) * (1 + 1e-9))
+    assert gp.lengthscales[0, 2] > 100 * gp.lengthscales[0, 0]  # x_3 is still switched off
+    loose = GaussianProcess(seed=0, max_snr=1e4).fit(X, Y)
+    assert np.sqrt(loose.signal_var / loose.noise_var)[0] > 500
+    with pytest.raises(ValueError, match="exceed 1"):
+        GaussianProcess(max_snr=0.5)
 
 
 def test_fit_is_seeded_and_recovers_noise_level():
