@@ -327,14 +327,14 @@ class ArmSim:
     @property
     def q(self) -> np.ndarray:
         """Joint angles (3,) from the simulated bodies (relative angles, unwrapped)."""
-        a = np.array([body.angle for body in self.links])
-        return np.diff(a, prepend=0.0)
+        a1, a2, a3 = (body.angle for body in self.links)
+        return np.array([a1, a2 - a1, a3 - a2])
 
     @property
     def qdot(self) -> np.ndarray:
         """Joint rates (3,) in rad/s."""
-        w = np.array([body.angular_velocity for body in self.links])
-        return np.diff(w, prepend=0.0)
+        w1, w2, w3 = (body.angular_velocity for body in self.links)
+        return np.array([w1, w2 - w1, w3 - w2])
 
     @property
     def block_xy(self) -> np.ndarray:

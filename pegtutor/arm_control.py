@@ -25,6 +25,7 @@ Taught in ``05_arm_sandbox.ipynb``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -151,14 +152,16 @@ def jacobian(q: np.ndarray, geometry: ArmGeometry | None = None) -> np.ndarray:
     q = _as_q(q)
     if q.shape != (3,):
         raise ValueError(f"jacobian() takes one configuration of shape (3,), got {q.shape}")
-    a = np.cumsum(q)
-    L = np.asarray(g.lengths)
-    dx = -L * np.sin(a)
-    dy = L * np.cos(a)
-    # reverse cumulative sums: joint j moves links j, j+1, ... rigidly
-    return np.array(
-        [np.cumsum(dx[::-1])[::-1], np.cumsum(dy[::-1])[::-1], np.ones(3)],
-    )
+    # plain floats: this runs at every physics substep, where NumPy's overhead on 3-vectors
+    # would dominate
+    a1 = float(q[0])
+    a2 = a1 + float(q[1])
+    a3 = a2 + float(q[2])
+    L1, L2, L3 = g.lengths
+    x3, y3 = -L3 * math.sin(a3), L3 * math.cos(a3)
+    x2, y2 = x3 - L2 * math.sin(a2), y3 + L2 * math.cos(a2)  # joint 2 moves links 2 and 3
+    x1, y1 = x2 - L1 * math.sin(a1), y2 + L1 * math.cos(a1)  # joint 1 moves all three
+    return np.array([[x1, x2, x3], [y1, y2, y3], [1.0, 1.0, 1.0]])
 
 
 def inverse_kinematics(
@@ -207,7 +210,8 @@ def dls_solve(J: np.ndarray, v: np.ndarray, damping: float) -> np.ndarray:
     Near a singularity (a stretched arm) plain inversion asks for huge joint rates; the
     damping ``lambda`` trades a small tracking error for bounded rates.
     """
-    JJt = J @ J.T + damping**2 * np.eye(J.shape[0])
+    JJt = J @ J.T
+    JJt[np.diag_indices_from(JJt)] += damping**2
     return J.T @ np.linalg.solve(JJt, v)
 
 
