@@ -46,6 +46,7 @@ from pegtutor.arm_control import (
     forward_kinematics,
     inverse_kinematics,
 )
+from pegtutor.costs import SaturatingCost
 from pegtutor.demo import demo_camera
 from pegtutor.render import Camera, SceneRenderer
 from pegtutor.scene import COLORS, Rect, Scene, default_scene
@@ -64,7 +65,6 @@ __all__ = [
     "plot_transitions",
     "plot_velocity_response",
     "run_episode",
-    "saturating_cost",
 ]
 
 GRAVITY = 9.81
@@ -74,17 +74,6 @@ TOUCH = 2e-4  # m: the block touches a solid when the gap is smaller than this
 NEAR = 0.002  # m: a collision counts again only after the block was this far from the solid
 _STATIC, _BLOCK, _HAND = 1, 2, 3  # pymunk collision types
 _CAT_SOLID, _CAT_CEILING, _CAT_ARM = 0b001, 0b010, 0b100
-
-
-def saturating_cost(xy: np.ndarray, target: np.ndarray, width: float) -> np.ndarray:
-    """The source's saturating cost ``c = 1 - exp(-d^2 / sigma_c^2)`` (section 3-3-1).
-
-    ``d`` is the distance from the block's centre ``xy (..., 2)`` to ``target (2,)`` and
-    ``sigma_c = width``.  Returns shape (...,).  (PILCO's :mod:`pegtutor.costs` has the same
-    cost with its expectations under a Gaussian state; this is the plain value.)
-    """
-    d2 = np.sum((np.asarray(xy, dtype=float) - np.asarray(target, dtype=float)) ** 2, axis=-1)
-    return 1.0 - np.exp(-d2 / width**2)
 
 
 @dataclass
@@ -442,7 +431,8 @@ class PegArmEnv(gym.Env):
     motors saturate), a wrong shape or a NaN raises ``ValueError``.  One step lasts ``dt``.
 
     Reward ``-c(x)`` with the source's saturating cost ``c = 1 - exp(-d^2 / sigma_c^2)``
-    (``d`` = distance of the block's centre to the target, ``sigma_c = cost_width``).
+    (``d`` = distance of the block's centre to the target, ``sigma_c = cost_width``), the
+    :class:`pegtutor.costs.SaturatingCost` kept as ``env.cost``.
     Terminated when the block rests at the target (in the hole, within ``target_tol`` of the
     target, slower than ``rest_speed``); truncated after ``horizon`` steps.
 
@@ -513,6 +503,7 @@ class PegArmEnv(gym.Env):
         self.render_mode = render_mode
         self.u_max, self.dt, self.substeps = float(u_max), float(dt), int(substeps)
         self.cost_width, self.target_tol = float(cost_width), float(target_tol)
+        self.cost = SaturatingCost(self.scene.target, self.cost_width, dims=(0, 1))
         self.rest_speed = float(rest_speed)
         self.geometry = geometry or ArmGeometry()
         self.controller = controller or TaskSpaceController()
@@ -624,7 +615,7 @@ class PegArmEnv(gym.Env):
             "at_target": at_target,
             "success": at_target,
             "distance": distance,
-            "cost": float(saturating_cost(xy, self.target, self.cost_width)),
+            "cost": float(self.cost.cost(state)),
             "action": np.asarray(u, dtype=float).copy(),
         }
 

@@ -13,7 +13,6 @@ from pegtutor.arm import (
     Recorder,
     collect_transitions,
     run_episode,
-    saturating_cost,
 )
 from pegtutor.arm_control import (
     ArmGeometry,
@@ -213,7 +212,7 @@ def test_reward_is_minus_the_saturating_cost():
     _, reward, _, _, info = env.step([0.2, -0.1])
     d2 = np.sum((info["state"][:2] - env.target) ** 2)
     assert reward == pytest.approx(-(1 - np.exp(-d2 / 0.2**2)), abs=1e-12)
-    assert saturating_cost(env.target, env.target, 0.2) == 0.0
+    assert env.cost.cost(env.target_state) == 0.0
 
 
 def test_observation_noise_has_the_stated_spread():
