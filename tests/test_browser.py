@@ -69,6 +69,12 @@ def lab(tmp_path_factory):
     work = tmp_path_factory.mktemp("lab")
     served = work / "notebooks"
     shutil.copytree(ROOT / "notebooks", served)
+    # no news or update checks: they would reach for the network and pop up over the notebook
+    notification = work / "settings" / "@jupyterlab" / "apputils-extension"
+    notification.mkdir(parents=True)
+    (notification / "notification.jupyterlab-settings").write_text(
+        '{"fetchNews": "false", "checkForUpdates": false}'
+    )
     port, token = _free_port(), secrets.token_hex(16)
     env = {
         **os.environ,
