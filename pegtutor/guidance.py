@@ -1,0 +1,772 @@
+"""Guided initialisation: from demonstrated paths to a potential field to an initial Q-table.
+
+Section 3-2-2 of the source starts Q-learning from a table built out of the cells where the
+demonstrated object was seen.  Read literally -- raise the value of the observed cells and
+let it fall off with distance -- the table has no direction: every cell of the path looks
+equally good, the hole no better than the start.  This module builds the field that does
+carry direction, and the naive one beside it so the two can be compared.
+
+1. **A path** is a sequence of cells ``(ix, iy)`` from wherever the demonstration starts to
+   the goal, each step one move of the grid.  It comes from a hand-drawn list of waypoints
+   (:func:`cell_path`), from world points in metres (:func:`world_path`) or from a shipped
+   demo video (:func:`demo_paths`, through :mod:`pegtutor.video`).
+2. **Steps to go.**  From a cell ``e`` of a path, following the path takes ``m(e)`` more steps
+   to the goal.  From a cell ``s`` off the path, walking around the walls to the path
+   (breadth-first search on the free cells, :func:`steps_to`) and then following it takes
+   ``L(s)`` steps, entering the path at the best cell the walk can meet first
+   (:func:`path_steps`).  Several paths combine by taking the best (the fewest steps).
+3. **The potential** is the return of that walk with reward -1 a step discounted by gamma
+   (:func:`potential`):
+
+       Phi(s) = -(1 - gamma**L(s)) / (1 - gamma),     Phi(goal) = 0.
+
+   It is the value of *one particular* policy (walk to the path, follow it), so it can only
+   be below the best: ``Phi <= V*``, with equality where the path is a shortest one.
+4. **Initial tables** (:func:`initial_q`): ``Q0(s, a) = Phi(s)``, which is *exactly*
+   potential-based reward shaping with ``F = gamma Phi(s') - Phi(s)`` (Ng, Harada & Russell
+   1999; Wiewiora 2003): for the same random numbers, Q-learning from ``Q0 = Phi`` takes the
+   same actions as Q-learning from zero on the shaped rewards, and shaping provably leaves the
+   optimal policy unchanged, however bad the demo.  With the grid's model,
+   ``Q0(s, a) = r(s, a) + gamma E[Phi(s')]`` (expected over slip) already ranks the actions:
+   its greedy policy walks down ``L`` to the goal before any learning.
+5. **The naive reading** (:func:`naive_field`): a bump of height ``h`` on every observed cell,
+   falling off with (straight-line) distance.  It is flat along the path and optimistic
+   (above every true value, which is negative), which is why it does not help.
+
+:func:`compare` runs the experiment of notebook 04 and of ``python -m pegtutor reproduce``:
+Q-learning from each initialisation on grids of growing size, over many seeds.
+
+Taught in ``04_guided_q_learning.ipynb``.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from pegtutor.grid import PegGridEnv, greedy_path, plot_greedy_arrows, plot_path, plot_values
+from pegtutor.qlearning import q_learning
+
+__all__ = [
+    "INITS",
+    "GuidanceComparison",
+    "cell_path",
+    "compare",
+    "demo_paths",
+    "initial_q",
+    "naive_field",
+    "path_steps",
+    "plot_comparison",
+    "plot_field",
+    "potential",
+    "q0_from_model",
+    "q0_from_potential",
+    "steps_to",
+    "steps_to_return",
+    "world_path",
+]
+
+#: The initialisations compared in notebook 04, with their labels.
+INITS: dict[str, str] = {
+    "zero": "Q0 = 0",
+    "naive": "naive bumps",
+    "potential": "Q0 = Φ(s)",
+    "model": "Q0 = r + γΦ(s′)",
+}
+
+
+# -- 1. paths --------------------------------------------------------------------------------
+def _as_cells(env: PegGridEnv, cells, name: str = "path") -> np.ndarray:
+    """Cells (k, 2) of ints inside the grid and free; ValueError naming the first bad one."""
+    c = np.asarray(cells)
+    if c.ndim != 2 or c.shape[1] != 2 or len(c) == 0:
+        raise ValueError(
+            f"{name} must be a non-empty sequence of cells (ix, iy), got shape {c.shape}"
+        )
+    if not np.all(np.isfinite(c)) or not np.all(c == np.round(c)):
+        raise ValueError(f"{name} must hold whole cell indices (ix, iy), got {c.tolist()[:3]}...")
+    c = c.astype(int)
+    n = env.size
+    for ix, iy in c:
+        if not (0 <= ix < n and 0 <= iy < n):
+            raise ValueError(f"{name}: cell ({ix}, {iy}) lies outside the {n} x {n} grid")
+        if env.blocked[iy, ix]:
+            raise ValueError(f"{name}: cell ({ix}, {iy}) is inside solid material (blocked)")
+    return c
+
+
+def _check_path(env: PegGridEnv, cells) -> np.ndarray:
+    """A path: free cells, each step one move of the grid, ending at the goal."""
+    c = _as_cells(env, cells)
+    states = c[:, 1] * env.size + c[:, 0]
+    for i in range(len(states) - 1):
+        if states[i + 1] not in env.next_state[states[i]] or states[i] == states[i + 1]:
+            raise ValueError(
+                f"path: the step from cell {tuple(c[i])} to {tuple(c[i + 1])} is not one move "
+                f"of the grid (moves={env.n_moves}); join waypoints with cell_path"
+            )
+    if states[-1] != env.goal_state:
+        raise ValueError(
+            f"path: a demonstration ends in the hole, cell {env.cell_of(env.goal_state)}; "
+            f"this one ends at {tuple(c[-1])} (cell_path joins the last waypoint to the goal)"
+        )
+    return c
+
+
+def _shortest(env: PegGridEnv, a: int, b: int) -> list[int]:
+    """Fewest-moves route of states from a to b (both included), by breadth-first search."""
+    prev = {a: a}
+    frontier = [a]
+    while frontier and b not in prev:
+        nxt = []
+        for s in frontier:
+            for s2 in env.next_state[s]:
+                s2 = int(s2)
+                if s2 not in prev:
+                    prev[s2] = s
+                    nxt.append(s2)
+        frontier = nxt
+    if b not in prev:
+        raise ValueError(f"cell {env.cell_of(b)} cannot be reached from cell {env.cell_of(a)}")
+    route = [b]
+    while route[-1] != a:
+        route.append(prev[route[-1]])
+    return route[::-1]
+
+
+def cell_path(env: PegGridEnv, waypoints) -> np.ndarray:
+    """A path through hand-drawn waypoints: cells (k, 2) of ``(ix, iy)`` joined by shortest routes.
+
+    Consecutive waypoints that are not one move apart are joined by a fewest-moves route
+    around the walls, and the last waypoint is joined to the goal (a demonstration ends in
+    the hole).  The path is *not* made loop-free: a learner's detours are kept, and
+    :func:`potential` copes with them (it takes the best entry point).
+
+    Parameters
+    ----------
+    env
+        The grid.
+    waypoints
+        (k, 2) cells ``(ix, iy)``, ``iy = 0`` the bottom row; each must be free.
+
+    Returns
+    -------
+    (m, 2) int array of cells, every step one move, the last cell the goal's.
+
+    Taught in ``04_guided_q_learning.ipynb``.
+    """
+    c = _as_cells(env, waypoints, "waypoints")
+    states = [env.state_of(ix, iy) for ix, iy in c]
+    if states[-1] != env.goal_state:
+        states.append(env.goal_state)
+    route = [states[0]]
+    for s in states[1:]:
+        if s != route[-1]:
+            route.extend(_shortest(env, route[-1], s)[1:])
+    return np.array([env.cell_of(s) for s in route], dtype=int)
+
+
+def world_path(env: PegGridEnv, world_xy) -> np.ndarray:
+    """A path from points in metres (T, 2), e.g. a tracked demo: :func:`pegtutor.video.path_to_cells`.
+
+    The result is 4-connected and loop-free, from the start cell to the goal cell of
+    ``env``'s scene (so it is a valid path for 4 and for 8 moves).
+    """
+    from pegtutor.video import path_to_cells
+
+    return path_to_cells(np.asarray(world_xy, dtype=float), env.scene, env.size)
+
+
+def demo_paths(env: PegGridEnv, names: str | Sequence[str]) -> list[np.ndarray]:
+    """Paths tracked from the shipped demo videos ``names`` (``"good"``, ``"poor"``, ...).
+
+    Each video is tracked and mapped to ``env``'s cells by :func:`pegtutor.demo.demo_cells`
+    (about 0.2 s a video).
+    """
+    from pegtutor.demo import demo_cells
+
+    if isinstance(names, str):
+        names = [names]
+    return [demo_cells(name, env.size, env.scene) for name in names]
+
+
+def _paths_list(env: PegGridEnv, paths) -> list[np.ndarray]:
+    """One path (k, 2) or several; each checked."""
+    if isinstance(paths, np.ndarray) and paths.ndim == 2:
+        paths = [paths]
+    elif len(paths) and np.ndim(paths[0]) == 1:  # a single path given as a list of pairs
+        paths = [paths]
+    out = [_check_path(env, p) for p in paths]
+    if not out:
+        raise ValueError("give at least one path")
+    return out
+
+
+# -- 2. steps to go --------------------------------------------------------------------------
+def _predecessors(env: PegGridEnv) -> list[np.ndarray]:
+    """``pred[s']``: the states from which one move leads to ``s'`` (moves that stay excluded)."""
+    S, A = env.next_state.shape
+    src = np.repeat(np.arange(S), A)
+    dst = env.next_state.ravel()
+    keep = (src != dst) & env.free[src]
+    order = np.argsort(dst[keep], kind="stable")
+    src, dst = src[keep][order], dst[keep][order]
+    bounds = np.searchsorted(dst, np.arange(S + 1))
+    return [src[bounds[s] : bounds[s + 1]] for s in range(S)]
+
+
+def steps_to(env: PegGridEnv, sources, offsets=None) -> np.ndarray:
+    """Fewest moves from every state to the first source met, around walls; with head starts.
+
+    A breadth-first search backwards along the grid's moves, in which a walk *ends* at the
+    first source it meets.  With ``offsets``, source ``i`` joins the search ``offsets[i]``
+    steps late (Dial's bucketed breadth-first search), so the result is the least
+    ``len(walk) + offsets[e]`` over the walks from ``s`` that meet a source first at ``e``;
+    a source itself gets its own offset.  With the cells of a demonstrated path as sources
+    and their steps to go along the path as offsets, this is ``L(s)`` of the module
+    docstring: walk to the path, then follow it.  With zero offsets it is the plain distance
+    to the nearest source.
+
+    Parameters
+    ----------
+    env
+        The grid (its ``next_state`` table: 4 or 8 moves, no cutting corners).
+    sources
+        State ids (K,).  A state listed twice keeps its smallest offset.
+    offsets
+        Non-negative integers (K,), default zeros.
+
+    Returns
+    -------
+    (S,) float array: the number of moves, ``inf`` where no source can be reached (and on
+    blocked cells).
+
+    Taught in ``04_guided_q_learning.ipynb``.
+    """
+    src = np.asarray(sources, dtype=int).ravel()
+    off = np.zeros(len(src), dtype=int) if offsets is None else np.asarray(offsets).ravel()
+    if off.shape != src.shape or np.any(off < 0) or not np.all(off == np.round(off)):
+        raise ValueError("offsets must be non-negative integers, one per source")
+    if np.any((src < 0) | (src >= env.n_states)):
+        raise ValueError(f"sources must be state ids in 0..{env.n_states - 1}")
+    off = off.astype(int)
+    pred = _predecessors(env)
+    is_source = np.zeros(env.n_states, dtype=bool)
+    is_source[src] = True
+    dist = np.full(env.n_states, np.inf)
+    order = np.argsort(off, kind="stable")
+    src, off = src[order], off[order]
+    i, level, current = 0, int(off[0]) if len(off) else 0, []
+    while True:
+        while i < len(src) and off[i] == level:  # sources whose head start is used up
+            if dist[src[i]] == np.inf:
+                dist[src[i]] = level
+                current.append(int(src[i]))
+            i += 1
+        if not current:
+            if i == len(src):
+                return dist
+            level = int(off[i])
+            continue
+        nxt = []
+        for s in current:
+            for p in pred[s]:
+                if dist[p] == np.inf and not is_source[p]:  # a walk ends at its first source
+                    dist[p] = level + 1
+                    nxt.append(int(p))
+        current, level = nxt, level + 1
+
+
+def path_steps(env: PegGridEnv, paths) -> np.ndarray:
+    """``L(s)``: steps from ``s`` to the goal by walking to a path and then following it.
+
+    For one path: on the path, ``L(e) = m(e)``, the steps left along the path from ``e``
+    (from its last visit, if the path comes back to ``e``); off the path, the walk around
+    walls to the first path cell ``e`` it meets, plus ``m(e)``, the best such walk
+    (:func:`steps_to`).  Several paths: the best of them, ``min_p L_p(s)``.  ``L(goal) = 0``;
+    ``inf`` on blocked cells and on cells that cannot reach a path.
+
+    The walk ends where it meets the path: were it allowed to cross the path to a better
+    entry point, the goal itself (the last cell of every path) would be the best entry and
+    ``L`` would be the shortest distance whatever the demo.
+
+    Parameters
+    ----------
+    env
+        The grid.
+    paths
+        One path (k, 2) of cells ``(ix, iy)`` or a list of them; each step one move, each
+        ending at the goal (:func:`cell_path` makes one from waypoints).
+
+    Returns
+    -------
+    (S,) float array.
+    """
+    L = np.full(env.n_states, np.inf)
+    for p in _paths_list(env, paths):
+        states = p[:, 1] * env.size + p[:, 0]
+        L = np.minimum(L, steps_to(env, states, len(states) - 1 - np.arange(len(states))))
+    return L
+
+
+def steps_to_return(steps, gamma: float, step_reward: float = -1.0) -> np.ndarray:
+    """Discounted return of ``L`` steps of reward ``r`` each: ``r (1 - gamma**L) / (1 - gamma)``.
+
+    ``r * L`` when ``gamma = 1``.  ``L = inf`` (never arriving) gives ``r / (1 - gamma)``.
+    """
+    L = np.asarray(steps, dtype=float)
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
+    if gamma == 1.0:
+        return step_reward * L
+    return step_reward * (1.0 - gamma**L) / (1.0 - gamma)
+
+
+# -- 3. the potential ------------------------------------------------------------------------
+def potential(env: PegGridEnv, paths, gamma: float = 0.99, step_reward: float = -1.0) -> np.ndarray:
+    """The potential field Phi(s) of one or more demonstrated paths (section 3-2-2, done right).
+
+    ``Phi(s)`` is the discounted return of walking from ``s`` to the best entry point of a
+    path (around walls) and following the path into the hole, with reward ``step_reward``
+    per step: ``Phi = steps_to_return(path_steps(env, paths), gamma)``.  Several paths
+    combine by taking the best (the largest Phi).
+
+    Properties (tested in ``tests/test_guidance.py``): ``Phi(goal) = 0``; ``Phi <= 0``; on a
+    path, ``Phi`` is the return of the rest of the path; ``Phi <= V*`` (following a demo is
+    at best optimal), with equality on a shortest path.
+
+    Parameters
+    ----------
+    env
+        The grid.
+    paths
+        One path (k, 2) or a list of paths (see :func:`path_steps`).
+    gamma
+        Discount factor in [0, 1].  With ``gamma = 1`` every free cell must reach a path.
+    step_reward
+        The reward of a step (the grid's is -1).
+
+    Returns
+    -------
+    (S,) array.  Blocked cells, which are never entered, get 0 (as in
+    :meth:`PegGridEnv.to_mdp`, where they are absorbing with reward 0).
+
+    Taught in ``04_guided_q_learning.ipynb``.
+    """
+    gamma = float(gamma)
+    L = path_steps(env, paths)
+    lost = env.free & ~np.isfinite(L)
+    if gamma == 1.0 and lost.any():
+        raise ValueError(
+            f"with gamma = 1 every free cell must reach a path; cell "
+            f"{env.cell_of(int(np.flatnonzero(lost)[0]))} cannot"
+        )
+    phi = steps_to_return(L, gamma, step_reward)
+    phi[~env.free] = 0.0
+    return phi
+
+
+def naive_field(
+    env: PegGridEnv,
+    paths,
+    height: float = 1.0,
+    width: float = 1.5,
+    combine: str = "max",
+) -> np.ndarray:
+    """The literal reading of section 3-2-2: a bump of ``height`` on every observed cell.
+
+    ``field(s) = height * exp(-|c_s - c|^2 / (2 width^2))`` combined over the observed cells
+    ``c`` (by ``"max"``, or ``"sum"``), with ``|c_s - c|`` the straight-line distance in
+    cells (the source speaks of distance from the field's centres; walls play no part).
+    Unlike :func:`potential` it says *where the demo went*, not *how far the goal is*: along
+    the path it is flat (``"max"``) or peaks where the path lingers (``"sum"``), and it is
+    positive, so above every true value of the grid (which are all negative).
+
+    Parameters
+    ----------
+    env
+        The grid.
+    paths
+        Observed cells: one sequence (k, 2) of ``(ix, iy)`` or a list of them (any cells,
+        not necessarily a connected path).
+    height, width
+        Peak value and width (in cells) of each bump.
+    combine
+        ``"max"`` (a plateau over the observed cells) or ``"sum"``.
+
+    Returns
+    -------
+    (S,) array, 0 on blocked cells.
+
+    Taught in ``04_guided_q_learning.ipynb``.
+    """
+    if combine not in ("max", "sum"):
+        raise ValueError(f"combine must be 'max' or 'sum', got {combine!r}")
+    if not width > 0:
+        raise ValueError(f"width must be positive, got {width}")
+    if isinstance(paths, np.ndarray) and paths.ndim == 2:
+        paths = [paths]
+    elif len(paths) and np.ndim(paths[0]) == 1:
+        paths = [paths]
+    cells = np.unique(np.concatenate([_as_cells(env, p, "observed cells") for p in paths]), axis=0)
+    n = env.size
+    ix, iy = np.meshgrid(np.arange(n), np.arange(n))
+    grid = np.stack([ix.ravel(), iy.ravel()], axis=1)  # state order: s = iy * n + ix
+    d2 = ((grid[:, None, :] - cells[None, :, :]) ** 2).sum(axis=2)
+    bumps = height * np.exp(-d2 / (2.0 * width**2))
+    out = bumps.max(axis=1) if combine == "max" else bumps.sum(axis=1)
+    out[~env.free] = 0.0
+    return out
+
+
+# -- 4. initial Q-tables ---------------------------------------------------------------------
+def q0_from_potential(env: PegGridEnv, phi) -> np.ndarray:
+    """``Q0(s, a) = Phi(s)`` for every action, shape (S, A): exactly potential-based shaping."""
+    phi = np.asarray(phi, dtype=float)
+    if phi.shape != (env.n_states,):
+        raise ValueError(f"phi must have shape (S,) = ({env.n_states},), got {phi.shape}")
+    return np.repeat(phi[:, None], env.n_moves, axis=1)
+
+
+def q0_from_model(env: PegGridEnv, phi, gamma: float = 0.99) -> np.ndarray:
+    """``Q0(s, a) = R(s, a) + gamma sum_s' P(s, a, s') Phi(s')`` with the grid's model, (S, A).
+
+    One Bellman backup of Phi (Eq 3-4 with Phi for V): the reward of the move and the
+    potential of where it leads, expected over slip as in :meth:`PegGridEnv.to_mdp`
+    (computed from ``next_state`` without building the (S, A, S) array).  The goal (and the
+    blocked cells) are absorbing with reward 0.
+    """
+    phi = np.asarray(phi, dtype=float)
+    if phi.shape != (env.n_states,):
+        raise ValueError(f"phi must have shape (S,) = ({env.n_states},), got {phi.shape}")
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
+    after = phi[env.next_state]  # (S, A): Phi of where each move leads without slip
+    expected = (1.0 - env.slip) * after + env.slip * after.mean(axis=1, keepdims=True)
+    R = np.full(env.next_state.shape, -1.0)
+    absorbing = ~env.free.copy()
+    absorbing[env.goal_state] = True
+    R[absorbing] = 0.0
+    return R + gamma * expected
+
+
+def initial_q(
+    env: PegGridEnv,
+    kind: str,
+    paths=None,
+    gamma: float = 0.99,
+    **naive: float | str,
+) -> np.ndarray:
+    """The initial table ``Q0`` (S, A) of one of :data:`INITS`.
+
+    ``"zero"``: zeros.  ``"naive"``: :func:`naive_field` of the path's cells for every action
+    (``naive`` passes ``height``, ``width``, ``combine``).  ``"potential"``: ``Phi(s)``.
+    ``"model"``: ``r + gamma Phi(s')``.  All but ``"zero"`` need ``paths``.
+    """
+    if kind not in INITS:
+        raise ValueError(f"kind must be one of {list(INITS)}, got {kind!r}")
+    if kind == "zero":
+        return np.zeros((env.n_states, env.n_moves))
+    if paths is None:
+        raise ValueError(f"initialisation {kind!r} needs the demonstrated paths")
+    if kind == "naive":
+        return q0_from_potential(env, naive_field(env, paths, **naive))
+    phi = potential(env, paths, gamma)
+    if kind == "potential":
+        return q0_from_potential(env, phi)
+    return q0_from_model(env, phi, gamma)
+
+
+# -- 5. the experiment -----------------------------------------------------------------------
+def _quantiles(values: list[float]) -> tuple[float, float, float]:
+    """25th, 50th and 75th percentiles without interpolation (``inf`` = never)."""
+    v = np.asarray(values, dtype=float)
+    q = np.quantile(v, [0.25, 0.5, 0.75], method="inverted_cdf")
+    return float(q[0]), float(q[1]), float(q[2])
+
+
+@dataclass
+class GuidanceComparison:
+    """Runs of Q-learning from several initialisations on grids of several sizes (:func:`compare`).
+
+    ``rows`` holds one dict per run (size, demo, init, seed); :meth:`summary` one per
+    (size, demo, init); ``demo_lengths[(size, demo)]`` the steps of the tracked path.
+    """
+
+    rows: list[dict]
+    params: dict
+    demo_lengths: dict = field(default_factory=dict)
+
+    def summary(self) -> list[dict]:
+        """Per (size, demo, init): runs; share whose final greedy policy reaches the goal and
+        share converged (greedy path a shortest one from some episode on); quartiles of the
+        episodes to first success and to convergence, counting a run that never got there as
+        ``inf``; median environment steps and wall time per run."""
+        keys = []
+        for r in self.rows:
+            k = (r["size"], r["demo"], r["init"])
+            if k not in keys:
+                keys.append(k)
+        out = []
+        for size, demo, init in keys:
+            rs = [r for r in self.rows if (r["size"], r["demo"], r["init"]) == (size, demo, init)]
+            first = [np.inf if r["first_success"] is None else r["first_success"] for r in rs]
+            conv = [np.inf if r["converged_at"] is None else r["converged_at"] for r in rs]
+            out.append(
+                {
+                    "size": size,
+                    "demo": demo,
+                    "init": init,
+                    "runs": len(rs),
+                    "optimal_length": rs[0]["optimal_length"],
+                    "success_rate": float(np.mean([r["reaches_goal"] for r in rs])),
+                    "converged_rate": float(np.mean([r["converged_at"] is not None for r in rs])),
+                    "first_success_q": _quantiles(first),
+                    "converged_q": _quantiles(conv),
+                    "median_steps": float(np.median([r["total_steps"] for r in rs])),
+                    "median_wall_s": float(np.median([r["wall_s"] for r in rs])),
+                }
+            )
+        return out
+
+    def to_markdown(self) -> str:
+        """The summary as a Markdown table (medians with the interquartile range)."""
+        budget = self.params["n_episodes"]
+
+        def q(t):
+            lo, mid, hi = (f"> {budget}" if v == np.inf else f"{v:.0f}" for v in t)
+            return f"{mid} [{lo}–{hi}]"
+
+        lines = [
+            "| grid | demo (path steps) | Q0 | runs | greedy reaches goal | converged "
+            "| episodes to first success | episodes to convergence | env steps | wall time |",
+            "|---|---|---|---|---|---|---|---|---|---|",
+        ]
+        for row in self.summary():
+            n, demo = row["size"], row["demo"]
+            shown = "–" if demo == "–" else f"{demo} ({self.demo_lengths[(n, demo)]})"
+            lines.append(
+                f"| {n}×{n} (shortest {row['optimal_length']}) | {shown} | {INITS[row['init']]} "
+                f"| {row['runs']} | {row['success_rate']:.0%} | {row['converged_rate']:.0%} "
+                f"| {q(row['first_success_q'])} | {q(row['converged_q'])} "
+                f"| {row['median_steps']:,.0f} | {1000 * row['median_wall_s']:.1f} ms |"
+            )
+        return "\n".join(lines)
+
+    def to_csv(self, path) -> None:
+        """Write one line per run to a CSV file."""
+        import csv
+
+        with open(path, "w", newline="") as fh:
+            writer = csv.DictWriter(fh, fieldnames=list(self.rows[0]))
+            writer.writeheader()
+            writer.writerows(self.rows)
+
+
+def compare(
+    sizes: Sequence[int] = (10, 20, 30, 40, 60),
+    seeds: Iterable[int] = range(10),
+    n_episodes: int = 400,
+    inits: Sequence[str] = tuple(INITS),
+    demos: Sequence[str] | Mapping[str, Callable[[PegGridEnv], list]] = ("good", "poor"),
+    alpha: float = 0.5,
+    gamma: float = 0.99,
+    epsilon: float = 0.1,
+    max_steps: int | None = None,
+    naive: dict | None = None,
+    progress: bool = False,
+) -> GuidanceComparison:
+    """Q-learning on the peg grid from each initialisation, per grid size, demo and seed.
+
+    Parameters
+    ----------
+    sizes
+        Grid sizes N.
+    seeds
+        One run per seed (the same seeds for every initialisation).
+    n_episodes
+        Episode budget of every run.
+    inits
+        Keys of :data:`INITS`.  ``"zero"`` does not use a demo and runs once per size.
+    demos
+        Names of shipped demo videos (tracked with :func:`demo_paths`), or a mapping
+        ``label -> f(env) -> paths`` (e.g. hand-drawn paths).
+    alpha, gamma, epsilon
+        Q-learning's settings (constants).
+    max_steps
+        The environment's step limit per episode (None: ``4 N^2``).
+    naive
+        Keyword arguments of :func:`naive_field`.
+    progress
+        A tqdm bar over the runs.
+
+    Returns
+    -------
+    GuidanceComparison
+        One row per run with ``reaches_goal``, ``first_success``, ``converged_at``,
+        ``total_steps`` and ``wall_s`` (the run's time, Q-learning only, fast path).
+
+    Taught in ``04_guided_q_learning.ipynb``.
+    """
+    for k in inits:
+        if k not in INITS:
+            raise ValueError(f"unknown initialisation {k!r}; choose from {list(INITS)}")
+    seeds = list(seeds)
+    if not isinstance(demos, Mapping):
+        names = list(demos)
+        demos = {name: (lambda env, name=name: demo_paths(env, name)) for name in names}
+    q_learning(PegGridEnv(10), 1, seed=0)  # compile the fast path before timing anything
+    jobs = []
+    for n in sizes:
+        for init in inits:
+            for demo in ["–"] if init == "zero" else list(demos):
+                jobs.append((n, demo, init))
+    bar = None
+    if progress:
+        from tqdm.auto import tqdm
+
+        bar = tqdm(total=len(jobs) * len(seeds), desc="runs")
+    rows, demo_lengths, cache = [], {}, {}
+    for n, demo, init in jobs:
+        env = PegGridEnv(size=n, max_steps=max_steps)
+        paths = None
+        if demo != "–":
+            if (n, demo) not in cache:
+                cache[(n, demo)] = demos[demo](env)
+                demo_lengths[(n, demo)] = min(
+                    len(p) - 1 for p in _paths_list(env, cache[(n, demo)])
+                )
+            paths = cache[(n, demo)]
+        Q0 = initial_q(env, init, paths, gamma, **(naive or {}))
+        for seed in seeds:
+            t0 = time.perf_counter()
+            res = q_learning(
+                env, n_episodes, alpha, gamma, epsilon, Q0=Q0, seed=seed, method="fast"
+            )
+            wall = time.perf_counter() - t0
+            rows.append(
+                {
+                    "size": n,
+                    "demo": demo,
+                    "init": init,
+                    "seed": seed,
+                    "optimal_length": env.optimal_length,
+                    "max_steps": env.max_steps,
+                    "reaches_goal": res.reaches_goal,
+                    "first_success": res.first_success,
+                    "converged_at": res.converged_at,
+                    "total_steps": res.total_steps,
+                    "final_greedy_length": int(res.greedy_lengths[-1]),
+                    "wall_s": wall,
+                }
+            )
+            if bar is not None:
+                bar.update(1)
+    if bar is not None:
+        bar.close()
+    params = {
+        "sizes": list(sizes),
+        "seeds": seeds,
+        "n_episodes": n_episodes,
+        "inits": list(inits),
+        "demos": list(demos),
+        "alpha": alpha,
+        "gamma": gamma,
+        "epsilon": epsilon,
+        "max_steps": max_steps,
+        "naive": naive or {},
+    }
+    return GuidanceComparison(rows, params, demo_lengths)
+
+
+# -- pictures --------------------------------------------------------------------------------
+def plot_field(
+    env: PegGridEnv,
+    values,
+    paths=None,
+    Q=None,
+    ax=None,
+    title: str | None = None,
+    cmap: str = "viridis",
+    colorbar: bool = True,
+):
+    """A field (S,) over the grid, the demonstrated paths, and the greedy arrows and path of Q.
+
+    ``paths``: one path (k, 2) or a list, drawn in the block's colour.  ``Q`` (S, A): its
+    greedy actions as arrows (every tied action gets one) and its greedy path from the start
+    in orange.  Returns ax.
+    """
+    ax = plot_values(env, values, ax=ax, title=title, cmap=cmap, colorbar=colorbar)
+    if paths is not None:
+        if isinstance(paths, np.ndarray) and paths.ndim == 2:
+            paths = [paths]
+        for p in paths:
+            p = np.asarray(p, dtype=int)
+            plot_path(env, p[:, 1] * env.size + p[:, 0], ax=ax, color="w")
+    if Q is not None:
+        plot_greedy_arrows(env, Q, ax=ax, color="k" if env.size <= 30 else "0.2")
+        plot_path(env, greedy_path(env, Q), ax=ax, color="tab:orange")
+    return ax
+
+
+_STYLE = {"zero": ("C7", "o"), "naive": ("C3", "v"), "potential": ("C0", "s"), "model": ("C2", "D")}
+
+
+def plot_comparison(result: GuidanceComparison, axes=None):
+    """Three panels against grid size, one colour per initialisation (dashed: the poor demo).
+
+    Left: share of seeds whose final greedy policy reaches the goal.  Middle: episodes to
+    convergence, median with the interquartile range as error bars (a run that never
+    converged counts as above the budget, drawn at the dotted line).  Right: median
+    environment steps per run.  Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(1, 3, figsize=(15, 4.2))
+    budget = result.params["n_episodes"]
+    summary = result.summary()
+    demos = [d for d in dict.fromkeys(r["demo"] for r in summary) if d != "–"]
+    groups = dict.fromkeys((r["init"], r["demo"]) for r in summary)
+    for init, demo in groups:
+        rs = [r for r in summary if (r["init"], r["demo"]) == (init, demo)]
+        color, marker = _STYLE[init]
+        ls = "-" if demo in ("–", demos[0] if demos else None) else "--"
+        label = INITS[init] + ("" if demo == "–" else f", {demo} demo")
+        sizes = np.array([r["size"] for r in rs], dtype=float)
+        shift = 0.4 * (list(groups).index((init, demo)) - len(groups) / 2)
+        axes[0].plot(
+            sizes, [r["success_rate"] for r in rs], marker=marker, ls=ls, color=color, label=label
+        )
+        q = np.array([r["converged_q"] for r in rs])
+        shown = np.minimum(q, budget * 1.3)
+        axes[1].errorbar(
+            sizes + shift,
+            shown[:, 1],
+            yerr=[shown[:, 1] - shown[:, 0], shown[:, 2] - shown[:, 1]],
+            marker=marker,
+            ls=ls,
+            color=color,
+            capsize=3,
+            label=label,
+        )
+        axes[2].plot(
+            sizes, [r["median_steps"] for r in rs], marker=marker, ls=ls, color=color, label=label
+        )
+    axes[0].set_ylim(-0.05, 1.05)
+    axes[0].set_ylabel("share of seeds")
+    axes[0].set_title(f"greedy policy reaches the goal after {budget} episodes")
+    axes[1].axhline(budget, color="k", ls=":", lw=1)
+    axes[1].set_yscale("log")
+    axes[1].set_ylabel("episodes to convergence (median, IQR)")
+    axes[1].set_title("above the dotted line: not converged in the budget")
+    axes[2].set_yscale("log")
+    axes[2].set_ylabel("environment steps per run (median)")
+    axes[2].set_title("work done")
+    for ax in axes:
+        ax.set_xlabel("grid size N (N × N cells)")
+    axes[0].legend(fontsize=7)
+    return axes
