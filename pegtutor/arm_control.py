@@ -1,7 +1,7 @@
 """The arm's geometry, kinematics and low-level controller (pure numpy, no physics).
 
-The sandbox arm (``pegtutor.arm``) is a planar arm with three revolute joints hanging from a
-mount on the ceiling of the workspace.  Its joint angles are ``q = (q1, q2, q3)``: ``q1`` is
+The sandbox arm (``pegtutor.arm``) is a planar arm with three revolute joints, its shoulder
+mounted on the back wall of the workspace (see :class:`ArmGeometry`).  Its joint angles are ``q = (q1, q2, q3)``: ``q1`` is
 the world angle of the upper arm, ``q2`` and ``q3`` are the elbow and wrist angles relative to
 the previous link.  The third link is the hand; the block sits at its end, in the gripper.
 The *world angles* of the links are the running sums ``a = (q1, q1 + q2, q1 + q2 + q3)``.
@@ -19,6 +19,9 @@ joint motion:
 3. a proportional term turns the tilt ``phi`` back to zero (the block is held level);
 4. damped least squares on the arm's Jacobian turns the wanted block velocity and tilt rate
    into joint rates, which the joint motors then follow.
+
+(The simulation adds one rule of its own: it drops the part of the wanted velocity that pushes
+into a surface the block or hand touches -- see ``ArmSim._guard`` in :mod:`pegtutor.arm`.)
 
 Taught in ``05_arm_sandbox.ipynb``.
 """
