@@ -99,14 +99,19 @@ class ArmTeleop(FigurePanel):
         self.trail: list[np.ndarray] = []
         self.info: dict | None = None
         self._new_env()
-        super().__init__(
-            [self.scene_choice, self.speed, self.steps],
-            buttons=[*self.pad.values(), self.reset_button, self.record],
+        super().__init__([self.scene_choice, self.speed, self.steps])
+        # a cross-shaped pad, reset and record beside it, then the state line under it
+        gap = W.Box(layout=W.Layout(width="94px"))
+        cross = W.VBox(
+            [
+                W.HBox([gap, self.pad["up"], gap]),
+                W.HBox([self.pad["left"], self.pad["down"], self.pad["right"]]),
+            ]
         )
-        # the record path and the state line go under the pad
+        side = W.VBox([self.reset_button, self.record, self.record_path])
         self.widget.children = (
             *self.widget.children[:-2],
-            self.record_path,
+            W.HBox([cross, side]),
             self.state_line,
             *self.widget.children[-2:],
         )
