@@ -448,7 +448,8 @@ class TrialRecord:
 
     trial: int
     kind: str  # "random" or "policy"
-    real_cost: float  # sum_t c(x_t) along the real trajectory, t = 0..T
+    real_cost: float  # sum_t c(x_t), t = 0..T, along the real trajectory (held at its last
+    # state if the episode ended early), comparable with the predicted J
     predicted_cost: float | None  # J of the policy that ran, on the model it was learned on
     predicted_sd: float | None  # upper bound on the spread of the predicted cost
     success: bool
@@ -475,7 +476,9 @@ def _success(infos: list[dict]) -> bool:
     if not infos:
         return False
     last = infos[-1]
-    return bool(last.get("success", last.get("in_hole", False)))
+    if "success" in last:
+        return bool(last["success"])
+    return bool(last.get("at_target", False) or last.get("in_hole", False))
 
 
 class PILCO:
@@ -511,7 +514,7 @@ class PILCO:
         policy, cost, settings and history (``state.json``) are written there.
     success, collisions
         ``fn(infos) -> bool / int`` from the list of ``info`` dicts of a trial; by default
-        ``info["success"]`` (or ``"in_hole"``) of the last step, and the number of steps
+        ``info["success"]`` (or else ``"at_target"`` or ``"in_hole"``) of the last step, and the number of steps
         whose ``info["collisions"]`` (or ``"collision"``) is non-empty / true.
     progress
         Print one line per trial.
@@ -654,7 +657,9 @@ class PILCO:
         rec = TrialRecord(
             trial=len(self.history),
             kind=kind,
-            real_cost=float(np.sum(self.cost(states))),
+            real_cost=float(
+                np.sum(self.cost(states)) + (self.horizon + 1 - len(states)) * self.cost(states[-1])
+            ),
             predicted_cost=None if pred is None else pred.J,
             predicted_sd=None if pred is None else pred.J_sd_bound,
             success=self._success(infos),

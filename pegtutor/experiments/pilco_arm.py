@@ -1,0 +1,158 @@
+"""Experiment ``pilco-arm``: PILCO learns to put the block into the hole, from scratch.
+
+The arm sandbox (:class:`pegtutor.arm.PegArmEnv`, default scene, no obstacles), the source's
+saturating cost (width 0.25 m), a squashed linear policy ``u = 0.3 sin(A x + b)`` starting at
+zero, one trial of random commands, then up to ``MAX_TRIALS`` learned trials of 4 s each,
+for ``SEEDS`` seeds.  A run stops at its first success (the block rests within 2 cm of the
+target on the hole's floor: the environment's ``info["success"]``).  Reported per seed: the
+trial of the first success and of the first trial that ends with the block in the hole, and
+the seconds of experience (random trial included) up to the first success.
+
+The helpers here (:func:`run_pilco_on_arm`) are shared with ``pilco_wall`` and notebooks 08-10.
+"""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from pegtutor.reproduce import Section, experiment
+
+HORIZON = 40
+MAX_TRIALS = 6
+SEEDS = (0, 1, 2, 3, 4)
+
+
+def wall_contacts(scene):
+    """``fn(infos) -> int``: steps in which the block or hand touches a wall or obstacle of
+    ``scene`` (contacts with the table and the hole are part of the task, not collisions)."""
+    names = {r.name for r in (*scene.walls, *scene.obstacles)}
+
+    def count(infos: list[dict]) -> int:
+        return sum(
+            bool(names & set(i.get("block_contacts", []) + i.get("hand_contacts", [])))
+            for i in infos
+        )
+
+    return count
+
+
+def run_pilco_on_arm(
+    scene,
+    cost,
+    seed: int,
+    n_trials: int,
+    horizon: int = HORIZON,
+    stop_on_success: bool = False,
+    maxiter: int = 40,
+    progress: bool = False,
+):
+    """PILCO on the arm in ``scene`` with ``cost``; returns ``(agent, rows)``.
+
+    One random trial, then up to ``n_trials`` learned ones.  Each row: trial, real and
+    predicted cost, success (at target), in_hole (final state), wall collisions, the largest
+    predicted probability of touching a wall along the horizon, wall time.
+    """
+    from pegtutor.arm import PegArmEnv
+    from pegtutor.pilco import PILCO, collision_probability
+    from pegtutor.policies import LinearPolicy
+
+    env = PegArmEnv(scene=scene, horizon=horizon)
+    agent = PILCO(
+        env,
+        LinearPolicy.zeros(4, 2, u_max=env.u_max),
+        cost,
+        horizon,
+        seed=seed,
+        restarts=0,
+        maxiter=maxiter,
+        gp_restarts=0,
+        collisions=wall_contacts(scene),
+        progress=progress,
+    )
+    agent.run(0)
+    for _ in range(n_trials):
+        agent.run(1)
+        if stop_on_success and agent.history[-1].success:
+            break
+    rows = []
+    for r in agent.history:
+        p_hit = None
+        if r.predicted_means and (scene.walls or scene.obstacles):
+            p_hit = float(
+                collision_probability(
+                    scene, np.array(r.predicted_means), np.array(r.predicted_covs)
+                ).max()
+            )
+        rows.append(
+            {
+                "trial": r.trial,
+                "kind": r.kind,
+                "real_cost": r.real_cost,
+                "predicted_cost": r.predicted_cost,
+                "success": r.success,
+                "in_hole": bool(scene.block_in_hole(np.array(r.states[-1][:2]))),
+                "collisions": r.collisions,
+                "p_collision": p_hit,
+                "seconds": r.seconds,
+            }
+        )
+    return agent, rows
+
+
+def first(rows, key):
+    """The first learned trial whose ``key`` is true (None if none)."""
+    return next((r["trial"] for r in rows if r["kind"] == "policy" and r[key]), None)
+
+
+@experiment("pilco-arm", "PILCO on the arm: the block into the hole from scratch", order=80)
+def run(out: Path) -> Section:
+    from pegtutor.costs import SaturatingCost
+    from pegtutor.pilco import draw_trial
+    from pegtutor.scene import default_scene
+
+    scene = default_scene()
+    cost = SaturatingCost(scene.target, width=0.25)
+    table = [
+        "| seed | first trial in the hole | first success (at target) | seconds of experience to success | wall time (s) |",
+        "|---|---|---|---|---|",
+    ]
+    results = {}
+    last_agent = None
+    for seed in SEEDS:
+        t0 = time.perf_counter()
+        agent, rows = run_pilco_on_arm(scene, cost, seed, MAX_TRIALS, stop_on_success=True)
+        wall = time.perf_counter() - t0
+        hole, success = first(rows, "in_hole"), first(rows, "success")
+        experience = None
+        if success is not None:
+            experience = sum(len(r.states) - 1 for r in agent.history[: success + 1]) * 0.1
+        results[f"seed {seed}"] = {
+            "first_in_hole": hole,
+            "first_success": success,
+            "experience_s": experience,
+            "rows": rows,
+        }
+        table.append(
+            f"| {seed} | {hole if hole is not None else '-'} | {success if success is not None else f'none in {MAX_TRIALS}'} "
+            f"| {f'{experience:.1f}' if experience is not None else '-'} | {wall:.0f} |"
+        )
+        last_agent = agent
+    fig, axes = plt.subplots(1, 2, figsize=(11, 5))
+    draw_trial(last_agent.history[1], scene=scene, ax=axes[0])
+    draw_trial(last_agent.history[-1], scene=scene, ax=axes[1])
+    fig.tight_layout()
+    fig.savefig(out / "pilco_arm.png", dpi=100)
+    plt.close(fig)
+    n_ok = sum(v["first_success"] is not None for v in results.values())
+    md = (
+        f"Saturating cost (width 0.25 m), squashed linear policy, horizon {HORIZON} steps "
+        f"(4 s), one random trial then at most {MAX_TRIALS} learned trials; trial 0 is the "
+        f"random one.  {n_ok} of {len(SEEDS)} seeds reached the target.\n\n"
+        + "\n".join(table)
+        + f"\n\n![first and last learned trial of seed {SEEDS[-1]}](pilco_arm.png)"
+    )
+    return Section(md, results)
