@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import cv2
 import numpy as np
 import pytest
@@ -360,3 +362,30 @@ def test_run_episode_keeps_observations_actions_and_infos_aligned():
         assert reward == pytest.approx(-info["cost"])
     # a constant command moves the block right at (almost) that speed after the lag
     assert ep.observations[-1, 2] == pytest.approx(0.3, abs=0.01)
+
+
+def test_start_noise_has_the_stated_spread():
+    env = PegArmEnv(start_noise=0.02)
+    starts = np.array([env.reset(seed=s)[0][:2] for s in range(300)]) - env.scene.start_xy
+    assert np.std(starts, axis=0) == pytest.approx([0.02, 0.02], rel=0.15)
+    assert np.abs(starts.mean(axis=0)).max() < 0.004
+
+
+def test_waypoint_controller_clips_and_advances():
+    ctrl = WaypointController([[0.0, 0.0], [1.0, 0.0]], speed=0.3, gain=3.0, tol=0.02)
+    np.testing.assert_allclose(ctrl(np.array([0.05, 0.0, 0, 0])), [-0.15, 0.0])
+    np.testing.assert_allclose(ctrl(np.array([0.01, 0.0, 0, 0])), [0.3, 0.0])  # next one
+    np.testing.assert_allclose(ctrl(np.array([0.99, 0.0, 0, 0])), [0.03, 0.0])  # holds the last
+    ctrl.reset()
+    assert ctrl.index == 0
+    with pytest.raises(ValueError, match="waypoints"):
+        WaypointController([1.0, 2.0])
+
+
+@pytest.mark.parametrize("scene", [default_scene(), obstacle_scene()], ids=["default", "wall"])
+def test_hole_waypoints_give_a_collision_free_polyline(scene):
+    w = hole_waypoints(scene)
+    np.testing.assert_allclose(w[-1], scene.target)
+    t = np.linspace(0, 1, 200)[:, None]
+    path = np.concatenate([a + t * (b - a) for a, b in itertools.pairwise(w)])
+    assert not np.any(scene.block_collides(path[:-1]))  # the last point rests on the floor
