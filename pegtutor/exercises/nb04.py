@@ -1,0 +1,93 @@
+"""Checkers for the exercises of ``04_guided_q_learning.ipynb``."""
+
+from __future__ import annotations
+
+from pegtutor.exercises import exercise
+
+
+def _number(answer: object) -> float:
+    value = float(answer)
+    if value != value:
+        raise ValueError("NaN is not an answer")
+    return value
+
+
+def _ret(steps: int, gamma: float) -> float:
+    return -(1 - gamma**steps) / (1 - gamma)
+
+
+@exercise(
+    "04.phi-on-path",
+    hint="on the path, Phi is the discounted return of the steps that are left: "
+    "-1 - gamma - gamma**2 for three steps.",
+)
+def _phi_on_path(answer: object) -> tuple[bool, str]:
+    right = _ret(3, 0.9)
+    value = _number(answer)
+    if abs(value - right) <= 1e-6:
+        return True, f"Phi = -(1 + 0.9 + 0.81) = {right:.2f}."
+    if abs(value + 3) <= 1e-9:
+        return False, "that is the undiscounted return; each later step counts gamma times less."
+    return False, f"{value} is not the discounted return of three steps of -1."
+
+
+@exercise(
+    "04.walk-then-follow",
+    hint="count all the steps, the walk to the path and the path after it: L = 2 + 4; then "
+    "Phi = -(1 - gamma**L) / (1 - gamma).",
+)
+def _walk_then_follow(answer: object) -> tuple[bool, str]:
+    right = _ret(6, 0.9)
+    value = _number(answer)
+    if abs(value - right) <= 1e-6:
+        return True, f"Six steps in all: Phi = -(1 - 0.9**6) / 0.1 = {right:.3f}."
+    if abs(value - _ret(4, 0.9)) <= 1e-6:
+        return False, "that counts only the path; the two steps of walking to it cost too."
+    if abs(value + 6) <= 1e-9:
+        return False, "six steps is right, but discount them."
+    return False, f"{value} is not the return of walking two steps and following four."
+
+
+@exercise(
+    "04.telescoping",
+    hint="write out F_0 + gamma F_1 + gamma**2 F_2 + ... with F_t = gamma Phi(s_t+1) - Phi(s_t): "
+    "neighbouring terms cancel.",
+)
+def _telescoping(answer: object) -> tuple[bool, str]:
+    value = _number(answer)
+    if abs(value - 12.5) <= 1e-9:
+        return True, (
+            "The sum telescopes to gamma**T Phi(goal) - Phi(start) = 0 - (-12.5): the same for "
+            "every episode, so shaping shifts every return from the start by one constant and "
+            "cannot change which policy is best."
+        )
+    if abs(value + 12.5) <= 1e-9:
+        return False, "check the sign: the sum is Phi(end) - Phi(start), and Phi(goal) = 0."
+    return False, f"{value} is not the discounted sum of the shaping rewards."
+
+
+@exercise(
+    "04.model-greedy",
+    hint="env = PegGridEnv(20); paths = demo_paths(env, 'poor'); "
+    "Q0 = initial_q(env, 'model', paths); len(greedy_path(env, Q0)) - 1",
+)
+def _model_greedy(answer: object) -> tuple[bool, str]:
+    from pegtutor.grid import PegGridEnv, greedy_path
+    from pegtutor.guidance import demo_paths, initial_q
+
+    if int(answer) != answer:
+        raise TypeError("give a whole number of steps")
+    env = PegGridEnv(20)
+    (path,) = demo_paths(env, "poor")
+    right = len(greedy_path(env, initial_q(env, "model", [path]))) - 1
+    if int(answer) == right:
+        return True, (
+            f"{right} steps, against the demo's {len(path) - 1} (shortest {env.optimal_length}): "
+            "the greedy path leaves the demo wherever walking to a later part of it is shorter."
+        )
+    if int(answer) == len(path) - 1:
+        return (
+            False,
+            "that is the demo's own length; the greedy path of r + gamma Phi(s') is shorter.",
+        )
+    return False, f"{int(answer)} is not the number of steps of that greedy path."
