@@ -2,6 +2,7 @@
 
     python tests/benchmarks/bench_gp.py            # about a minute
     python tests/benchmarks/bench_gp.py --quick    # fewer repetitions, no n = 1000 fit
+    python tests/benchmarks/bench_gp.py --accuracy # also the agreement figures (about 30 s)
 
 Prints:
 
@@ -10,7 +11,10 @@ Prints:
    output pairs, explicit inverses) as the baseline;
 2. ``GaussianProcess.fit`` on those data against scikit-learn's ``GaussianProcessRegressor``
    (one regressor per output, the same kernel, the same starts), time and log evidence;
-3. how both grow with n = 100, 300, 1000.
+3. how both grow with n = 100, 300, 1000;
+4. with ``--accuracy``: agreement with scikit-learn at fixed hyperparameters, of the evidence
+   gradient and of every moment-matching derivative with finite differences, and of the
+   moments with 10^6 Monte Carlo draws (as z-scores) and with quadrature in 1-D.
 
 Times are medians of repeated runs; the machine is shared, so absolute numbers are noisy and
 the ratios are what to read.
@@ -123,9 +127,134 @@ def time_fit(fn):
     return time.perf_counter() - t0, out
 
 
+def accuracy() -> None:
+    from scipy.integrate import quad
+
+    from pegtutor.gp import log_evidence
+
+    print("\n== accuracy ==")
+    rng = np.random.default_rng(0)
+    n, D, E = 40, 3, 2
+    X = rng.uniform(-2, 2, (n, D))
+    Y = np.sin(X @ rng.standard_normal((D, E))) + 0.1 * rng.standard_normal((n, E))
+    Xs = rng.uniform(-2.5, 2.5, (25, D))
+    ell = np.array([[0.7, 1.3, 2.0], [1.1, 0.4, 0.9]])
+    sf, sn = np.array([1.5, 0.6]), np.array([0.02, 0.1])
+    gp = GaussianProcess().set_data(X, Y)
+    gp.lengthscales, gp.signal_var, gp.noise_var = ell, sf, sn
+    mean, var = gp.predict(Xs)
+    lml = gp.log_marginal_likelihood(per_output=True)
+    err = [0.0, 0.0, 0.0]
+    for a in range(E):
+        kernel = C(sf[a], "fixed") * RBF(ell[a], "fixed") + WhiteKernel(sn[a], "fixed")
+        sk = GaussianProcessRegressor(kernel, alpha=0.0, optimizer=None).fit(X, Y[:, a])
+        m_sk, s_sk = sk.predict(Xs, return_std=True)
+        err = [
+            max(err[0], np.abs(mean[:, a] - m_sk).max()),
+            max(err[1], np.abs(var[:, a] - s_sk**2).max()),
+            max(err[2], abs(lml[a] - sk.log_marginal_likelihood_value_)),
+        ]
+    print(f"  vs scikit-learn: mean {err[0]:.1e}, variance {err[1]:.1e}, log evidence {err[2]:.1e}")
+
+    theta = np.log(np.r_[0.7, 1.3, 2.0, 1.5, 0.05])
+
+    def ev(t):
+        return log_evidence(X, Y[:, 0], np.exp(t[:3]), np.exp(t[3]), np.exp(t[4]), grad=True)
+
+    g = ev(theta)[1]
+    num = np.array([(ev(theta + 1e-5 * e)[0] - ev(theta - 1e-5 * e)[0]) / 2e-5 for e in np.eye(5)])
+    print(
+        f"  evidence gradient vs finite differences: max relative error {np.max(np.abs(g - num) / np.abs(num)):.1e}"
+    )
+
+    # moment matching: a GP with D = 3, E = 3
+    n, D, E = 30, 3, 3
+    X = rng.uniform(-2, 2, (n, D))
+    Y = np.sin(X @ rng.standard_normal((D, E))) + 0.05 * rng.standard_normal((n, E))
+    gp = GaussianProcess().set_data(X, Y)
+    gp.lengthscales = rng.uniform(0.6, 2.0, (E, D))
+    gp.signal_var = rng.uniform(0.3, 1.5, E)
+    gp.noise_var = rng.uniform(0.005, 0.05, E)
+    A = rng.standard_normal((D, D))
+    m, S = 0.3 * rng.standard_normal(D), 0.5 * A @ A.T / D
+    mm = moment_match(gp, m, S, grad=True)
+    h = 1e-6
+    for name in ("mean", "cov", "cross"):
+        attr = "cross_cov" if name == "cross" else name
+        f = lambda m_, S_, a=attr: getattr(moment_match(gp, m_, S_), a)  # noqa: E731
+        dm = np.stack([(f(m + h * e, S) - f(m - h * e, S)) / (2 * h) for e in np.eye(D)], -1)
+        dS = np.zeros(getattr(mm, f"d{name}_dS").shape)
+        for i in range(D):
+            for j in range(D):
+                Eij = np.zeros((D, D))
+                Eij[i, j] += 0.5
+                Eij[j, i] += 0.5
+                dS[..., i, j] = (f(m, S + h * Eij) - f(m, S - h * Eij)) / (2 * h)
+        r_m = np.abs(getattr(mm, f"d{name}_dm") - dm).max() / np.abs(dm).max()
+        r_S = np.abs(getattr(mm, f"d{name}_dS") - dS).max() / np.abs(dS).max()
+        print(
+            f"  d{name}/dm, d{name}/dS vs finite differences: relative error {r_m:.1e}, {r_S:.1e}"
+        )
+
+    N = 10**6
+    x = m + rng.standard_normal((N, D)) @ np.linalg.cholesky(S).T
+    mu, v = np.empty((N, E)), np.empty((N, E))
+    for k in range(0, N, 200_000):
+        mu[k : k + 200_000], v[k : k + 200_000] = gp.predict(x[k : k + 200_000])
+    dmu, dx = mu - mu.mean(0), x - x.mean(0)
+    z_mean = (mm.mean - mu.mean(0)) / (mu.std(0) / np.sqrt(N))
+    terms = dmu[:, :, None] * dmu[:, None, :] + np.eye(E) * v[:, :, None]
+    z_cov = (mm.cov - terms.mean(0)) / (terms.std(0) / np.sqrt(N))
+    terms = dx[:, :, None] * dmu[:, None, :]
+    z_cross = (mm.cross_cov - terms.mean(0)) / (terms.std(0) / np.sqrt(N))
+    print(
+        f"  vs Monte Carlo (10^6 draws, D = 3, E = 3): max |z| mean {np.abs(z_mean).max():.2f}, "
+        f"cov {np.abs(z_cov).max():.2f}, cross-cov {np.abs(z_cross).max():.2f}"
+    )
+
+    gp1 = GaussianProcess().set_data(X[:12, :1], Y[:12, :2])
+    gp1.lengthscales, gp1.signal_var, gp1.noise_var = [[0.8], [1.3]], [1.0, 0.5], [0.01, 0.02]
+    m1, s2 = 0.4, 0.5
+    mm1 = moment_match(gp1, [m1], [[s2]])
+
+    def integral(fn):
+        dens = lambda t: np.exp(-0.5 * (t - m1) ** 2 / s2) / np.sqrt(2 * np.pi * s2)  # noqa: E731
+        sd = np.sqrt(s2)
+        return quad(
+            lambda t: fn(t) * dens(t),
+            m1 - 12 * sd,
+            m1 + 12 * sd,
+            epsabs=1e-13,
+            epsrel=1e-13,
+            limit=200,
+        )[0]
+
+    pm = lambda t: gp1.predict([[t]])  # noqa: E731
+    mean1 = np.array([integral(lambda t, a=a: pm(t)[0][0, a]) for a in range(2)])
+    cov1 = np.array(
+        [
+            [
+                integral(
+                    lambda t, a=a, b=b: pm(t)[0][0, a] * pm(t)[0][0, b] + (a == b) * pm(t)[1][0, a]
+                )
+                for b in range(2)
+            ]
+            for a in range(2)
+        ]
+    ) - np.outer(mean1, mean1)
+    cross1 = np.array([integral(lambda t, a=a: (t - m1) * pm(t)[0][0, a]) for a in range(2)])
+    e1 = max(
+        np.abs(mm1.mean - mean1).max(),
+        np.abs(mm1.cov - cov1).max(),
+        np.abs(mm1.cross_cov[0] - cross1).max(),
+    )
+    print(f"  1-D vs quadrature: largest difference {e1:.1e}")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument("--accuracy", action="store_true")
     args = parser.parse_args()
     reps = 30 if args.quick else 200
 
@@ -190,6 +319,8 @@ def main() -> None:
         else:
             sk = f"{'(skipped)':>16}"
         print(f"  {n:5d} {tp:9.2f} {tg:13.2f} {t_fit:20.2f} {sk}")
+    if args.accuracy:
+        accuracy()
 
 
 if __name__ == "__main__":
