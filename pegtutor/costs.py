@@ -45,6 +45,7 @@ __all__ = [
     "expected_bump_product",
     "figure_3_3_cost",
     "plot_cost_1d",
+    "plot_expected_saturating",
 ]
 
 
@@ -487,4 +488,29 @@ def draw_cost_map(cost, scene, ax=None, resolution: int = 120, velocity=(0.0, 0.
         zorder=2,
     )
     plt.colorbar(im, ax=ax, shrink=0.8, label="cost")
+    return ax
+
+
+def plot_expected_saturating(
+    width: float = 0.25,
+    spreads: Sequence[float] = (0.01, 0.1, 0.2, 0.4),
+    max_distance: float = 1.0,
+    ax=None,
+):
+    """The expected saturating cost of a 1-D state ``N(d, s^2)`` against the distance ``d`` of
+    its mean from the target, one curve per spread ``s``: far from the target a wider
+    distribution is *cheaper* (it may reach the target), near it a narrower one is."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(6, 3.5))
+    cost = SaturatingCost([0.0], width)
+    ds = np.linspace(0, max_distance, 201)
+    for s in spreads:
+        vals = [cost.expected(np.array([d]), np.array([[s**2]])).mean for d in ds]
+        ax.plot(ds, vals, label=f"spread s = {s:g}")
+    ax.set_xlabel("distance of the mean from the target (m)")
+    ax.set_ylabel("E[c(x)]  (Eq 3-18)")
+    ax.set_title(f"saturating cost, width {width} m", fontsize=9)
+    ax.legend(fontsize=8)
     return ax

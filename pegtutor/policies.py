@@ -31,7 +31,14 @@ import numpy as np
 
 from pegtutor.costs import expected_bump
 
-__all__ = ["LinearPolicy", "Policy", "PolicyMoments", "RBFPolicy", "squash_moments"]
+__all__ = [
+    "LinearPolicy",
+    "Policy",
+    "PolicyMoments",
+    "RBFPolicy",
+    "plot_policy_field",
+    "squash_moments",
+]
 
 
 @dataclass
@@ -498,3 +505,34 @@ class RBFPolicy(Policy):
             "lengthscales": self.lengthscales.tolist(),
             "u_max": None if self.u_max is None else self.u_max.tolist(),
         }
+
+
+def plot_policy_field(
+    policy: Policy,
+    ax=None,
+    scene=None,
+    velocity: tuple[float, float] = (0.0, 0.0),
+    n: int = 15,
+    extent: tuple[float, float, float, float] = (0.0, 1.0, 0.0, 1.0),
+):
+    """Arrows of the command ``u = pi(x)`` over positions, at a fixed ``velocity``.
+
+    For a policy on the state ``(x_c, y_c, xdot_c, ydot_c)``; draws the ``scene`` underneath if
+    given.  Returns the axes.
+    """
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(5, 5))
+    if scene is not None:
+        from pegtutor.scene import draw_scene
+
+        draw_scene(scene, ax=ax)
+    gx, gy = np.meshgrid(np.linspace(extent[0], extent[1], n), np.linspace(extent[2], extent[3], n))
+    states = np.column_stack(
+        [gx.ravel(), gy.ravel(), np.full(gx.size, velocity[0]), np.full(gx.size, velocity[1])]
+    )
+    u = policy(states)
+    ax.quiver(gx.ravel(), gy.ravel(), u[:, 0], u[:, 1], color="tab:purple", zorder=5, alpha=0.8)
+    ax.set_title("the policy's command u = pi(x) at rest", fontsize=9)
+    return ax
