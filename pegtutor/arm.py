@@ -84,13 +84,14 @@ class StepContacts:
     ----------
     block, hand
         Names of the solids (``"table left"``, ``"wall at x=0.45"``, ...) the block / the hand
-        touched at any substep, in the order first touched.
+        touched at any substep, in the order first touched.  The block touches a solid when
+        pymunk reports a contact or the gap between them is below ``TOUCH`` (0.2 mm).
     new_contacts
         How many collisions *began*: the block hit a solid after having been more than
         ``NEAR`` (2 mm) away from it, or the hand hit one it had not touched during the last
         ``CONTACT_MEMORY`` substeps.  Resting or sliding contact is not a new collision.
     impact_impulse
-        Largest impulse (N s) of the first substep of a collision: how hard it hit.
+        Largest impulse (N s) of the first substep of a counted collision: how hard it hit.
     """
 
     block: list[str] = field(default_factory=list)
@@ -152,6 +153,7 @@ class ArmSim:
         self._touching: dict[tuple[str, str], tuple[np.ndarray, int]] = {}
         self._boxes = [(r.name, r.x0, r.y0, r.x1, r.y1) for r in self.solids()]
         self._armed = {r.name: True for r in self.solids()}  # block apart since its last hit?
+        self._fresh: set[tuple[str, str]] = set()  # collisions counted in this substep
         self._substep = 0
         self.collisions = 0  # collisions since the start
         self.time = 0.0
@@ -257,21 +259,24 @@ class ArmSim:
         if new:
             self.contacts.new_contacts += 1
             self.collisions += 1
+            self._fresh.add((who, name))
 
     def _post(self, arbiter: pymunk.Arbiter, space: pymunk.Space, data) -> None:
         who, name, normal = self._pair(arbiter)
         names = getattr(self.contacts, who)
         if name not in names:
             names.append(name)
-        if arbiter.is_first_contact:
+        if arbiter.is_first_contact and (who, name) in self._fresh:
             impulse = float(np.hypot(*arbiter.total_impulse))
             self.contacts.impact_impulse = max(self.contacts.impact_impulse, impulse)
         self._touching[(who, name)] = (normal, self._substep)
 
-    def _block_normals(self, p: np.ndarray) -> list[np.ndarray]:
-        """Unit normals from the block at ``p`` into every solid it touches (gap < ``TOUCH``).
+    def _block_normals(self, p: np.ndarray) -> list[tuple[np.ndarray, float]]:
+        """``(normal, gap)`` for every solid the block at ``p`` touches (gap < ``TOUCH``): the
+        unit normal from the block into the solid and the gap (negative: overlap, m).
 
-        Also re-arms the collision counter of every solid the block is more than ``NEAR`` from.
+        Records those solids as touched in this period's contacts, and re-arms the collision
+        counter of every solid the block is more than ``NEAR`` from.
         """
         half = self.scene.block_size / 2
         x, y = float(p[0]), float(p[1])
@@ -285,10 +290,12 @@ class ArmSim:
                 self._armed[name] = True
             if gap > TOUCH:
                 continue
+            if name not in self.contacts.block:
+                self.contacts.block.append(name)
             if gx >= gy:  # beside the solid: the normal is horizontal
-                normals.append(np.array([1.0 if x0 > x else -1.0, 0.0]))
+                normals.append((np.array([1.0 if x0 > x else -1.0, 0.0]), gap))
             else:  # above or below it
-                normals.append(np.array([0.0, 1.0 if y0 > y else -1.0]))
+                normals.append((np.array([0.0, 1.0 if y0 > y else -1.0]), gap))
         return normals
 
     def _guard(self, v: np.ndarray) -> np.ndarray:
@@ -301,15 +308,19 @@ class ArmSim:
         """
         normals = self._block_normals(self.block_xy)
         normals += [
-            n
+            (n, 0.0)
             for (who, _), (n, k) in self._touching.items()
             if who == "hand" and self._substep - k <= CONTACT_MEMORY
         ]
         for _ in range(2):  # twice: in a corner, removing one normal can add to the other
-            for n in normals:
+            for n, _gap in normals:
                 push = float(v @ n)
                 if push > 0:
                     v = v - push * n
+        slop = self.space.collision_slop
+        for n, gap in normals:  # deeper than pymunk's slop: back out rather than fight it
+            if gap < -slop:
+                v = v + ((gap + slop) / (2 * self.h)) * n
         return v
 
     # -- reading the state ---------------------------------------------------------------
@@ -370,6 +381,7 @@ class ArmSim:
             for motor, rate in zip(self.motors, rates, strict=True):
                 # pymunk's SimpleMotor drives  w_parent - w_child  to its rate
                 motor.rate = -float(rate)
+            self._fresh.clear()
             self.space.step(self.h)
             self._substep += 1
         self.time += self.dt
