@@ -502,6 +502,10 @@ class PegArmEnv(gym.Env):
         for name, value in (("obs_noise", obs_noise), ("start_noise", start_noise)):
             if not (np.isfinite(value) and value >= 0):
                 raise ValueError(f"{name} must be >= 0, got {value}")
+        if not (np.isfinite(dt) and dt > 0 and int(substeps) == substeps and substeps >= 1):
+            raise ValueError(
+                f"need dt > 0 and a whole number of substeps >= 1, got {dt}, {substeps}"
+            )
         for name, value in (
             ("u_max", u_max),
             ("cost_width", cost_width),

@@ -254,6 +254,10 @@ def test_step_before_reset_and_bad_settings_raise():
         PegArmEnv(render_mode="human")
     with pytest.raises(ValueError, match="horizon"):
         PegArmEnv(horizon=0)
+    with pytest.raises(ValueError, match="substeps"):
+        PegArmEnv(substeps=2.5)
+    with pytest.raises(ValueError, match="u_max"):
+        PegArmEnv(u_max=-0.1)
     with pytest.raises(ValueError, match="inside solid"):
         PegArmEnv().reset(options={"start": (0.3, 0.3)})
 
@@ -389,3 +393,14 @@ def test_hole_waypoints_give_a_collision_free_polyline(scene):
     t = np.linspace(0, 1, 200)[:, None]
     path = np.concatenate([a + t * (b - a) for a, b in itertools.pairwise(w)])
     assert not np.any(scene.block_collides(path[:-1]))  # the last point rests on the floor
+
+
+def test_collect_transitions_works_on_any_box_environment():
+    from pegtutor.puck import PuckEnv
+
+    env = PuckEnv(max_steps=10)
+    data = collect_transitions(env, None, n_episodes=2, seed=1)
+    assert data.X.shape == (20, 4) and data.U.shape == (20, 2)
+    same = data.episode[1:] == data.episode[:-1]
+    np.testing.assert_array_equal(data.X[1:][same], data.X_next[:-1][same])
+    assert np.all(data.U >= env.action_space.low) and np.all(data.U <= env.action_space.high)
