@@ -25,3 +25,4 @@ def test_gradient_rule():
     )
     assert not is_correct("08.gradient-rule", lambda gm, gS, dm, dS: gm @ dm)
     assert not is_correct("08.gradient-rule", 3.0)
+    assert not is_correct("08.gradient-rule", lambda gm, gS, dm, dS: None)

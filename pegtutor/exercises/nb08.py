@@ -61,7 +61,10 @@ def _gradient_rule(answer: object) -> tuple[bool, str]:
     right = dE_dm @ dm + np.einsum("ij,ijp->p", dE_dS, dS)
     if not callable(answer):
         raise TypeError("give a function chain(dE_dm, dE_dS, dm, dS) returning dE/dpsi")
-    got = np.asarray(answer(dE_dm, dE_dS, dm, dS), dtype=float)
+    result = answer(dE_dm, dE_dS, dm, dS)
+    if result is None:
+        return False, "your function returns None: fill in its formula."
+    got = np.asarray(result, dtype=float)
     if got.shape == right.shape and np.allclose(got, right):
         return True, "That is Eq 3-19, the sum over t of which is dJ/dpsi."
     return False, "the result differs from dE/dm dm/dpsi + sum_ij dE/dS_ij dS_ij/dpsi."
