@@ -156,6 +156,7 @@ def _inverse_from_cholesky(L: np.ndarray) -> np.ndarray:
 
 
 # --------------------------------------------------------------------------- the evidence
+@_one_blas_thread
 def log_evidence(
     X: np.ndarray,
     y: np.ndarray,

@@ -9,6 +9,7 @@ import pytest
 from sklearn.gaussian_process import GaussianProcessRegressor
 from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
+from threadpoolctl import threadpool_limits
 
 from pegtutor.gp import GaussianProcess, log_evidence, sample_prior, se_ard_kernel
 
@@ -23,6 +24,11 @@ def toy_data(n=40, D=3, E=2, noise=0.1, seed=0):
 
 def sklearn_gp(X, y, ell, sf, sn, optimizer=None, restarts=0):
     kernel = C(sf, (1e-5, 1e5)) * RBF(ell, (1e-5, 1e5)) + WhiteKernel(sn, (1e-5, 1e5))
+    with threadpool_limits(1, "blas"):  # small matrices: threads only slow a busy machine
+        return _fit_sklearn(kernel, X, y, optimizer, restarts)
+
+
+def _fit_sklearn(kernel, X, y, optimizer, restarts):
     return GaussianProcessRegressor(
         kernel,
         alpha=0.0,
