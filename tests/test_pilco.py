@@ -223,3 +223,37 @@ def test_bad_input_raises(linear_model):
         rollout(linear_model, policies()["linear"], COSTS["saturating"], M0, S0, 0)
     with pytest.raises(ValueError, match="policy maps"):
         PILCO(PuckEnv(), LinearPolicy.zeros(3, 2), COSTS["saturating"], 10)
+
+
+def test_collision_probability_matches_the_normal_cdf():
+    """A Gaussian block centre next to the wall: independent axes, so P is a product of CDFs."""
+    from scipy.stats import norm
+
+    from pegtutor.pilco import collision_probability
+    from pegtutor.scene import obstacle_scene
+
+    scene = obstacle_scene()
+    wall = scene.walls[0]
+    m = np.array([wall.center[0] - 0.04, wall.y1 + 0.01, 0.0, 0.0])
+    sd = 0.03
+    half = scene.block_size / 2
+    px = norm.cdf((wall.x1 + half - m[0]) / sd) - norm.cdf((wall.x0 - half - m[0]) / sd)
+    py = norm.cdf((wall.y1 + half - m[1]) / sd)
+    got = collision_probability(scene, [m], [sd**2 * np.eye(4)], n_samples=100_000)[0]
+    assert abs(got - px * py) < 0.01
+
+
+def test_wall_contacts_count_only_walls_and_obstacles():
+    from pegtutor.experiments.pilco_arm import wall_contacts
+    from pegtutor.scene import obstacle_scene
+
+    scene = obstacle_scene()
+    count = wall_contacts(scene)
+    name = scene.walls[0].name
+    infos = [
+        {"block_contacts": ["table left"], "hand_contacts": []},
+        {"block_contacts": [name], "hand_contacts": []},
+        {"block_contacts": [], "hand_contacts": [name]},
+        {"block_contacts": ["hole floor"], "hand_contacts": []},
+    ]
+    assert count(infos) == 2
