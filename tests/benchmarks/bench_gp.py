@@ -49,13 +49,16 @@ def input_gaussian(D=6, seed=1):
     return 0.2 * rng.standard_normal(D), 0.1 * A @ A.T / D
 
 
-def median_ms(fn, repeats):
+def median_ms(fn, repeats, best=None):
+    """Median wall time of ``fn`` in ms; the fastest run is appended to ``best`` if given."""
     fn()
     times = []
     for _ in range(repeats):
         t0 = time.perf_counter()
         fn()
         times.append(time.perf_counter() - t0)
+    if best is not None:
+        best.append(1e3 * min(times))
     return 1e3 * float(np.median(times))
 
 
@@ -267,10 +270,11 @@ def main() -> None:
     err = max(
         np.abs(ref.mean - M).max(), np.abs(ref.cov - Sout).max(), np.abs(ref.cross_cov - Cxy).max()
     )
-    t_plain = median_ms(lambda: moment_match(gp, m, S), reps)
-    t_grad = median_ms(lambda: moment_match(gp, m, S, grad=True), reps)
+    fastest = []
+    t_plain = median_ms(lambda: moment_match(gp, m, S), reps, fastest)
+    t_grad = median_ms(lambda: moment_match(gp, m, S, grad=True), reps, fastest)
     with threadpool_limits(1, "blas"):
-        t_base = median_ms(lambda: gp0_transcription(gp, m, S), reps)
+        t_base = median_ms(lambda: gp0_transcription(gp, m, S), reps, fastest)
     print(
         f"  gp0 transcription (baseline, 1 BLAS thread): {t_base:7.2f} ms   (agrees to {err:.1e})"
     )
@@ -279,6 +283,10 @@ def main() -> None:
     )
     print(
         f"  moment_match(grad=True)     : {t_grad:7.2f} ms   target <= 12 ms  ({t_grad / t_plain:.1f}x the plain call)"
+    )
+    print(
+        f"  fastest runs (less sensitive to a busy machine): plain {fastest[0]:.2f} ms, "
+        f"grad {fastest[1]:.2f} ms, gp0 transcription {fastest[2]:.2f} ms"
     )
 
     print("\n== fit, n = 300, D = 6, E = 4 (same kernel, same data-scaled first start) ==")
