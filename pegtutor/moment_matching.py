@@ -154,9 +154,15 @@ def moment_match(
 
     Notes
     -----
-    Implements Eq 3-16 and the corrected Eq 3-17.  The E (E + 1) / 2 output pairs are
-    handled together as stacked (pairs, n, n) arrays; the matrices (S + Lambda_a) and
-    R_ab are D x D.
+    Implements Eq 3-16 and the corrected Eq 3-17.  The D x D algebra of all E (E + 1) / 2
+    output pairs is batched; each pair's n x n matrix Q^ab is one matrix product of
+    (n, D + 2) factors and one exp, and the derivatives need only products of Q with
+    (n, D + 1) matrices, never A = W o Q itself.  Cost O(E^2 n^2 D).
+
+    Precision: the diagonal of ``cov`` is a difference of terms as large as alpha_a^2 and
+    uses (K_a + sigma_a^2 I)^-1, so its relative rounding error grows with the condition
+    number of K_a + sigma_a^2 I, i.e. with the signal-to-noise ratio.  At the fit's limit
+    alpha / sigma = 500 and n = 240 (the arm model of notebook 07) it is about 1e-6.
 
     Taught in ``07_moment_matching.ipynb``.
     """
