@@ -148,10 +148,15 @@ def run(out: Path) -> Section:
     fig.savefig(out / "pilco_arm.png", dpi=100)
     plt.close(fig)
     n_ok = sum(v["first_success"] is not None for v in results.values())
+    n_hole = sum(v["first_in_hole"] is not None for v in results.values())
     md = (
         f"Saturating cost (width 0.25 m), squashed linear policy, horizon {HORIZON} steps "
-        f"(4 s), one random trial then at most {MAX_TRIALS} learned trials; trial 0 is the "
-        f"random one.  {n_ok} of {len(SEEDS)} seeds reached the target.\n\n"
+        f"(4 s), one random trial then at most {MAX_TRIALS} learned trials (a run stops at "
+        f"its first success); trial 0 is the random one.  The block ended a trial in the "
+        f"hole in {n_hole} of {len(SEEDS)} seeds; in {n_ok} of {len(SEEDS)} it also came to "
+        "rest within 2 cm of the target (the environment's success).  Where it did not, it "
+        "rests against the far side of the hole, about 3.5 cm from the target, where the "
+        "0.25 m-wide saturating cost is almost flat.\n\n"
         + "\n".join(table)
         + f"\n\n![first and last learned trial of seed {SEEDS[-1]}](pilco_arm.png)"
     )
