@@ -61,6 +61,7 @@ __all__ = [
     "path_steps",
     "plot_comparison",
     "plot_field",
+    "plot_learning_curves",
     "potential",
     "q0_from_model",
     "q0_from_potential",
@@ -321,8 +322,8 @@ def steps_to_return(steps, gamma: float, step_reward: float = -1.0) -> np.ndarra
     if not 0.0 <= gamma <= 1.0:
         raise ValueError(f"gamma must lie in [0, 1], got {gamma}")
     if gamma == 1.0:
-        return step_reward * L
-    return step_reward * (1.0 - gamma**L) / (1.0 - gamma)
+        return step_reward * L + 0.0  # + 0.0 turns -0.0 into 0.0
+    return step_reward * (1.0 - gamma**L) / (1.0 - gamma) + 0.0
 
 
 # -- 3. the potential ------------------------------------------------------------------------
@@ -504,7 +505,9 @@ class GuidanceComparison:
         """Per (size, demo, init): runs; share whose final greedy policy reaches the goal and
         share converged (greedy path a shortest one from some episode on); quartiles of the
         episodes to first success and to convergence, counting a run that never got there as
-        ``inf``; median environment steps and wall time per run."""
+        ``inf``; median environment steps per run, median length of the run's last 10
+        episodes (how the learner itself behaves, exploration included), and median wall
+        time per run."""
         keys = []
         for r in self.rows:
             k = (r["size"], r["demo"], r["init"])
@@ -527,6 +530,7 @@ class GuidanceComparison:
                     "first_success_q": _quantiles(first),
                     "converged_q": _quantiles(conv),
                     "median_steps": float(np.median([r["total_steps"] for r in rs])),
+                    "median_late_length": float(np.median([r["late_length"] for r in rs])),
                     "median_wall_s": float(np.median([r["wall_s"] for r in rs])),
                 }
             )
@@ -542,8 +546,9 @@ class GuidanceComparison:
 
         lines = [
             "| grid | demo (path steps) | Q0 | runs | greedy reaches goal | converged "
-            "| episodes to first success | episodes to convergence | env steps | wall time |",
-            "|---|---|---|---|---|---|---|---|---|---|",
+            "| episodes to first success | episodes to convergence | env steps "
+            "| steps per episode, last 10 | wall time |",
+            "|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for row in self.summary():
             n, demo = row["size"], row["demo"]
@@ -552,7 +557,8 @@ class GuidanceComparison:
                 f"| {n}×{n} (shortest {row['optimal_length']}) | {shown} | {INITS[row['init']]} "
                 f"| {row['runs']} | {row['success_rate']:.0%} | {row['converged_rate']:.0%} "
                 f"| {q(row['first_success_q'])} | {q(row['converged_q'])} "
-                f"| {row['median_steps']:,.0f} | {1000 * row['median_wall_s']:.1f} ms |"
+                f"| {row['median_steps']:,.0f} | {row['median_late_length']:.0f} "
+                f"| {1000 * row['median_wall_s']:.1f} ms |"
             )
         return "\n".join(lines)
 
@@ -607,7 +613,8 @@ def compare(
     -------
     GuidanceComparison
         One row per run with ``reaches_goal``, ``first_success``, ``converged_at``,
-        ``total_steps`` and ``wall_s`` (the run's time, Q-learning only, fast path).
+        ``total_steps``, ``late_length`` (mean length of the last 10 episodes) and ``wall_s``
+        (the run's time, Q-learning only, fast path).
 
     Taught in ``04_guided_q_learning.ipynb``.
     """
@@ -660,6 +667,7 @@ def compare(
                     "converged_at": res.converged_at,
                     "total_steps": res.total_steps,
                     "final_greedy_length": int(res.greedy_lengths[-1]),
+                    "late_length": float(np.mean(res.lengths[-10:])),
                     "wall_s": wall,
                 }
             )
@@ -692,14 +700,18 @@ def plot_field(
     title: str | None = None,
     cmap: str = "viridis",
     colorbar: bool = True,
+    vmin: float | None = None,
+    vmax: float | None = None,
 ):
     """A field (S,) over the grid, the demonstrated paths, and the greedy arrows and path of Q.
 
     ``paths``: one path (k, 2) or a list, drawn in the block's colour.  ``Q`` (S, A): its
     greedy actions as arrows (every tied action gets one) and its greedy path from the start
-    in orange.  Returns ax.
+    in orange.  ``vmin``, ``vmax`` fix the colour scale.  Returns ax.
     """
-    ax = plot_values(env, values, ax=ax, title=title, cmap=cmap, colorbar=colorbar)
+    ax = plot_values(
+        env, values, ax=ax, title=title, cmap=cmap, colorbar=colorbar, vmin=vmin, vmax=vmax
+    )
     if paths is not None:
         if isinstance(paths, np.ndarray) and paths.ndim == 2:
             paths = [paths]
@@ -713,6 +725,33 @@ def plot_field(
 
 
 _STYLE = {"zero": ("C7", "o"), "naive": ("C3", "v"), "potential": ("C0", "s"), "model": ("C2", "D")}
+
+
+def plot_learning_curves(results: Mapping[str, object], ax=None, window: int = 10):
+    """Episode lengths of several runs (``{init key: QLearningResult}``) on one axis, in the
+    colours of :func:`plot_comparison`: each episode faint, the running mean over ``window``
+    episodes bold, the shortest path dashed.  Returns ax."""
+    import matplotlib.pyplot as plt
+
+    if ax is None:
+        _, ax = plt.subplots(figsize=(8, 4))
+    optimal = None
+    for kind, res in results.items():
+        color = _STYLE[kind][0] if kind in _STYLE else None
+        k = np.arange(1, res.n_episodes + 1)
+        line = ax.plot(k, res.lengths, color=color, alpha=0.25, lw=0.8)[0]
+        w = min(window, res.n_episodes)
+        smooth = np.convolve(res.lengths, np.ones(w) / w, mode="valid")
+        label = f"{INITS.get(kind, kind)}: converged at {res.converged_at}"
+        ax.plot(k[w - 1 :], smooth, color=line.get_color(), lw=2, label=label)
+        optimal = res.optimal_length
+    if optimal is not None:
+        ax.axhline(optimal, color="k", ls="--", lw=1, label="shortest path")
+    ax.set_yscale("log")
+    ax.set_xlabel("episode")
+    ax.set_ylabel(f"steps in the episode (bold: mean of {window})")
+    ax.legend(fontsize=8)
+    return ax
 
 
 def plot_comparison(result: GuidanceComparison, axes=None):

@@ -22,13 +22,13 @@ import numpy as np
 
 from pegtutor.grid import PegGridEnv, greedy_path
 from pegtutor.guidance import (
-    INITS,
     cell_path,
     demo_paths,
     initial_q,
     naive_field,
     path_steps,
     plot_field,
+    plot_learning_curves,
     potential,
 )
 from pegtutor.qlearning import q_learning
@@ -115,22 +115,13 @@ def draw_drawn_path(
         f"({L:.0f} steps to go)\n{_verdict(env, Q_model)} (orange, from r + γΦ(s′))",
         fontsize=9,
     )
-    for kind, color in (("zero", "C7"), ("potential", "C0"), ("model", "C2")):
-        res = q_learning(
+    runs = {
+        kind: q_learning(
             env, n_episodes, 0.5, gamma, 0.1, Q0=initial_q(env, kind, path, gamma), seed=seed
         )
-        k = np.arange(1, n_episodes + 1)
-        ax2.plot(
-            k,
-            res.lengths,
-            color=color,
-            lw=1.2,
-            label=f"{INITS[kind]}: converged at {res.converged_at}",
-        )
-    ax2.axhline(env.optimal_length, color="k", ls="--", lw=1, label="shortest path")
-    ax2.set_yscale("log")
-    ax2.set_xlabel("episode")
-    ax2.set_ylabel("steps in the episode")
+        for kind in ("zero", "potential", "model")
+    }
+    plot_learning_curves(runs, ax=ax2)
     ax2.set_title(f"Q-learning, α = 0.5, ε = 0.1, seed {seed}", fontsize=9)
     ax2.legend(fontsize=7)
     fig.tight_layout()
