@@ -36,3 +36,19 @@ def test_command_line(tmp_path):
         [sys.executable, "-m", "pegtutor", "reproduce", "--help"], capture_output=True, text=True
     ).stdout
     assert "--only" in help_text and "--out" in help_text
+
+
+def test_tracking_experiment_meets_the_accuracy_the_course_claims(tmp_path):
+    report = reproduce(tmp_path, only=["tracking"], log=lambda *_: None)
+    results = json.loads((tmp_path / "results.json").read_text())["tracking"]
+    for name in ("good", "poor", "occluded", "phone"):
+        assert results[name]["mean_px"] <= 1.0, name
+    # only the occluded video loses frames: those where a card hides the block
+    assert {n: results[n]["lost"] for n in results} == {
+        "good": 0,
+        "poor": 0,
+        "occluded": 6,
+        "phone": 0,
+    }
+    assert "tracking_fig31.png" in report.read_text()
+    assert (tmp_path / "tracking_fig31.png").stat().st_size > 50_000

@@ -1,0 +1,78 @@
+"""Experiment ``tracking``: track the shipped demo videos and compare with their ground truth.
+
+For every demo in ``assets/`` it tracks the block from the box stored with the video, reports
+the pixel error against the recorded truth (mean, max, frames lost and where), and draws the
+source's Fig 3-1 for the good demo and the guided cell paths that notebook 04 starts from.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from pegtutor.demo import DEMOS, load_truth, shipped_demo
+from pegtutor.reproduce import Section, experiment
+from pegtutor.scene import default_scene
+from pegtutor.video import (
+    fig31_indices,
+    lost_runs,
+    path_to_cells,
+    plot_cell_path,
+    plot_four_frames,
+    read_frames,
+    track_frames,
+)
+
+
+@experiment("tracking", "Tracking the block in the demo videos", order=30)
+def run(out: Path) -> Section:
+    scene = default_scene()
+    rows = [
+        "| video | frames | mean error (px) | max error (px) | frames lost | lost where |",
+        "|---|---|---|---|---|---|",
+    ]
+    results, worlds = {}, {}
+    for name in sorted(DEMOS):
+        path = shipped_demo(name)
+        truth = load_truth(path)
+        frames = read_frames(path)
+        track = track_frames(frames, truth["init_box"], warn_after=10**9)
+        err = np.linalg.norm(track - truth["pixels"], axis=1)
+        ok = np.isfinite(err)
+        runs = lost_runs(track)
+        where = ", ".join(f"{a}-{b}" for a, b in runs) or "-"
+        rows.append(
+            f"| {name} | {len(frames)} | {err[ok].mean():.2f} | {err[ok].max():.2f} "
+            f"| {int((~ok).sum())} | {where} |"
+        )
+        results[name] = {
+            "frames": len(frames),
+            "mean_px": float(err[ok].mean()),
+            "max_px": float(err[ok].max()),
+            "lost": int((~ok).sum()),
+        }
+        worlds[name] = truth["camera"].pixel_to_world(track)
+        if name == "good":
+            axes = plot_four_frames(frames, track, fig31_indices(worlds[name], scene))
+            axes.flat[0].figure.tight_layout()
+            axes.flat[0].figure.savefig(out / "tracking_fig31.png", dpi=100)
+            plt.close(axes.flat[0].figure)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 5))
+    for ax, name in zip(axes, ("good", "poor"), strict=True):
+        finite = worlds[name][np.all(np.isfinite(worlds[name]), axis=1)]
+        cells = path_to_cells(finite, scene, 20)
+        plot_cell_path(scene, cells, 20, ax=ax, world_xy=finite, title=f"{name} demo: cell path")
+        results[name]["cells_20x20"] = len(cells)
+    fig.tight_layout()
+    fig.savefig(out / "tracking_cells.png", dpi=100)
+    plt.close(fig)
+    md = (
+        "Colour back-projection tracking (`pegtutor.video.track_object`) against the ground truth "
+        "recorded with each video; frames where the block is mostly hidden are reported as lost.\n\n"
+        + "\n".join(rows)
+        + "\n\n![Fig 3-1 of the source, from the good demo](tracking_fig31.png)\n\n"
+        "![the tracked paths as 4-connected cell paths on the 20 x 20 grid](tracking_cells.png)"
+    )
+    return Section(md, results)
