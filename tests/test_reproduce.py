@@ -44,7 +44,7 @@ def test_tracking_experiment_meets_the_accuracy_the_course_claims(tmp_path):
     for name in ("good", "poor", "occluded", "phone"):
         assert results[name]["mean_px"] <= 1.0, name
     # only the occluded video loses frames: those where a card hides the block
-    assert {n: results[n]["lost"] for n in results} == {
+    assert {n: results[n]["lost"] for n in ("good", "poor", "occluded", "phone")} == {
         "good": 0,
         "poor": 0,
         "occluded": 6,
