@@ -21,14 +21,19 @@ carry direction, and the naive one beside it so the two can be compared.
        Phi(s) = -(1 - gamma**L(s)) / (1 - gamma),     Phi(goal) = 0.
 
    It is the value of *one particular* policy (walk to the path, follow it), so it can only
-   be below the best: ``Phi <= V*``, with equality where the path is a shortest one.
+   be below the best: ``Phi <= V*``, with equality on a shortest path.  (That holds on a grid
+   without slip.  With slip the walk cannot be carried out exactly and Phi is only a guess --
+   still a valid potential for shaping, which works with any Phi.)
 4. **Initial tables** (:func:`initial_q`): ``Q0(s, a) = Phi(s)``, which is *exactly*
    potential-based reward shaping with ``F = gamma Phi(s') - Phi(s)`` (Ng, Harada & Russell
    1999; Wiewiora 2003): for the same random numbers, Q-learning from ``Q0 = Phi`` takes the
    same actions as Q-learning from zero on the shaped rewards, and shaping provably leaves the
    optimal policy unchanged, however bad the demo.  With the grid's model,
    ``Q0(s, a) = r(s, a) + gamma E[Phi(s')]`` (expected over slip) already ranks the actions:
-   its greedy policy walks down ``L`` to the goal before any learning.
+   its greedy policy walks down ``L`` to the goal before any learning.  ``Q0 = Phi`` alone is
+   flat across actions, and since Phi is consistent (``Phi(s) = -1 + gamma Phi(s')`` for the
+   next cell of its walk) the best move's value stays exactly ``Phi(s)``, tied with the moves
+   not yet tried, until those are tried: notebook 04 shows what that does to a greedy path.
 5. **The naive reading** (:func:`naive_field`): a bump of height ``h`` on every observed cell,
    falling off with (straight-line) distance.  It is flat along the path and optimistic
    (above every true value, which is negative), which is why it does not help.
