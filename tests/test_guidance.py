@@ -292,3 +292,17 @@ def test_compare_rows_and_summary():
     model = next(r for r in res.summary() if r["init"] == "model")
     assert model["success_rate"] == 1.0 and model["first_success_q"] == (1.0, 1.0, 1.0)
     assert "Q0 = r + γΦ(s′)" in res.to_markdown()
+
+
+def test_shipped_demos_guide_the_greedy_policy_from_the_first_episode():
+    """The tracked good and poor demos: r + gamma Phi(s') succeeds after one episode; Phi <= V*."""
+    from pegtutor.guidance import demo_paths
+
+    for n in (10, 20):
+        env = env_of(n)
+        V, _ = optimal(n)
+        for path in demo_paths(env, ["good", "poor"]):
+            assert np.all(potential(env, path) <= V + 1e-9)
+            Q0 = initial_q(env, "model", path)
+            for seed in range(3):
+                assert q_learning(env, 3, 0.5, 0.99, 0.1, Q0=Q0, seed=seed).first_success == 1
