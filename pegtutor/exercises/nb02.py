@@ -16,8 +16,8 @@ def _number(answer: object) -> float:
 
 @exercise(
     "02.update",
-    hint="first the target y = r + gamma * max_a' Q(s', a') (Eq 3-5), then "
-    "Q <- Q + alpha * (y - Q) (Eq 3-6).",
+    hint="first the target r + gamma * V(s') with V(s') = max_b Q(s', b) (Eq 3-6), then "
+    "Q <- Q + alpha * (target - Q) (Eq 3-5).",
 )
 def _update(answer: object) -> tuple[bool, str]:
     q, r, gamma, alpha, best_next = -3.0, -1.0, 0.9, 0.5, -2.0
@@ -27,7 +27,7 @@ def _update(answer: object) -> tuple[bool, str]:
     if abs(value - right) <= 1e-9:
         return True, f"The target is {target:.1f}; half way from -3 towards it is {right:.2f}."
     if abs(value - target) <= 1e-9:
-        return False, "that is the target y; the update only moves alpha of the way towards it."
+        return False, "that is the target; the update only moves alpha of the way towards it."
     return False, f"{value} is not the updated Q(s, a)."
 
 
