@@ -74,7 +74,8 @@ def _pixel_to_cell(answer: object) -> tuple[bool, str]:
 
 @exercise(
     "03.init-box",
-    hint="Show frame 0 with plot_track(frames[0]) and read the block's corners off the axes; "
+    hint="Show frame 0 with plot_frame_grid(frames[0], step=10) and read the block's corners off "
+    "the rulers; "
     "the box is (x, y, w, h) with (x, y) its top-left corner, in pixels.",
 )
 def _init_box(answer: object) -> tuple[bool, str]:
