@@ -70,7 +70,8 @@ def _first_hit(answer: object) -> tuple[bool, str]:
 
 @exercise(
     "05.deltas",
-    hint="the GP learns Delta_t = x_{t+1} - x_t: subtract data.X from data.X_next (row by row).",
+    hint="the GP learns Delta_t = x_t - x_{t-1}, the next state minus the current one: "
+    "subtract data.X from data.X_next (row by row).",
 )
 def _deltas(answer: object) -> tuple[bool, str]:
     env = PegArmEnv(horizon=DELTA_HORIZON)
@@ -83,4 +84,4 @@ def _deltas(answer: object) -> tuple[bool, str]:
         return True, "These (n, 4) targets, with inputs (x_t, u_t) of shape (n, 6), train the GP."
     if np.allclose(a, -right, atol=1e-6):
         return False, "The sign is flipped: it is the next state minus the current one."
-    return False, "These are not x_{t+1} - x_t of the data."
+    return False, "These are not the next states minus the current ones (data.X_next - data.X)."
