@@ -294,13 +294,23 @@ class SaturatingCost(_BumpSum):
     ``target``.  Note the source's form: no factor 1/2 in the exponent (PILCO's own
     references write ``d^2 / (2 sigma_c^2)``).
 
+    Several widths (beyond the source) give the average of their saturating costs,
+
+        c(x) = 1 - (1/K) sum_k exp(-d^2 / sigma_k^2),
+
+    as in the scenarios of Deisenroth's PILCO code: a wide term that still has a slope far
+    away (so the search finds the target) plus a narrow one that keeps a slope in the last
+    centimetres (so the policy is precise).  Its expectation is the same average of the
+    single-width expectations, so it stays exact (Eq 3-18).
+
     Parameters
     ----------
     target
         Target of the chosen coordinates, shape (d,).
     width
-        ``sigma_c`` in the state's units (metres for positions).  The cost is about 0.63 at one
-        width from the target and saturates at 1 far away.
+        ``sigma_c`` in the state's units (metres for positions), or a sequence of widths
+        ``(sigma_1, ..., sigma_K)``.  With one width the cost is about 0.63 at one width from
+        the target and saturates at 1 far away.
     dims
         Which state coordinates are compared with ``target`` (default: the first d).
 
@@ -309,21 +319,29 @@ class SaturatingCost(_BumpSum):
 
     offset = 1.0
 
-    def __init__(self, target: Sequence[float], width: float, dims: Sequence[int] | None = None):
+    def __init__(
+        self,
+        target: Sequence[float],
+        width: float | Sequence[float],
+        dims: Sequence[int] | None = None,
+    ):
         target = np.atleast_1d(np.asarray(target, dtype=float))
         if target.ndim != 1 or not np.all(np.isfinite(target)):
             raise ValueError(f"target must be a finite vector, got {target}")
-        width = float(width)
-        if not width > 0:
-            raise ValueError(f"the width sigma_c must be positive, got {width}")
+        widths = np.atleast_1d(np.asarray(width, dtype=float))
+        if widths.ndim != 1 or widths.size == 0 or not np.all(np.isfinite(widths) & (widths > 0)):
+            raise ValueError(f"the width sigma_c must be positive (one or several), got {width}")
         self.target = target
-        self.width = width
+        self.widths = tuple(float(w) for w in widths)
+        self.width = self.widths[0] if len(self.widths) == 1 else self.widths
         # exp(-d^2/sigma^2) = exp(-1/2 d^2 / (sigma^2/2)): a bump of standard deviation sigma/sqrt(2)
-        self.bump = Bump(tuple(target), width / np.sqrt(2.0), dims=dims)
+        self.bumps = [Bump(tuple(target), w / np.sqrt(2.0), dims=dims) for w in self.widths]
+        self.bump = self.bumps[0]
         self.dims = self.bump.dims
 
     def _terms(self) -> list[tuple[float, Bump]]:
-        return [(-1.0, self.bump)]
+        a = -1.0 / len(self.bumps)
+        return [(a, b) for b in self.bumps]
 
     def __repr__(self) -> str:
         return (

@@ -390,7 +390,7 @@ def cost_to_dict(cost) -> dict:
         return {
             "kind": "saturating",
             "target": cost.target.tolist(),
-            "width": cost.width,
+            "width": list(cost.widths) if len(cost.widths) > 1 else cost.width,
             "dims": list(cost.dims),
         }
     if isinstance(cost, ConstrainedCost):

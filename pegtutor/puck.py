@@ -33,7 +33,7 @@ from gymnasium import spaces
 
 from pegtutor.scene import default_scene
 
-__all__ = ["PuckEnv"]
+__all__ = ["PitEnv", "PuckEnv"]
 
 
 class PuckEnv(gym.Env):
@@ -160,3 +160,116 @@ class PuckEnv(gym.Env):
             yy, xx = np.ogrid[:200, :200]
             img[(xx - cx) ** 2 + (yy - cy) ** 2 <= r * r] = colour
         return img
+
+
+class PitEnv(gym.Env):
+    """A puck on a line that starts at the bottom of a pit and must come to rest outside it.
+
+    A task for the difference between a linear and a nonlinear policy (``08_pilco.ipynb``).
+    The puck (position ``x`` in m, velocity ``v`` in m/s, state ``(x, v)``) sits in a
+    Gaussian well of depth ``depth`` (J) and width ``pit_width`` (m),
+
+        U(x) = -depth exp(-x^2 / (2 w^2)),   f(x) = -U'(x) = -depth x / w^2 exp(-x^2 / (2 w^2)),
+
+    and is pushed by a force ``u in [-u_max, u_max]`` against viscous friction ``damping``:
+    ``mass * vdot = u + f(x) - damping * v`` (semi-implicit Euler, ``substeps`` per control
+    period ``dt``, then a velocity disturbance of standard deviation ``noise_std``).  The
+    target is at rest at ``target`` on the flat ground to the right.
+
+    With the defaults the pit's walls push back harder (up to 1.8 N) than the puck can push
+    (1 N), and climbing out by steady pushing is impossible for *any* policy that looks at the
+    position only: such a force field is conservative, so ``1/2 m v^2 + U(x) - Phi(x)``
+    (``Phi' = u``) can only fall, and ``U(x) - U(0) > u_max x`` at ``x = 0.2`` m blocks the way.
+    The puck has to swing: back up to the left, then run out with the momentum.  A feedback on
+    the velocity that pumps energy in the pit must brake at the target -- opposite signs in two
+    regions of the state space.
+
+    ``info["success"]``: within ``success_radius`` of the target and slower than
+    ``rest_speed``.  Episodes are truncated after ``max_steps``.
+    """
+
+    def __init__(
+        self,
+        depth: float = 0.45,
+        pit_width: float = 0.15,
+        target: float = 0.5,
+        mass: float = 0.5,
+        damping: float = 0.2,
+        u_max: float = 1.0,
+        dt: float = 0.1,
+        substeps: int = 10,
+        noise_std: float = 0.002,
+        max_steps: int = 30,
+        success_radius: float = 0.05,
+        rest_speed: float = 0.1,
+    ):
+        for name, v in (
+            ("depth", depth),
+            ("pit_width", pit_width),
+            ("mass", mass),
+            ("u_max", u_max),
+            ("dt", dt),
+            ("success_radius", success_radius),
+            ("rest_speed", rest_speed),
+        ):
+            if not (np.isfinite(v) and v > 0):
+                raise ValueError(f"{name} must be positive, got {v}")
+        if damping < 0 or noise_std < 0 or int(substeps) < 1 or int(max_steps) < 1:
+            raise ValueError("damping and noise_std must be >= 0, substeps and max_steps >= 1")
+        if not np.isfinite(target):
+            raise ValueError(f"target must be finite, got {target}")
+        self.depth, self.pit_width, self.target = float(depth), float(pit_width), float(target)
+        self.mass, self.damping, self.u_max = float(mass), float(damping), float(u_max)
+        self.dt, self.substeps, self.noise_std = float(dt), int(substeps), float(noise_std)
+        self.max_steps = int(max_steps)
+        self.success_radius, self.rest_speed = float(success_radius), float(rest_speed)
+        self.observation_space = spaces.Box(-10.0, 10.0, shape=(2,), dtype=np.float64)
+        self.action_space = spaces.Box(-self.u_max, self.u_max, shape=(1,), dtype=np.float64)
+        self.state = np.zeros(2)
+        self.steps = 0
+
+    def field(self, x: np.ndarray | float) -> np.ndarray:
+        """The pit's force ``f(x) = -U'(x)`` (N) at positions ``x`` (any shape)."""
+        x = np.asarray(x, dtype=float)
+        w2 = self.pit_width**2
+        return -self.depth * x / w2 * np.exp(-(x**2) / (2 * w2))
+
+    def potential(self, x: np.ndarray | float) -> np.ndarray:
+        """``U(x)`` (J)."""
+        x = np.asarray(x, dtype=float)
+        return -self.depth * np.exp(-(x**2) / (2 * self.pit_width**2))
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict]:
+        """At rest at the bottom of the pit (fixed start)."""
+        super().reset(seed=seed)
+        self.state = np.zeros(2)
+        self.steps = 0
+        return self.state.copy(), self._info()
+
+    def dynamics(self, state: np.ndarray, u: np.ndarray) -> np.ndarray:
+        """The noise-free next state (2,) from ``state`` (2,) under force ``u`` (1,), clipped."""
+        x, v = float(state[0]), float(state[1])
+        u = float(np.clip(np.asarray(u, dtype=float).ravel()[0], -self.u_max, self.u_max))
+        h = self.dt / self.substeps
+        for _ in range(self.substeps):
+            v = v + h * (u + float(self.field(x)) - self.damping * v) / self.mass
+            x = x + h * v
+        return np.array([x, v])
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        action = np.asarray(action, dtype=float).reshape(-1)
+        if action.shape != (1,) or not np.all(np.isfinite(action)):
+            raise ValueError(f"action must be one finite force, got {action}")
+        nxt = self.dynamics(self.state, action)
+        nxt[1] += self.noise_std * self.np_random.standard_normal()
+        self.state = nxt
+        self.steps += 1
+        info = self._info()
+        return self.state.copy(), -info["distance"], False, self.steps >= self.max_steps, info
+
+    def _info(self) -> dict:
+        d = abs(float(self.state[0]) - self.target)
+        rest = abs(float(self.state[1])) <= self.rest_speed
+        return {"distance": d, "success": bool(d <= self.success_radius and rest), "collisions": 0}

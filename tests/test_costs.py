@@ -30,6 +30,7 @@ def samples(m, S, n=400_000):
 COSTS = {
     "saturating": SaturatingCost([0.35, 0.45], width=0.2),
     "saturating-3d": SaturatingCost([0.35, 0.45, 0.0], width=0.3, dims=[0, 1, 3]),
+    "saturating-2-widths": SaturatingCost([0.35, 0.45], width=(0.05, 0.25)),
     "constrained": ConstrainedCost(
         [Bump((0.35, 0.45), 0.15)],
         [
@@ -44,6 +45,18 @@ def test_saturating_cost_is_the_source_form():
     c = SaturatingCost([0.0, 0.0], width=0.5)
     x = np.array([[0.3, 0.4, 9.0, 9.0]])  # d = 0.5, velocities ignored
     np.testing.assert_allclose(c(x), 1 - np.exp(-1.0))
+
+
+def test_several_widths_average_their_saturating_costs():
+    x = np.array([[0.03, 0.04, 1.0, 1.0], [0.3, 0.0, 0.0, 0.0]])  # d = 0.05 and 0.3
+    d2 = np.array([0.05**2, 0.3**2])
+    two = SaturatingCost([0.0, 0.0], width=(0.05, 0.25))
+    expected = 1 - 0.5 * (np.exp(-d2 / 0.05**2) + np.exp(-d2 / 0.25**2))
+    np.testing.assert_allclose(two(x), expected)
+    one = [SaturatingCost([0.0, 0.0], width=w) for w in (0.05, 0.25)]
+    m, S = np.array([0.1, 0.05, 0.0, 0.0]), np.diag([0.01, 0.02, 0.1, 0.1])
+    mean = np.mean([c.expected(m, S).mean for c in one])
+    np.testing.assert_allclose(two.expected(m, S).mean, mean)
 
 
 def test_constrained_cost_is_eq_3_20():
@@ -129,6 +142,8 @@ def test_from_scene_penalises_the_wall():
 def test_bad_input_raises():
     with pytest.raises(ValueError, match="width"):
         SaturatingCost([0, 0], width=0)
+    with pytest.raises(ValueError, match="width"):
+        SaturatingCost([0, 0], width=(0.1, -0.2))
     with pytest.raises(ValueError, match="iota"):
         Bump((0.0, 0.0), 0.1, weight=-1)
     with pytest.raises(ValueError, match="covariance S"):

@@ -257,3 +257,49 @@ def test_wall_contacts_count_only_walls_and_obstacles():
         {"block_contacts": ["hole floor"], "hand_contacts": []},
     ]
     assert count(infos) == 2
+
+
+# -- the pit: a task that separates the linear and the RBF policy --------------------------------
+def swing_then_brake(x: float, v: float) -> float:
+    """A hand-written nonlinear policy for the pit: pump energy inside it, brake outside."""
+    if x < 0.25:
+        return np.sign(v) if abs(v) > 1e-3 else -1.0
+    return float(np.clip(-3.0 * (x - 0.5) - 2.0 * v, -1.0, 1.0))
+
+
+def test_the_pit_separates_linear_from_nonlinear_feedback_on_the_true_dynamics():
+    """Ground truth without PILCO: steady pushing cannot climb out, a swing can, and no
+    squashed linear policy on a grid of gains comes near the swing's cost."""
+    from pegtutor.experiments.pilco_pit import COST_WIDTH, HORIZON, best_linear_cost
+    from pegtutor.puck import PitEnv
+
+    env = PitEnv(max_steps=HORIZON)
+    # a position-only force field is conservative: this barrier blocks any such policy
+    assert env.potential(0.2) - env.potential(0.0) > env.u_max * 0.2
+    s = np.zeros(2)
+    for _ in range(HORIZON):
+        s = env.dynamics(s, [env.u_max])
+    assert s[0] < 0.2  # full force to the right all the time: still in the pit
+
+    def cost(x):
+        return 1 - np.exp(-((x - env.target) ** 2) / COST_WIDTH**2)
+
+    s, total = np.zeros(2), cost(0.0)
+    for _ in range(HORIZON):
+        s = env.dynamics(s, [swing_then_brake(*s)])
+        total += cost(s[0])
+    assert total < 18.0 and abs(s[0] - env.target) < 0.15
+    best = best_linear_cost(env, gain=8.0, n=31)
+    assert best["cost"] > 22.0 > total + 4.0
+
+
+@pytest.mark.slow
+def test_pilco_with_an_rbf_policy_gets_out_of_the_pit_and_a_linear_one_does_not():
+    pytest.importorskip("pegtutor.moment_matching")
+    from pegtutor.experiments.pilco_pit import run_pilco_on_pit
+
+    _, lin = run_pilco_on_pit("linear", seed=1, n_trials=3)
+    _, rbf = run_pilco_on_pit("rbf", seed=1, n_trials=3, n_basis=10, maxiter=20)
+    assert not any(r["out_of_pit"] for r in lin[1:])
+    assert rbf[-1]["out_of_pit"] and rbf[-1]["final_distance"] < 0.1
+    assert rbf[-1]["real_cost"] < min(r["real_cost"] for r in lin) - 4.0

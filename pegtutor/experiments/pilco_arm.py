@@ -49,10 +49,13 @@ def run_pilco_on_arm(
     stop_on_success: bool = False,
     maxiter: int = 40,
     progress: bool = False,
+    policy=None,
+    restarts: int = 0,
 ):
     """PILCO on the arm in ``scene`` with ``cost``; returns ``(agent, rows)``.
 
-    One random trial, then up to ``n_trials`` learned ones.  Each row: trial, real and
+    One random trial, then up to ``n_trials`` learned ones.  ``policy`` defaults to the
+    squashed linear policy starting at zero; ``restarts`` and ``maxiter`` set the policy search.  Each row: trial, real and
     predicted cost, success (at target), in_hole (final state), wall collisions, the largest
     predicted probability of touching a wall along the horizon, wall time.
     """
@@ -63,11 +66,11 @@ def run_pilco_on_arm(
     env = PegArmEnv(scene=scene, horizon=horizon)
     agent = PILCO(
         env,
-        LinearPolicy.zeros(4, 2, u_max=env.u_max),
+        LinearPolicy.zeros(4, 2, u_max=env.u_max) if policy is None else policy,
         cost,
         horizon,
         seed=seed,
-        restarts=0,
+        restarts=restarts,
         maxiter=maxiter,
         gp_restarts=0,
         collisions=wall_contacts(scene),
