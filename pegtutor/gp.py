@@ -38,8 +38,10 @@ __all__ = [
     "cholesky_with_jitter",
     "evidence_over_lengthscale",
     "log_evidence",
+    "plot_evidence_landscape",
     "plot_gp_1d",
     "plot_held_out",
+    "plot_relevance",
     "sample_prior",
     "se_ard_kernel",
     "single_threaded_blas",
@@ -799,3 +801,96 @@ def plot_held_out(
         ax.set_xlabel("true")
     axes[0].set_ylabel("predicted")
     return axes
+
+
+def plot_relevance(
+    gp: GaussianProcess,
+    input_names: list[str] | None = None,
+    output_names: list[str] | None = None,
+    ax=None,
+    vmax: float = 3.0,
+):
+    """ARD at a glance: each length scale in units of its input's spread, as a heat map.
+
+    Cell ``(a, d)`` shows ``l_ad / std(X[:, d])`` for output ``a`` and input ``d`` (colour on a
+    log10 scale from 0 to ``vmax``, the value written in the cell).  Large means the output
+    ignores that input: the function is flat along it across all the data.  ``gp`` must hold
+    data (``fit`` or ``set_data``).  Returns the Axes.
+
+    Taught in ``06_gaussian_processes.ipynb`` (ARD on the puck).
+    """
+    import matplotlib.pyplot as plt
+
+    gp._require_data()
+    relative = gp.lengthscales / gp.X_.std(axis=0)  # (E, D)
+    E, D = relative.shape
+    input_names = input_names or [f"x{d}" for d in range(D)]
+    output_names = output_names or [f"output {a}" for a in range(E)]
+    if len(input_names) != D or len(output_names) != E:
+        raise ValueError(
+            f"need {D} input and {E} output names, got {len(input_names)} and {len(output_names)}"
+        )
+    if ax is None:
+        _, ax = plt.subplots(figsize=(1.1 * D + 1.5, 0.6 * E + 1.2))
+    im = ax.imshow(np.log10(relative), cmap="viridis", vmin=0, vmax=vmax)
+    ax.set_xticks(range(D), input_names)
+    ax.set_yticks(range(E), output_names)
+    light = 10 ** (0.7 * vmax)
+    for (a, d), v in np.ndenumerate(relative):
+        ax.text(
+            d, a, f"{v:.0f}", ha="center", va="center", fontsize=8, color="w" if v < light else "k"
+        )
+    ax.figure.colorbar(im, ax=ax, label="log10(ℓ / std of input)")
+    ax.set_title("length scales, relative to each input's spread")
+    return ax
+
+
+def plot_evidence_landscape(
+    gp: GaussianProcess,
+    lengthscales: np.ndarray,
+    examples: tuple[float | None, ...] = (),
+    xs: np.ndarray | None = None,
+    truth=None,
+    fig=None,
+):
+    """The log evidence of a fitted one-input GP over its length scale, and what it means.
+
+    Top: ``log p(y | X, l)`` for each ``l`` in ``lengthscales`` (the signal and noise
+    variances held at ``gp``'s values), with ``gp``'s own length scale dashed.  Below, one
+    panel per entry of ``examples``: the posterior with that length scale (``None`` means
+    ``gp``'s), titled with its log evidence.  ``xs`` and ``truth`` are passed to
+    :func:`plot_gp_1d`.  ``gp`` must have one input and one output.  Returns the Figure.
+
+    Taught in ``06_gaussian_processes.ipynb`` (evidence maximisation).
+    """
+    import matplotlib.pyplot as plt
+
+    gp._require_data()
+    if gp.n_inputs != 1 or gp.n_outputs != 1:
+        raise ValueError(
+            f"plot_evidence_landscape needs one input and one output, got D = {gp.n_inputs}, "
+            f"E = {gp.n_outputs}"
+        )
+    ell_fit, a2, s2 = gp.lengthscales[0, 0], gp.signal_var[0], gp.noise_var[0]
+    ells = np.asarray(lengthscales, dtype=float)
+    curve = evidence_over_lengthscale(gp.X_, gp.Y_[:, 0], ells, a2, s2)
+    if fig is None:
+        fig = plt.figure(figsize=(13, 6.2) if examples else (13, 3.2))
+    rows = 2 if examples else 1
+    top = fig.add_subplot(rows, 1, 1)
+    top.semilogx(ells, curve, color="#08519c")
+    top.axvline(ell_fit, color="#d95f02", ls="--", label=f"fitted ℓ = {ell_fit:.2f}")
+    top.set_ylim(curve.max() - 60, curve.max() + 5)
+    top.set_xlabel("length scale ℓ")
+    top.set_ylabel("log evidence")
+    top.legend()
+    for i, ell in enumerate(examples):
+        ell = ell_fit if ell is None else float(ell)
+        ax = fig.add_subplot(2, len(examples), len(examples) + 1 + i)
+        g = GaussianProcess().set_data(gp.X_, gp.Y_)
+        g.lengthscales, g.signal_var, g.noise_var = ell, a2, s2
+        title = f"ℓ = {ell:.2f}: log evidence {g.log_marginal_likelihood():.1f}"
+        plot_gp_1d(g, xs=xs, ax=ax, truth=truth, title=title)
+        ax.legend().remove()
+    fig.tight_layout()
+    return fig

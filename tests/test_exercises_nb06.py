@@ -26,3 +26,5 @@ def test_irrelevant_inputs():
     assert not is_correct("06.irrelevant-inputs", [0, 1])
     assert not is_correct("06.irrelevant-inputs", [0, 1, 2, 3, 5])
     assert not is_correct("06.irrelevant-inputs", 3)
+    assert not is_correct("06.irrelevant-inputs", "0135")  # a string is not a list of indices
+    assert not is_correct("06.irrelevant-inputs", [0.5, 1, 3, 5])

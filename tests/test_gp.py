@@ -227,3 +227,51 @@ def test_samples_have_the_predicted_moments():
     np.testing.assert_allclose(draws.var(0), var[:, 0], rtol=0.05, atol=1e-6)
     prior = sample_prior(Xs, [0.8], 2.0, n_samples=20000, seed=1)
     np.testing.assert_allclose(np.cov(prior.T), se_ard_kernel(Xs, Xs, [0.8], 2.0), atol=0.1)
+
+
+def test_plot_relevance_shows_length_scales_in_units_of_the_input_spread():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pegtutor.gp import plot_relevance
+
+    X = np.c_[np.linspace(-1, 1, 11), np.linspace(0, 10, 11)]  # spreads differ by 5x
+    gp = GaussianProcess().set_data(X, np.zeros((11, 2)))
+    gp.lengthscales = np.array([[X[:, 0].std(), 100 * X[:, 1].std()], [5.0, 5.0]])
+    ax = plot_relevance(gp, ["a", "b"], ["f", "g"])
+    image = ax.images[0].get_array()
+    expected = np.log10([[1.0, 100.0], [5.0 / X[:, 0].std(), 5.0 / X[:, 1].std()]])
+    np.testing.assert_allclose(image, expected)
+    assert sorted(t.get_text() for t in ax.texts) == sorted(["1", "100", "8", "2"])
+    with pytest.raises(ValueError, match="names"):
+        plot_relevance(gp, ["a"], ["f", "g"])
+    plt.close("all")
+
+
+def test_evidence_landscape_peaks_at_the_fitted_length_scale():
+    """The fit maximises the evidence jointly, so along the length scale alone (the other two
+    hyperparameters at their fitted values) the curve must peak at the fitted length scale."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pegtutor.gp import plot_evidence_landscape
+    from pegtutor.systems import toy_regression
+
+    X, Y = toy_regression(20, noise_std=0.1, seed=0)
+    gp = GaussianProcess(seed=0).fit(X, Y)
+    ells = np.logspace(-1.3, 1, 400)
+    fig = plot_evidence_landscape(gp, ells, examples=(0.15, None))
+    top = fig.axes[0]
+    curve = top.lines[0].get_ydata()
+    best = ells[np.argmax(curve)]
+    assert abs(np.log(best / gp.lengthscales[0, 0])) < 2 * np.log(ells[1] / ells[0])
+    titles = [ax.get_title() for ax in fig.axes[1:]]
+    assert titles[1].startswith(f"ℓ = {gp.lengthscales[0, 0]:.2f}: log evidence")
+    assert titles[1].endswith(f"{gp.log_marginal_likelihood():.1f}")
+    with pytest.raises(ValueError, match="one input"):
+        plot_evidence_landscape(GaussianProcess().set_data(np.c_[X, X], Y), ells)
+    plt.close("all")

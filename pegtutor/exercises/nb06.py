@@ -43,10 +43,15 @@ def _far_variance(answer: object) -> tuple[bool, str]:
 def _irrelevant_inputs(answer: object) -> tuple[bool, str]:
     # Inputs (x_c, y_c, xdot_c, ydot_c, u_x, u_y); output Delta xdot_c depends on xdot_c, u_x.
     right = {0, 1, 3, 5}
+    if isinstance(answer, str):
+        raise TypeError("give a list of input indices, e.g. [0, 2], not a string")
     try:
-        given = {int(i) for i in answer}
+        values = [float(i) for i in answer]
     except TypeError:
         raise TypeError("give a list of input indices, e.g. [0, 2]") from None
+    if not all(v == int(v) for v in values):
+        raise ValueError("input indices are whole numbers 0..5")
+    given = {int(v) for v in values}
     if given == right:
         return True, "Positions, the other velocity and the other force: all switched off."
     missing, extra = sorted(right - given), sorted(given - right)
