@@ -48,8 +48,10 @@ __all__ = [
     "moment_match",
     "monte_carlo_moments",
     "plot_fig_3_2",
+    "plot_z_scores",
     "sample_outputs",
     "validate_gaussian",
+    "z_scores",
 ]
 
 #: Relative tolerance for accepting S: max|S - S^T| and -min eig(S) may be at most
@@ -448,3 +450,53 @@ def monte_carlo_moments(x: np.ndarray, y: np.ndarray) -> dict[str, tuple[np.ndar
         "cov": (yy.mean(0), yy.std(0) / root),
         "cross_cov": (xy.mean(0), xy.std(0) / root),
     }
+
+
+_MOMENTS = ("mean", "cov", "cross_cov")
+
+
+def z_scores(
+    mm: MomentMatch, mc: dict[str, tuple[np.ndarray, np.ndarray]]
+) -> dict[str, np.ndarray]:
+    """How far the exact moments are from Monte Carlo, in Monte Carlo standard errors.
+
+    ``mm`` is a :class:`MomentMatch`, ``mc`` the output of :func:`monte_carlo_moments` for
+    draws of the same input Gaussian.  Returns ``{"mean": (E,), "cov": (E, E),
+    "cross_cov": (D, E)}`` of ``(exact - sample) / standard error``.  If the moments are
+    exact, the entries behave like draws from a standard normal: about 95 % within +-2.
+
+    Taught in ``07_moment_matching.ipynb``.
+    """
+    out = {}
+    for key in _MOMENTS:
+        value, se = mc[key]
+        exact = np.asarray(getattr(mm, key))
+        if exact.shape != np.shape(value):
+            raise ValueError(
+                f"{key}: moment matching has shape {exact.shape}, Monte Carlo {np.shape(value)}"
+            )
+        out[key] = (exact - value) / se
+    return out
+
+
+def plot_z_scores(z: dict[str, np.ndarray], axes=None):
+    """Bar charts of the z-scores of :func:`z_scores`, one panel per moment, +-2 shaded.
+
+    Returns the array of three Axes.  Taught in ``07_moment_matching.ipynb``.
+    """
+    import matplotlib.pyplot as plt
+
+    if axes is None:
+        _, axes = plt.subplots(1, 3, figsize=(13, 3.2), layout="constrained")
+    names = {"mean": "mean", "cov": "covariance", "cross_cov": "Cov[x, Δ]"}
+    for ax, key in zip(axes, _MOMENTS, strict=True):
+        values = np.asarray(z[key])
+        shape = " × ".join(str(n) for n in values.shape)
+        ax.bar(range(values.size), values.ravel(), color="#3182bd")
+        ax.axhspan(-2, 2, color="#dddddd", zorder=0)
+        top = max(4.5, 1.1 * float(np.abs(values).max()))
+        ax.set_ylim(-top, top)
+        ax.set_title(f"{names[key]} ({shape}): z-scores")
+        ax.set_xlabel("entry")
+    axes[0].set_ylabel("(exact − Monte Carlo) / std error")
+    return axes

@@ -230,3 +230,28 @@ def test_bad_inputs_raise_clear_errors():
     # tiny asymmetry from floating-point arithmetic is accepted and symmetrised
     mm = moment_match(gp, m, S + np.triu(np.ones((3, 3)), 1) * 1e-14)
     np.testing.assert_allclose(mm.mean, moment_match(gp, m, S).mean, atol=1e-12)
+
+
+def test_z_scores_of_exact_moments_look_standard_normal():
+    """y = A x + b with x ~ N(m, S): exact moments known; their z-scores against Monte Carlo
+    must behave like standard normal draws, and a wrong moment must stand out."""
+    from types import SimpleNamespace
+
+    from pegtutor.moment_matching import monte_carlo_moments, z_scores
+
+    rng = np.random.default_rng(0)
+    m, S = np.array([0.5, -1.0]), np.array([[1.0, 0.3], [0.3, 0.5]])
+    A, b = np.array([[1.0, 2.0], [-0.5, 0.3], [0.2, 0.0]]), np.array([0.1, 0.2, 0.3])
+    x = rng.multivariate_normal(m, S, size=20_000)
+    exact = SimpleNamespace(mean=A @ m + b, cov=A @ S @ A.T, cross_cov=S @ A.T)
+    z = z_scores(exact, monte_carlo_moments(x, x @ A.T + b))
+    assert {k: v.shape for k, v in z.items()} == {"mean": (3,), "cov": (3, 3), "cross_cov": (2, 3)}
+    every = np.concatenate([v.ravel() for v in z.values()])
+    assert np.abs(every).max() < 4.5
+    wrong = SimpleNamespace(mean=exact.mean + 0.1, cov=exact.cov, cross_cov=exact.cross_cov)
+    assert np.abs(z_scores(wrong, monte_carlo_moments(x, x @ A.T + b))["mean"]).min() > 5
+    with pytest.raises(ValueError, match="shape"):
+        z_scores(
+            SimpleNamespace(mean=exact.mean[:2], cov=exact.cov, cross_cov=exact.cross_cov),
+            monte_carlo_moments(x, x @ A.T + b),
+        )
