@@ -1,5 +1,7 @@
 """Expected costs (Eq 3-18, 3-20) against Monte Carlo and their derivatives against finite differences."""
 
+import json
+
 import numpy as np
 import pytest
 
@@ -152,3 +154,13 @@ def test_bad_input_raises():
         SaturatingCost([0, 0, 0, 0, 0], 1.0).expected(np.zeros(4), np.eye(4))
     with pytest.raises(TypeError, match="Bump"):
         ConstrainedCost([(0.0, 0.0)])
+
+
+def test_several_widths_survive_saving():
+    from pegtutor.pilco import cost_from_dict, cost_to_dict
+
+    cost = SaturatingCost([0.35, 0.45], width=(0.05, 0.25))
+    again = cost_from_dict(json.loads(json.dumps(cost_to_dict(cost))))
+    x = samples(np.array([0.3, 0.5, 0.0, 0.0]), 0.01 * np.eye(D), n=50)
+    np.testing.assert_array_equal(again(x), cost(x))
+    assert again.widths == (0.05, 0.25)

@@ -8,7 +8,7 @@ the other at the target.  PILCO learns, from scratch, with the saturating cost (
 horizon 25 steps = 2.5 s), either
 
 - the squashed linear policy ``u = sin(A x + b)`` (3 parameters, starting at zero), or
-- a squashed RBF network with 12 centres (50 parameters, small random weights);
+- a squashed RBF network with 12 centres (38 parameters, small random weights);
 
 one random trial, then ``N_TRIALS`` learned trials, for ``SEEDS`` seeds.  As a reference
 independent of PILCO, :func:`best_linear_cost` searches a grid of linear gains on the *true*
