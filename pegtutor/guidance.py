@@ -21,7 +21,7 @@ carry direction, and the naive one beside it so the two can be compared.
        Phi(s) = -(1 - gamma**L(s)) / (1 - gamma),     Phi(goal) = 0.
 
    It is the value of *one particular* policy (walk to the path, follow it), so it can only
-   be below the best: ``Phi <= V*``, with equality on a shortest path.  (That holds on a grid
+   be below the best: ``Phi <= V*``, with equality where that walk is a shortest route.  (That holds on a grid
    without slip.  With slip the walk cannot be carried out exactly and Phi is only a guess --
    still a valid potential for shaping, which works with any Phi.)
 4. **Initial tables** (:func:`initial_q`): ``Q0(s, a) = Phi(s)``, which is *exactly*
@@ -31,9 +31,12 @@ carry direction, and the naive one beside it so the two can be compared.
    optimal policy unchanged, however bad the demo.  With the grid's model,
    ``Q0(s, a) = r(s, a) + gamma E[Phi(s')]`` (expected over slip) already ranks the actions:
    its greedy policy walks down ``L`` to the goal before any learning.  ``Q0 = Phi`` alone is
-   flat across actions, and since Phi is consistent (``Phi(s) = -1 + gamma Phi(s')`` for the
-   next cell of its walk) the best move's value stays exactly ``Phi(s)``, tied with the moves
-   not yet tried, until those are tried: notebook 04 shows what that does to a greedy path.
+   flat across actions.  Off the path Phi is consistent (``Phi(s) = -1 + gamma Phi(s')`` for
+   the best neighbour ``s'``, the next cell of the walk), so there the best move's value stays
+   exactly ``Phi(s)``, tied with the moves not yet tried, until those are tried: notebook 04
+   shows what that does to a greedy path.  On the path ``Phi(s)`` may be lower than
+   ``-1 + gamma Phi(s')`` for a neighbour beside the path that beats the demo; everywhere
+   ``Phi(s) <= max_a [-1 + gamma Phi(s')]``, one more way to see ``Phi <= V*``.
 5. **The naive reading** (:func:`naive_field`): a bump of height ``h`` on every observed cell,
    falling off with (straight-line) distance.  It is flat along the path and optimistic
    (above every true value, which is negative), which is why it does not help.

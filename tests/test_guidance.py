@@ -145,6 +145,30 @@ def test_potential_properties_against_value_iteration(moves):
         assert np.any(phi[env.free] < V[env.free] - 1.0)  # and these demos are not
 
 
+def test_potential_is_consistent_off_the_path_and_below_one_backup_on_it():
+    """Off the path Phi(s) = max_a [-1 + gamma Phi(s')] (the walk's next cell is a best
+    neighbour); on the path Phi(s) equals the backup through the demo's next cell and may be
+    below the best one, where a neighbour beats the demo; everywhere Phi <= the backup."""
+    gamma = 0.99
+    env = env_of(20)
+    path = detour_path(env)
+    phi = potential(env, path, gamma)
+    step = -1.0 + gamma * phi[env.next_state]  # (S, A): return of one move, then Phi
+    backup = step.max(axis=1)
+    states = states_of(env, path)
+    on = np.zeros(env.n_states, dtype=bool)
+    on[states] = True
+    cells = env.free.copy()
+    cells[env.goal_state] = False
+    assert np.allclose(backup[cells & ~on], phi[cells & ~on], atol=1e-9)
+    assert np.all(phi[cells] <= backup[cells] + 1e-9)
+    last = {int(s): i for i, s in enumerate(states)}  # the path comes back: count from there
+    for s, i in last.items():  # the demo's own step from the last visit keeps Phi exactly
+        if s != env.goal_state and last[int(states[i + 1])] == i + 1:
+            assert -1.0 + gamma * phi[states[i + 1]] == pytest.approx(phi[s], abs=1e-9)
+    assert np.any(backup[cells & on] > phi[cells & on] + 0.5)  # the detour can be cut short
+
+
 def test_potential_equals_optimal_values_on_a_shortest_path_and_combines_by_max():
     gamma = 0.95
     env = env_of(10)
