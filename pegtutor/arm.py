@@ -34,10 +34,13 @@ import csv
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import ClassVar, NamedTuple
+from typing import TYPE_CHECKING, ClassVar, NamedTuple
 
 import gymnasium as gym
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 import pymunk
 
 from pegtutor.arm_control import (
@@ -409,7 +412,9 @@ def arm_polygons(points: np.ndarray, geometry: ArmGeometry, block_size: float) -
     return out
 
 
-def draw_arm(sim: ArmSim, ax=None, trail: np.ndarray | None = None, title: str | None = None):
+def draw_arm(
+    sim: ArmSim, ax: Axes | None = None, trail: np.ndarray | None = None, title: str | None = None
+) -> Axes:
     """Draw the scene, the arm and the block with matplotlib; return the axes.
 
     ``trail`` (k, 2) draws a path of the block's centre (say, the episode so far).
@@ -562,7 +567,9 @@ class PegArmEnv(gym.Env):
             raise RuntimeError("call reset() before step(), state or render()")
 
     # -- the Gymnasium interface -----------------------------------------------------------
-    def reset(self, *, seed: int | None = None, options: dict | None = None):
+    def reset(
+        self, *, seed: int | None = None, options: dict | None = None
+    ) -> tuple[np.ndarray, dict]:
         """Start a new episode at the start (perturbed by ``start_noise``, or ``options["start"]``)."""
         super().reset(seed=seed)
         options = options or {}
@@ -582,7 +589,7 @@ class PegArmEnv(gym.Env):
         state = self.sim.state
         return self._observe(state), self._info(state, StepContacts(), np.zeros(2))
 
-    def step(self, action):
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
         """Apply the command ``action (2,)`` (m/s) for ``dt`` seconds."""
         self._need_reset()
         u = self.check_action(action)
@@ -595,7 +602,7 @@ class PegArmEnv(gym.Env):
         truncated = self.t >= self.horizon
         return self._observe(state), -float(info["cost"]), terminated, truncated, info
 
-    def check_action(self, action) -> np.ndarray:
+    def check_action(self, action: np.ndarray) -> np.ndarray:
         """The command as a float array (2,), clipped to the action box; raise on bad input."""
         try:
             u = np.asarray(action, dtype=float)
@@ -635,7 +642,7 @@ class PegArmEnv(gym.Env):
             "action": np.asarray(u, dtype=float).copy(),
         }
 
-    def render(self):
+    def render(self) -> np.ndarray:
         """An RGB frame (height, width, 3) ``uint8`` of the scene, the arm and the block."""
         self._need_reset()
         if self._renderer is None:
@@ -758,7 +765,9 @@ def collect_transitions(
 
 
 # -- figures ---------------------------------------------------------------------------------
-def plot_episode(scene: Scene, episode: Episode, ax=None, title: str | None = None):
+def plot_episode(
+    scene: Scene, episode: Episode, ax: Axes | None = None, title: str | None = None
+) -> Axes:
     """The scene with an episode's path of the block's centre; collisions marked with x.
 
     Returns the axes.
@@ -780,8 +789,12 @@ def plot_episode(scene: Scene, episode: Episode, ax=None, title: str | None = No
 
 
 def plot_velocity_response(
-    times: np.ndarray, velocities: np.ndarray, command: np.ndarray, tau: float, ax=None
-):
+    times: np.ndarray,
+    velocities: np.ndarray,
+    command: np.ndarray,
+    tau: float,
+    ax: Axes | None = None,
+) -> Axes:
     """Measured block velocities (k, 2) against the first-order response to ``command (2,)``.
 
     The ideal response from rest is ``v(t) = u (1 - exp(-t / tau))``.  Returns the axes.
@@ -802,7 +815,9 @@ def plot_velocity_response(
     return ax
 
 
-def plot_transitions(data: Transitions, dt: float = 0.1, axes=None):
+def plot_transitions(
+    data: Transitions, dt: float = 0.1, axes: np.ndarray | None = None
+) -> np.ndarray:
     """Three views of transition data: the paths, the position change against ``u dt``, and
     the velocity change against ``u - v``.  Returns the axes (3,)."""
     import matplotlib.pyplot as plt

@@ -31,8 +31,12 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from pegtutor.scene import Scene
 
 __all__ = [
     "ArmGeometry",
@@ -331,7 +335,7 @@ class WaypointController:
         return np.clip(u, -self.speed, self.speed)
 
 
-def hole_waypoints(scene, clearance: float = 0.05) -> np.ndarray:
+def hole_waypoints(scene: Scene, clearance: float = 0.05) -> np.ndarray:
     """Waypoints (3, 2) that carry the block from the start into the hole of ``scene``.
 
     Up (or across) to a point above the hole, high enough to clear every wall and obstacle

@@ -28,8 +28,13 @@ import functools
 import warnings
 from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+    from matplotlib.figure import Figure
 from scipy.linalg import cho_solve, lapack, solve_triangular
 from scipy.optimize import minimize
 
@@ -700,14 +705,14 @@ def sample_prior(
 def plot_gp_1d(
     gp: GaussianProcess,
     xs: np.ndarray | None = None,
-    ax=None,
+    ax: Axes | None = None,
     output: int = 0,
     n_samples: int = 0,
     seed: int | None = None,
     noise: bool = False,
-    truth=None,
+    truth: Callable[[np.ndarray], np.ndarray] | None = None,
     title: str | None = None,
-):
+) -> Axes:
     """Draw a GP with one input: data, posterior mean, a 2-sd band and optional samples.
 
     Parameters
@@ -774,8 +779,8 @@ def plot_held_out(
     X_test: np.ndarray,
     Y_test: np.ndarray,
     names: list[str] | None = None,
-    axes=None,
-):
+    axes: np.ndarray | None = None,
+) -> np.ndarray:
     """Predicted against true outputs on held-out data, one panel per output, 2-sd bars.
 
     A perfect model puts every point on the diagonal; the bars (of y, noise included) should
@@ -807,9 +812,9 @@ def plot_relevance(
     gp: GaussianProcess,
     input_names: list[str] | None = None,
     output_names: list[str] | None = None,
-    ax=None,
+    ax: Axes | None = None,
     vmax: float = 3.0,
-):
+) -> Axes:
     """ARD at a glance: each length scale in units of its input's spread, as a heat map.
 
     Cell ``(a, d)`` shows ``l_ad / std(X[:, d])`` for output ``a`` and input ``d`` (colour on a
@@ -850,9 +855,9 @@ def plot_evidence_landscape(
     lengthscales: np.ndarray,
     examples: tuple[float | None, ...] = (),
     xs: np.ndarray | None = None,
-    truth=None,
-    fig=None,
-):
+    truth: Callable[[np.ndarray], np.ndarray] | None = None,
+    fig: Figure | None = None,
+) -> Figure:
     """The log evidence of a fitted one-input GP over its length scale, and what it means.
 
     Top: ``log p(y | X, l)`` for each ``l`` in ``lengthscales`` (the signal and noise

@@ -38,10 +38,13 @@ from __future__ import annotations
 
 from collections import deque
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import gymnasium as gym
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 
 from pegtutor.mdp import TIE_TOL, FiniteMDP, greedy_actions
 from pegtutor.scene import COLORS, Scene, default_scene
@@ -355,7 +358,9 @@ def _extent(env: PegGridEnv) -> tuple[float, float, float, float]:
     return (0.0, env.scene.width, 0.0, env.scene.height)
 
 
-def draw_grid(env: PegGridEnv, ax=None, title: str | None = None, lines: bool | None = None):
+def draw_grid(
+    env: PegGridEnv, ax: Axes | None = None, title: str | None = None, lines: bool | None = None
+) -> Axes:
     """Draw the grid's cells in the scene's colours (world coordinates, metres); return ax."""
     ax = _axes(ax)
     ax.imshow(env.cell_colors(), origin="lower", extent=_extent(env), interpolation="nearest")
@@ -379,13 +384,13 @@ def draw_grid(env: PegGridEnv, ax=None, title: str | None = None, lines: bool | 
 def plot_values(
     env: PegGridEnv,
     V: np.ndarray,
-    ax=None,
+    ax: Axes | None = None,
     title: str | None = None,
     cmap: str = "viridis",
     colorbar: bool = True,
     vmin: float | None = None,
     vmax: float | None = None,
-):
+) -> Axes:
     """Colour the free cells by ``V`` (S,), over the grid's solids; return ax."""
     V = np.asarray(V, dtype=float)
     if V.shape != (env.n_states,):
@@ -417,11 +422,11 @@ def plot_values(
 def plot_greedy_arrows(
     env: PegGridEnv,
     Q: np.ndarray,
-    ax=None,
+    ax: Axes | None = None,
     tol: float = TIE_TOL,
     color: str = "k",
     title: str | None = None,
-):
+) -> Axes:
     """Arrows of the greedy actions of ``Q`` (S, A) on every free cell but the goal.
 
     Every tied action (within ``tol``) gets an arrow, so a cell the agent knows nothing
@@ -467,7 +472,13 @@ def plot_greedy_arrows(
     return ax
 
 
-def plot_path(env: PegGridEnv, states, ax=None, color: str | None = None, label: str | None = None):
+def plot_path(
+    env: PegGridEnv,
+    states,
+    ax: Axes | None = None,
+    color: str | None = None,
+    label: str | None = None,
+) -> Axes:
     """Draw a path through cell centres (a sequence of state ids); return ax."""
     states = np.asarray(list(states), dtype=int)
     if ax is None:

@@ -37,8 +37,12 @@ Taught in ``07_moment_matching.ipynb``.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 from pegtutor.gp import GaussianProcess, single_threaded_blas
 
@@ -335,8 +339,8 @@ def plot_fig_3_2(
     n_samples: int = 20000,
     seed: int | None = 0,
     xlim: tuple[float, float] | None = None,
-    fig=None,
-):
+    fig: Figure | None = None,
+) -> Figure:
     """The source's Fig 3-2 for a GP with one input and one output.
 
     Bottom right: the input density N(m, s2).  Top right: the GP posterior (mean, 2-sd band
@@ -479,7 +483,7 @@ def z_scores(
     return out
 
 
-def plot_z_scores(z: dict[str, np.ndarray], axes=None):
+def plot_z_scores(z: dict[str, np.ndarray], axes: np.ndarray | None = None) -> np.ndarray:
     """Bar charts of the z-scores of :func:`z_scores`, one panel per moment, +-2 shaded.
 
     Returns the array of three Axes.  Taught in ``07_moment_matching.ipynb``.

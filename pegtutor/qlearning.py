@@ -51,11 +51,17 @@ import math
 import warnings
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING
 
 import gymnasium as gym
 import numpy as np
 
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
+
 from pegtutor.mdp import TIE_TOL
+from pegtutor.scene import Scene
 
 __all__ = [
     "QLearningResult",
@@ -170,6 +176,7 @@ class QLearningResult:
 
     @property
     def n_episodes(self) -> int:
+        """How many episodes the run had."""
         return len(self.lengths)
 
     @property
@@ -749,8 +756,8 @@ def _greedy_episode_succeeds(env, Q, seed, max_steps, goal_states) -> bool:
 
 # -- plots ------------------------------------------------------------------------------------
 def plot_learning_curve(
-    result: QLearningResult, ax=None, label: str | None = None, window: int = 10
-):
+    result: QLearningResult, ax: Axes | None = None, label: str | None = None, window: int = 10
+) -> Axes:
     """Episode length against episode (and its running mean over ``window``); return ax."""
     import matplotlib.pyplot as plt
 
@@ -784,6 +791,7 @@ class SweepResult:
     label: str = "zero-initialised"
 
     def sizes(self) -> list[int]:
+        """The grid sizes N of the sweep, ascending."""
         return sorted({r["size"] for r in self.rows})
 
     def summary(self) -> list[dict]:
@@ -833,7 +841,7 @@ class SweepResult:
             )
         return "\n".join(lines)
 
-    def to_csv(self, path) -> None:
+    def to_csv(self, path: str | Path) -> None:
         """Write one line per run to a CSV file."""
         import csv
 
@@ -848,11 +856,11 @@ def sweep(
     sizes: Sequence[int] = (10, 15, 20, 30, 40),
     seeds: Iterable[int] = range(10),
     n_episodes: int = 400,
-    alpha=0.5,
+    alpha: float | Callable[[int], float] | Sequence[float] | VisitSchedule = 0.5,
     gamma: float = 0.99,
-    epsilon=0.1,
+    epsilon: float | Callable[[int], float] | Sequence[float] = 0.1,
     max_steps: int | None = None,
-    scene=None,
+    scene: Scene | None = None,
     moves: int = 4,
     slip: float = 0.0,
     init: Callable | None = None,
@@ -924,7 +932,9 @@ def sweep(
     return SweepResult(rows, params, label)
 
 
-def plot_sweep(results: SweepResult | Sequence[SweepResult], axes=None):
+def plot_sweep(
+    results: SweepResult | Sequence[SweepResult], axes: np.ndarray | None = None
+) -> np.ndarray:
     """Success rate and episodes used against grid size, one colour per sweep; returns axes.
 
     Left: the share of seeds whose final greedy policy reaches the goal (solid) and the share

@@ -11,6 +11,7 @@ Taught in ``06_gaussian_processes.ipynb``.
 
 from __future__ import annotations
 
+import gymnasium as gym
 import numpy as np
 
 __all__ = ["random_transitions", "toy_function", "toy_regression"]
@@ -35,7 +36,11 @@ def toy_regression(
 
 
 def random_transitions(
-    env, n_episodes: int, episode_length: int, seed: int | None = None, smooth: float = 0.0
+    env: gym.Env,
+    n_episodes: int,
+    episode_length: int,
+    seed: int | None = None,
+    smooth: float = 0.0,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Run ``n_episodes`` episodes of random commands; return GP training pairs.
 

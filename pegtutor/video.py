@@ -34,9 +34,13 @@ from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
+
+if TYPE_CHECKING:
+    from matplotlib.axes import Axes
 from scipy import ndimage
 
 from pegtutor.render import Camera
@@ -809,12 +813,12 @@ def video_to_cells(
 def plot_track(
     frame: np.ndarray,
     track: np.ndarray | None = None,
-    ax=None,
+    ax: Axes | None = None,
     upto: int | None = None,
     box: Sequence[float] | None = None,
     truth: np.ndarray | None = None,
     title: str | None = None,
-):
+) -> Axes:
     """Show a frame with the tracked path (up to frame ``upto``) drawn over it; return the axes.
 
     ``track`` and ``truth`` are pixel paths (T, 2); ``box`` an ``(x, y, w, h)`` rectangle.
@@ -845,11 +849,11 @@ def plot_track(
 
 def plot_backprojection(
     prob: np.ndarray,
-    ax=None,
+    ax: Axes | None = None,
     threshold: float | None = None,
     window: Sequence[int] | None = None,
     title: str | None = None,
-):
+) -> Axes:
     """Show a back-projection (H, W) (or a piece of one at ``window``'s corner) as an image.
 
     With ``threshold`` the pixels the tracker keeps are outlined; ``window = (x0, y0, x1,
@@ -875,7 +879,7 @@ def plot_backprojection(
     return ax
 
 
-def plot_color_model(model: ColorModel, ax=None, title: str | None = None):
+def plot_color_model(model: ColorModel, ax: Axes | None = None, title: str | None = None) -> Axes:
     """The learned ``P(object | hue, saturation)`` table as an image; return the axes."""
     import matplotlib.pyplot as plt
 
@@ -891,7 +895,9 @@ def plot_color_model(model: ColorModel, ax=None, title: str | None = None):
     return ax
 
 
-def plot_frame_grid(frame: np.ndarray, step: int = 20, ax=None, title: str | None = None):
+def plot_frame_grid(
+    frame: np.ndarray, step: int = 20, ax: Axes | None = None, title: str | None = None
+) -> Axes:
     """Show a frame with pixel coordinates and a grid every ``step`` pixels; return the axes.
 
     Use it to read off the pixels of reference points (for calibration) or a box around
@@ -916,8 +922,11 @@ def plot_frame_grid(frame: np.ndarray, step: int = 20, ax=None, title: str | Non
 
 
 def plot_track_vs_time(
-    tracks: dict[str, np.ndarray], fps: float, ax=None, shade: Sequence[tuple[int, int]] = ()
-):
+    tracks: dict[str, np.ndarray],
+    fps: float,
+    ax: Axes | None = None,
+    shade: Sequence[tuple[int, int]] = (),
+) -> Axes:
     """Both coordinates of pixel tracks (T, 2) against time, one line style per track.
 
     ``shade`` lists frame ranges ``(first, last)`` to grey out (the lost stretches).
@@ -965,7 +974,9 @@ def fig31_indices(world_xy: np.ndarray, scene: Scene) -> dict[str, int]:
     return {"start": int(idx[0]), "edge": edge, "inside": inside, "target": target}
 
 
-def plot_four_frames(frames: np.ndarray, track: np.ndarray, indices: dict[str, int], axes=None):
+def plot_four_frames(
+    frames: np.ndarray, track: np.ndarray, indices: dict[str, int], axes: np.ndarray | None = None
+) -> np.ndarray:
     """The source's Fig 3-1: four frames of a demo with the tracked path so far drawn on each."""
     import matplotlib.pyplot as plt
 
@@ -982,7 +993,9 @@ def plot_four_frames(frames: np.ndarray, track: np.ndarray, indices: dict[str, i
     return axes
 
 
-def plot_cell_path(scene: Scene, cells: np.ndarray, n: int, ax=None, world_xy=None, title=None):
+def plot_cell_path(
+    scene: Scene, cells: np.ndarray, n: int, ax: Axes | None = None, world_xy=None, title=None
+) -> Axes:
     """The grid of the scene with a cell path (k, 2) shaded and, optionally, the world track."""
     import matplotlib.pyplot as plt
 
