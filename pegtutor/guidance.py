@@ -66,6 +66,7 @@ __all__ = [
     "demo_paths",
     "initial_q",
     "naive_field",
+    "path_states",
     "path_steps",
     "plot_comparison",
     "plot_field",
@@ -200,6 +201,16 @@ def demo_paths(env: PegGridEnv, names: str | Sequence[str]) -> list[np.ndarray]:
     if isinstance(names, str):
         names = [names]
     return [demo_cells(name, env.size, env.scene) for name in names]
+
+
+def path_states(env: PegGridEnv, path) -> np.ndarray:
+    """State ids (k,) of a path's cells (k, 2) ``(ix, iy)``: ``s = iy * N + ix``.
+
+    For :func:`pegtutor.grid.plot_path` and for indexing fields such as Phi (S,) along a path.
+    Taught in ``04_guided_q_learning.ipynb``.
+    """
+    c = _as_cells(env, path)
+    return c[:, 1] * env.size + c[:, 0]
 
 
 def _paths_list(env: PegGridEnv, paths) -> list[np.ndarray]:

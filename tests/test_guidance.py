@@ -19,6 +19,7 @@ from pegtutor.guidance import (
     compare,
     initial_q,
     naive_field,
+    path_states,
     path_steps,
     potential,
     q0_from_model,
@@ -330,3 +331,11 @@ def test_shipped_demos_guide_the_greedy_policy_from_the_first_episode():
             Q0 = initial_q(env, "model", path)
             for seed in range(3):
                 assert q_learning(env, 3, 0.5, 0.99, 0.1, Q0=Q0, seed=seed).first_success == 1
+
+
+def test_path_states_number_cells_as_the_grid_does():
+    env = env_of(10)
+    path = detour_path(env)
+    assert path_states(env, path).tolist() == [env.state_of(ix, iy) for ix, iy in path]
+    with pytest.raises(ValueError, match="outside"):
+        path_states(env, [(10, 9)])
