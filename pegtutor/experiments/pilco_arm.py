@@ -1,8 +1,10 @@
 """Experiment ``pilco-arm``: PILCO learns to put the block into the hole, from scratch.
 
 The arm sandbox (:class:`pegtutor.arm.PegArmEnv`, default scene, no obstacles), the source's
-saturating cost (width 0.25 m), a squashed linear policy ``u = 0.3 sin(A x + b)`` starting at
-zero, one trial of random commands, then up to ``MAX_TRIALS`` learned trials of 4 s each,
+saturating cost averaged over two widths (``COST_WIDTHS``: 0.25 m to find the hole, 0.05 m so
+that the last centimetres still pay; with 0.25 m alone a block resting against the hole's far
+side, 3.5 cm from the target, is almost as cheap as one on it), a squashed linear policy
+``u = 0.3 sin(A x + b)`` starting at zero, one trial of random commands, then up to ``MAX_TRIALS`` learned trials of 4 s each,
 for ``SEEDS`` seeds.  A run stops at its first success (the block rests within 2 cm of the
 target on the hole's floor: the environment's ``info["success"]``).  Reported per seed: the
 trial of the first success and of the first trial that ends with the block in the hole, and
@@ -22,8 +24,9 @@ import numpy as np
 from pegtutor.reproduce import Section, experiment
 
 HORIZON = 40
-MAX_TRIALS = 6
+MAX_TRIALS = 9  # learned trials: with the random one, at most 10 trials in all
 SEEDS = (0, 1, 2, 3, 4)
+COST_WIDTHS = (0.05, 0.25)
 
 
 def wall_contacts(scene):
@@ -118,10 +121,10 @@ def run(out: Path) -> Section:
     from pegtutor.scene import default_scene
 
     scene = default_scene()
-    cost = SaturatingCost(scene.target, width=0.25)
+    cost = SaturatingCost(scene.target, width=COST_WIDTHS)
     table = [
-        "| seed | first trial in the hole | first success (at target) | seconds of experience to success | wall time (s) |",
-        "|---|---|---|---|---|",
+        "| seed | first trial in the hole | first success (at target) | seconds of experience to success | final distance from the target (cm) | wall time (s) |",
+        "|---|---|---|---|---|---|",
     ]
     results = {}
     last_agent = None
@@ -131,17 +134,20 @@ def run(out: Path) -> Section:
         wall = time.perf_counter() - t0
         hole, success = first(rows, "in_hole"), first(rows, "success")
         experience = None
+        final_d = float(np.linalg.norm(np.array(agent.history[-1].states[-1][:2]) - scene.target))
         if success is not None:
             experience = sum(len(r.states) - 1 for r in agent.history[: success + 1]) * 0.1
         results[f"seed {seed}"] = {
             "first_in_hole": hole,
             "first_success": success,
             "experience_s": experience,
+            "final_distance": final_d,
             "rows": rows,
         }
         table.append(
             f"| {seed} | {hole if hole is not None else '-'} | {success if success is not None else f'none in {MAX_TRIALS}'} "
-            f"| {f'{experience:.1f}' if experience is not None else '-'} | {wall:.0f} |"
+            f"| {f'{experience:.1f}' if experience is not None else '-'} | {100 * final_d:.1f} "
+            f"| {wall:.0f} |"
         )
         last_agent = agent
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
@@ -153,13 +159,14 @@ def run(out: Path) -> Section:
     n_ok = sum(v["first_success"] is not None for v in results.values())
     n_hole = sum(v["first_in_hole"] is not None for v in results.values())
     md = (
-        f"Saturating cost (width 0.25 m), squashed linear policy, horizon {HORIZON} steps "
-        f"(4 s), one random trial then at most {MAX_TRIALS} learned trials (a run stops at "
-        f"its first success); trial 0 is the random one.  The block ended a trial in the "
-        f"hole in {n_hole} of {len(SEEDS)} seeds; in {n_ok} of {len(SEEDS)} it also came to "
-        "rest within 2 cm of the target (the environment's success).  Where it did not, it "
-        "rests against the far side of the hole, about 3.5 cm from the target, where the "
-        "0.25 m-wide saturating cost is almost flat.\n\n"
+        f"Saturating cost averaged over the widths {COST_WIDTHS} m (a wide term to find the "
+        f"hole, a narrow one for the last centimetres), squashed linear policy, horizon "
+        f"{HORIZON} steps (4 s), one random trial then at most {MAX_TRIALS} learned trials "
+        f"(a run stops at its first success); trial 0 is the random one.  The block ended a "
+        f"trial in the hole in {n_hole} of {len(SEEDS)} seeds; in {n_ok} of {len(SEEDS)} it "
+        "also came to rest within 2 cm of the target (the environment's success).  The hole "
+        "is 12 cm wide and the block 5 cm, so a block resting against the hole's far side is "
+        "3.5 cm from the target: that is where a run that misses stops.\n\n"
         + "\n".join(table)
         + f"\n\n![first and last learned trial of seed {SEEDS[-1]}](pilco_arm.png)"
     )

@@ -142,7 +142,7 @@ def plot_pit_runs(runs: dict, env=None, axes=None):
     """Left: the pit's potential ``U(x)`` with the start and the target.  Right: position
     against time of the last learned trial of every run in ``runs``
     (``{label: TrialRecord history}``; labels starting with "linear" are drawn in blue,
-    the others in orange)."""
+    the others in orange, one legend entry per kind)."""
     from pegtutor.puck import PitEnv
 
     env = PitEnv() if env is None else env
@@ -164,17 +164,22 @@ def plot_pit_runs(runs: dict, env=None, axes=None):
         env.potential(0.0) + env.u_max * np.abs(xs),
         ":",
         color="tab:red",
-        label="reach of steady pushing, U(0) + u_max |x|",
+        label="U(0) + u_max |x|: above it, out of reach of position-only feedback",
     )
     axes[0].set_xlabel("x (m)")
     axes[0].set_ylabel("U(x) (J)")
-    axes[0].legend(fontsize=7, loc="lower right")
+    axes[0].legend(fontsize=7, loc="upper left")
     axes[0].set_title("the pit: walls steeper than the puck can push", fontsize=9)
+    seen = set()
     for label, history in runs.items():
         s = np.array(history[-1].states)
         t = np.arange(len(s)) * env.dt
-        colour = "tab:blue" if label.startswith("linear") else "tab:orange"
-        axes[1].plot(t, s[:, 0], color=colour, alpha=0.8, label=label)
+        kind = "linear" if label.startswith("linear") else "rbf"
+        colour = "tab:blue" if kind == "linear" else "tab:orange"
+        n = sum(k.startswith("linear") == (kind == "linear") for k in runs)
+        name = label if n == 1 else f"{kind} policy ({n} runs)"
+        axes[1].plot(t, s[:, 0], color=colour, alpha=0.8, label=None if kind in seen else name)
+        seen.add(kind)
     axes[1].axhline(env.target, color="tab:green", ls="--", lw=1)
     axes[1].axhspan(
         env.target - env.success_radius,
