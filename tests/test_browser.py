@@ -183,7 +183,10 @@ STATUS = """
 
 
 def _open_and_run(page, base: str, token: str, name: str, timeout: float = 240.0) -> None:
-    page.goto(f"{base}/lab/tree/{name}?token={token}")
+    # a workspace of its own: a second tab on a workspace already open elsewhere would be
+    # redirected by JupyterLab to a fresh one, mid-test
+    workspace = name.split("_")[0]
+    page.goto(f"{base}/lab/workspaces/nb{workspace}/tree/{name}?token={token}")
     page.wait_for_function("() => window.jupyterapp !== undefined", timeout=60_000)
     assert page.evaluate(RUN_ALL) == "ok"
     deadline = time.time() + timeout
@@ -205,9 +208,10 @@ def _assert_live_widgets(page, name: str) -> None:
     assert outputs.filter(has_text="Error displaying widget").count() == 0
 
 
-def test_welcome_notebook_runs_and_its_slider_redraws(lab, browser, tmp_path):
+def test_welcome_notebook_runs_and_its_slider_redraws(lab, browser, tmp_path, request):
     base, token = lab
     page = browser.new_page()
+    request.addfinalizer(page.close)
     _open_and_run(page, base, token, "00_welcome.ipynb")
     _assert_live_widgets(page, "00_welcome")
     image = page.locator(".widget-output img").first
@@ -233,9 +237,10 @@ def test_welcome_notebook_runs_and_its_slider_redraws(lab, browser, tmp_path):
     not (ROOT / "notebooks" / "05_arm_sandbox.ipynb").exists(),
     reason="notebook 05 is not in the course yet",
 )
-def test_arm_sandbox_teleoperation_moves_the_block(lab, browser, tmp_path):
+def test_arm_sandbox_teleoperation_moves_the_block(lab, browser, tmp_path, request):
     base, token = lab
     page = browser.new_page()
+    request.addfinalizer(page.close)
     _open_and_run(page, base, token, "05_arm_sandbox.ipynb")
     _assert_live_widgets(page, "05_arm_sandbox")
     state = page.locator(".pegtutor-teleop-state").first
