@@ -26,3 +26,15 @@ def test_gradient_rule():
     assert not is_correct("08.gradient-rule", lambda gm, gS, dm, dS: gm @ dm)
     assert not is_correct("08.gradient-rule", 3.0)
     assert not is_correct("08.gradient-rule", lambda gm, gS, dm, dS: None)
+
+
+def test_pit_reach():
+    from pegtutor.puck import PitEnv
+
+    env = PitEnv()
+    xs = np.linspace(0.001, 0.3, 30_000)  # an independent grid search for the first crossing
+    first = xs[np.argmax(env.potential(xs) - env.potential(0.0) > env.u_max * xs)]
+    assert is_correct("08.pit-reach", first)
+    assert is_correct("08.pit-reach", round(first, 2))
+    assert not is_correct("08.pit-reach", 0.444)
+    assert not is_correct("08.pit-reach", 0.2)

@@ -68,3 +68,36 @@ def _gradient_rule(answer: object) -> tuple[bool, str]:
     if got.shape == right.shape and np.allclose(got, right):
         return True, "That is Eq 3-19, the sum over t of which is dJ/dpsi."
     return False, "the result differs from dE/dm dm/dpsi + sum_ij dE/dS_ij dS_ij/dpsi."
+
+
+def _pit_reach() -> float:
+    """The first x > 0 where the pit's potential rise equals u_max x (a position-only policy
+    can never get past it from rest at the bottom)."""
+    from scipy.optimize import brentq
+
+    from pegtutor.puck import PitEnv
+
+    env = PitEnv()
+
+    def gap(x):
+        return float(env.potential(x) - env.potential(0.0)) - env.u_max * x
+
+    return float(brentq(gap, 0.01, env.pit_width))
+
+
+@exercise(
+    "08.pit-reach",
+    hint="with env = PitEnv(), find the first x > 0 where env.potential(x) - env.potential(0) "
+    "equals env.u_max * x (scipy.optimize.brentq between 0.01 and 0.15, or a fine grid).",
+)
+def _pit(answer: object) -> tuple[bool, str]:
+    value = float(answer)
+    right = _pit_reach()
+    if abs(value - right) <= 0.01:
+        return True, (
+            f"x = {right:.3f} m: beyond it the wall rises faster than any position-only push can "
+            "pay for, so the puck must bring momentum (a velocity feedback) to get out."
+        )
+    if abs(value - 0.444) <= 0.01:
+        return False, "that is where the potential falls back below the line: the first crossing."
+    return False, f"at x = {value} the potential rise and u_max x do not meet."

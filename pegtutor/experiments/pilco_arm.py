@@ -1,14 +1,21 @@
-"""Experiment ``pilco-arm``: PILCO learns to put the block into the hole, from scratch.
+"""Experiments ``pilco-arm`` and ``pilco-arm-linear``: PILCO puts the block into the hole, from scratch.
 
 The arm sandbox (:class:`pegtutor.arm.PegArmEnv`, default scene, no obstacles), the source's
 saturating cost averaged over two widths (``COST_WIDTHS``: 0.25 m to find the hole, 0.05 m so
 that the last centimetres still pay; with 0.25 m alone a block resting against the hole's far
-side, 3.5 cm from the target, is almost as cheap as one on it), a squashed linear policy
-``u = 0.3 sin(A x + b)`` starting at zero, one trial of random commands, then up to ``MAX_TRIALS`` learned trials of 4 s each,
-for ``SEEDS`` seeds.  A run stops at its first success (the block rests within 2 cm of the
-target on the hole's floor: the environment's ``info["success"]``).  Reported per seed: the
-trial of the first success and of the first trial that ends with the block in the hole, and
-the seconds of experience (random trial included) up to the first success.
+side, 3.5 cm from the target, is almost as cheap as one on it), one trial of random commands,
+then up to ``MAX_TRIALS`` learned trials of 4 s each (10 trials in all), for ``SEEDS`` seeds.
+A run stops at its first success (the block rests within 2 cm of the target on the hole's
+floor: the environment's ``info["success"]``).  Reported per seed: the trial of the first
+success and of the first trial that ends with the block in the hole, the seconds of
+experience (random trial included) up to the first success, and where the block ended.
+
+- ``pilco-arm``: an RBF policy of 10 centres squashed by ``0.3 sin`` (:func:`arm_rbf_policy`);
+- ``pilco-arm-linear``: the squashed linear policy ``u = 0.3 sin(A x + b)`` starting at zero.
+  Its weak spot is precision: a sine of a linear function cannot be steep near the target
+  (to stop there) and saturated far from it (to get there fast) -- a large gain wraps the
+  sine round -- so in some seeds its fixed point stays beyond the target and the block rests
+  against the hole's far side.
 
 The helpers here (:func:`run_pilco_on_arm`) are shared with ``pilco_wall`` and notebooks 08-10.
 """
@@ -114,8 +121,19 @@ def first(rows, key):
     return next((r["trial"] for r in rows if r["kind"] == "policy" and r[key]), None)
 
 
-@experiment("pilco-arm", "PILCO on the arm: the block into the hole from scratch", order=80)
-def run(out: Path) -> Section:
+def arm_rbf_policy(seed: int, n_basis: int = 10, u_max: float = 0.3):
+    """The RBF policy the arm experiment starts from: ``n_basis`` centres drawn around the
+    middle of the way from start to hole (0.45, 0.5) m, standard deviations 0.2 m and
+    0.2 m/s, length scales the same, small random weights (0.1): close to ``u = 0``."""
+    from pegtutor.policies import RBFPolicy
+
+    return RBFPolicy.random(
+        [0.45, 0.5, 0.0, 0.0], [0.2, 0.2, 0.2, 0.2], 2, n_basis, u_max, 0.1, seed=seed
+    )
+
+
+def arm_table(kind: str, out: Path, stem: str) -> Section:
+    """The from-scratch arm experiment with the ``kind`` of policy ("rbf" or "linear")."""
     from pegtutor.costs import SaturatingCost
     from pegtutor.pilco import draw_trial
     from pegtutor.scene import default_scene
@@ -128,9 +146,13 @@ def run(out: Path) -> Section:
     ]
     results = {}
     last_agent = None
+    t_all = time.perf_counter()
     for seed in SEEDS:
         t0 = time.perf_counter()
-        agent, rows = run_pilco_on_arm(scene, cost, seed, MAX_TRIALS, stop_on_success=True)
+        policy = arm_rbf_policy(seed) if kind == "rbf" else None
+        agent, rows = run_pilco_on_arm(
+            scene, cost, seed, MAX_TRIALS, stop_on_success=True, policy=policy
+        )
         wall = time.perf_counter() - t0
         hole, success = first(rows, "in_hole"), first(rows, "success")
         experience = None
@@ -145,7 +167,7 @@ def run(out: Path) -> Section:
             "rows": rows,
         }
         table.append(
-            f"| {seed} | {hole if hole is not None else '-'} | {success if success is not None else f'none in {MAX_TRIALS}'} "
+            f"| {seed} | {hole if hole is not None else '-'} | {success if success is not None else f'none in {MAX_TRIALS + 1}'} "
             f"| {f'{experience:.1f}' if experience is not None else '-'} | {100 * final_d:.1f} "
             f"| {wall:.0f} |"
         )
@@ -154,20 +176,40 @@ def run(out: Path) -> Section:
     draw_trial(last_agent.history[1], scene=scene, ax=axes[0])
     draw_trial(last_agent.history[-1], scene=scene, ax=axes[1])
     fig.tight_layout()
-    fig.savefig(out / "pilco_arm.png", dpi=100)
+    fig.savefig(out / f"{stem}.png", dpi=100)
     plt.close(fig)
     n_ok = sum(v["first_success"] is not None for v in results.values())
     n_hole = sum(v["first_in_hole"] is not None for v in results.values())
+    name = (
+        "an RBF policy (10 centres, squashed by 0.3 sin)"
+        if kind == "rbf"
+        else "the squashed linear policy"
+    )
     md = (
         f"Saturating cost averaged over the widths {COST_WIDTHS} m (a wide term to find the "
-        f"hole, a narrow one for the last centimetres), squashed linear policy, horizon "
-        f"{HORIZON} steps (4 s), one random trial then at most {MAX_TRIALS} learned trials "
-        f"(a run stops at its first success); trial 0 is the random one.  The block ended a "
-        f"trial in the hole in {n_hole} of {len(SEEDS)} seeds; in {n_ok} of {len(SEEDS)} it "
-        "also came to rest within 2 cm of the target (the environment's success).  The hole "
-        "is 12 cm wide and the block 5 cm, so a block resting against the hole's far side is "
-        "3.5 cm from the target: that is where a run that misses stops.\n\n"
+        f"hole, a narrow one for the last centimetres), {name}, horizon {HORIZON} steps "
+        f"(4 s), one random trial then at most {MAX_TRIALS} learned trials ({MAX_TRIALS + 1} "
+        "in all; a run stops at its first success); trial 0 is the random one.  The block "
+        f"ended a trial in the hole in {n_hole} of {len(SEEDS)} seeds; in {n_ok} of "
+        f"{len(SEEDS)} it also came to rest within 2 cm of the target (the environment's "
+        "success).  The hole is 12 cm wide and the block 5 cm, so a block resting against "
+        "the hole's far side is 3.5 cm from the target.  "
+        f"{time.perf_counter() - t_all:.0f} s in all.\n\n"
         + "\n".join(table)
-        + f"\n\n![first and last learned trial of seed {SEEDS[-1]}](pilco_arm.png)"
+        + f"\n\n![first and last learned trial of seed {SEEDS[-1]}]({stem}.png)"
     )
     return Section(md, results)
+
+
+@experiment("pilco-arm", "PILCO on the arm: the block into the hole from scratch", order=80)
+def run(out: Path) -> Section:
+    return arm_table("rbf", out, "pilco_arm")
+
+
+@experiment(
+    "pilco-arm-linear",
+    "PILCO on the arm with the squashed linear policy (for comparison)",
+    order=80,
+)
+def run_linear(out: Path) -> Section:
+    return arm_table("linear", out, "pilco_arm_linear")
