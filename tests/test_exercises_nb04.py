@@ -27,3 +27,11 @@ def test_model_greedy():
     assert is_correct("04.model-greedy", steps)
     assert not is_correct("04.model-greedy", len(path) - 1)
     assert not is_correct("04.model-greedy", 2.5)
+
+
+def test_shaped_step():
+    assert is_correct("04.shaped-step", 0)
+    assert is_correct("04.shaped-step", 0.0)
+    assert not is_correct("04.shaped-step", 1)  # F alone
+    assert not is_correct("04.shaped-step", -1)  # r alone
+    assert not is_correct("04.shaped-step", "nan")

@@ -67,6 +67,25 @@ def _telescoping(answer: object) -> tuple[bool, str]:
 
 
 @exercise(
+    "04.shaped-step",
+    hint="the shaped reward is r + F with F = gamma Phi(s') - Phi(s) (G4); along the demo, "
+    "Phi(s) = -1 + gamma Phi(s') (G1).",
+)
+def _shaped_step(answer: object) -> tuple[bool, str]:
+    value = _number(answer)
+    if abs(value) <= 1e-9:
+        return True, (
+            "r + F = -1 + gamma Phi(s') - (-1 + gamma Phi(s')) = 0: following the demo costs nothing "
+            "in the shaped problem, whatever gamma and however far the hole."
+        )
+    if abs(value - 1) <= 1e-9:
+        return False, "that is the bonus F alone; add the step's own reward r = -1."
+    if abs(value + 1) <= 1e-9:
+        return False, "that is the reward r alone; add the bonus F = gamma Phi(s') - Phi(s)."
+    return False, f"{value} is not r + F for a step along the demo."
+
+
+@exercise(
     "04.model-greedy",
     hint="env = PegGridEnv(20); paths = demo_paths(env, 'poor'); "
     "Q0 = initial_q(env, 'model', paths); len(greedy_path(env, Q0)) - 1",
