@@ -356,7 +356,9 @@ def potential(env: PegGridEnv, paths, gamma: float = 0.99, step_reward: float = 
 
     Properties (tested in ``tests/test_guidance.py``): ``Phi(goal) = 0``; ``Phi <= 0``; on a
     path, ``Phi`` is the return of the rest of the path; ``Phi <= V*`` (following a demo is
-    at best optimal), with equality on a shortest path.
+    at best optimal), with equality wherever walking to the path and following it is a
+    shortest route; off the path Phi is consistent, ``Phi(s) = max_a [-1 + gamma Phi(s')]``,
+    and on it ``Phi(s) <=`` that backup.
 
     Parameters
     ----------
