@@ -34,6 +34,8 @@ HORIZON = 40
 MAX_TRIALS = 9  # learned trials: with the random one, at most 10 trials in all
 SEEDS = (0, 1, 2, 3, 4)
 COST_WIDTHS = (0.05, 0.25)
+# L-BFGS-B iterations per policy search (40 left the RBF policy short in seed 1)
+POLICY_MAXITER = 80
 
 
 def wall_contacts(scene):
@@ -151,7 +153,13 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
         t0 = time.perf_counter()
         policy = arm_rbf_policy(seed) if kind == "rbf" else None
         agent, rows = run_pilco_on_arm(
-            scene, cost, seed, MAX_TRIALS, stop_on_success=True, policy=policy
+            scene,
+            cost,
+            seed,
+            MAX_TRIALS,
+            stop_on_success=True,
+            policy=policy,
+            maxiter=POLICY_MAXITER,
         )
         wall = time.perf_counter() - t0
         hole, success = first(rows, "in_hole"), first(rows, "success")
@@ -188,8 +196,9 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
     md = (
         f"Saturating cost averaged over the widths {COST_WIDTHS} m (a wide term to find the "
         f"hole, a narrow one for the last centimetres), {name}, horizon {HORIZON} steps "
-        f"(4 s), one random trial then at most {MAX_TRIALS} learned trials ({MAX_TRIALS + 1} "
-        "in all; a run stops at its first success); trial 0 is the random one.  The block "
+        f"(4 s), policy search of at most {POLICY_MAXITER} L-BFGS-B iterations, one random "
+        f"trial then at most {MAX_TRIALS} learned trials ({MAX_TRIALS + 1} in all; a run "
+        "stops at its first success); trial 0 is the random one.  The block "
         f"ended a trial in the hole in {n_hole} of {len(SEEDS)} seeds; in {n_ok} of "
         f"{len(SEEDS)} it also came to rest within 2 cm of the target (the environment's "
         "success).  The hole is 12 cm wide and the block 5 cm, so a block resting against "
