@@ -17,7 +17,9 @@ whose expectation under a Gaussian is closed-form (:func:`expected_bump`):
 - :class:`SaturatingCost` is the source's ``c = 1 - exp(-d^2 / sigma_c^2)`` (one bump with
   ``W = 2 / sigma_c^2`` on the chosen coordinates).  Other references (Deisenroth's PILCO
   code and papers) write ``exp(-d^2 / (2 sigma_c^2))``; we keep the source's form, so our
-  ``width`` is their ``sqrt(2)`` times theirs.
+  ``width`` is ``sqrt(2)`` times their ``sigma_c``.  Several widths give the average of the
+  single-width costs (one bump each; a wide one to find the target, a narrow one for
+  precision).
 - :class:`ConstrainedCost` is Eq 3-20: ``c(x) = sum_k c+_k(x) - sum_j iota_j c-_j(x)`` with
   ``c+_k = -b_k`` (goals) and ``c-_j = -b_j`` (regions to avoid), so subtracting ``iota_j c-_j``
   *adds* a penalty bump on each obstacle.
