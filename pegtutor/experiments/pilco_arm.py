@@ -34,8 +34,9 @@ HORIZON = 40
 MAX_TRIALS = 9  # learned trials: with the random one, at most 10 trials in all
 SEEDS = (0, 1, 2, 3, 4)
 COST_WIDTHS = (0.05, 0.25)
-# L-BFGS-B iterations per policy search (40 left the RBF policy short in seed 1)
-POLICY_MAXITER = 80
+# L-BFGS-B iterations per policy search.  80 instead was measured too: the RBF policy then
+# succeeded in seed 1 and not in seed 0 (4 of 5 again) and the experiment took twice as long.
+POLICY_MAXITER = 40
 
 
 def wall_contacts(scene):
