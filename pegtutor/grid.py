@@ -47,7 +47,7 @@ if TYPE_CHECKING:
     from matplotlib.axes import Axes
 
 from pegtutor.mdp import TIE_TOL, FiniteMDP, greedy_actions
-from pegtutor.scene import COLORS, Scene, default_scene
+from pegtutor.scene import COLORS, Scene, default_scene, draw_grid_lines
 
 __all__ = [
     "ACTION_NAMES",
@@ -367,10 +367,7 @@ def draw_grid(
     if lines is None:
         lines = env.size <= 30
     if lines:
-        for v in np.linspace(0, env.scene.width, env.size + 1):
-            ax.axvline(v, color="k", lw=0.3, alpha=0.25)
-        for v in np.linspace(0, env.scene.height, env.size + 1):
-            ax.axhline(v, color="k", lw=0.3, alpha=0.25)
+        draw_grid_lines(ax, env.scene, env.size, alpha=0.25)
     ax.set_xlim(0, env.scene.width)
     ax.set_ylim(0, env.scene.height)
     ax.set_aspect("equal")

@@ -56,7 +56,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pegtutor.grid import PegGridEnv, greedy_path, plot_greedy_arrows, plot_path, plot_values
-from pegtutor.qlearning import q_learning
+from pegtutor.qlearning import q_learning, write_rows_csv
 
 __all__ = [
     "INITS",
@@ -585,12 +585,7 @@ class GuidanceComparison:
 
     def to_csv(self, path) -> None:
         """Write one line per run to a CSV file."""
-        import csv
-
-        with open(path, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=list(self.rows[0]))
-            writer.writeheader()
-            writer.writerows(self.rows)
+        write_rows_csv(self.rows, path)
 
 
 def compare(

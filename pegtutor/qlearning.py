@@ -73,6 +73,7 @@ __all__ = [
     "plot_sweep",
     "q_learning",
     "sweep",
+    "write_rows_csv",
 ]
 
 
@@ -843,13 +844,22 @@ class SweepResult:
 
     def to_csv(self, path: str | Path) -> None:
         """Write one line per run to a CSV file."""
-        import csv
+        write_rows_csv(self.rows, path)
 
-        keys = list(self.rows[0])
-        with open(path, "w", newline="") as fh:
-            writer = csv.DictWriter(fh, fieldnames=keys)
-            writer.writeheader()
-            writer.writerows(self.rows)
+
+def write_rows_csv(rows: Sequence[dict], path: str | Path) -> None:
+    """Write ``rows`` (dicts with the same keys) to a CSV file, one line per dict.
+
+    The results of :func:`sweep` and of :func:`pegtutor.guidance.compare` are saved this way.
+    """
+    import csv
+
+    if not rows:
+        raise ValueError("there are no rows to write")
+    with open(path, "w", newline="") as fh:
+        writer = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        writer.writeheader()
+        writer.writerows(rows)
 
 
 def sweep(

@@ -28,6 +28,7 @@ __all__ = [
     "Rect",
     "Scene",
     "default_scene",
+    "draw_grid_lines",
     "draw_scene",
     "obstacle_scene",
 ]
@@ -423,6 +424,14 @@ def _rgb(name: str) -> tuple[float, float, float]:
     return tuple(c / 255 for c in COLORS[name])
 
 
+def draw_grid_lines(ax, scene: Scene, n: int, alpha: float = 0.4) -> None:
+    """Draw the cell boundaries of the scene's N x N grid on ``ax`` (thin black lines)."""
+    for v in np.linspace(0, scene.width, n + 1):
+        ax.axvline(v, color="k", lw=0.3, alpha=alpha, zorder=2)
+    for v in np.linspace(0, scene.height, n + 1):
+        ax.axhline(v, color="k", lw=0.3, alpha=alpha, zorder=2)
+
+
 def draw_scene(
     scene: Scene,
     ax=None,
@@ -472,10 +481,7 @@ def draw_scene(
             alpha=0.35,
             zorder=2,
         )
-        for v in np.linspace(0, scene.width, grid + 1):
-            ax.axvline(v, color="k", lw=0.3, alpha=0.4, zorder=2)
-        for v in np.linspace(0, scene.height, grid + 1):
-            ax.axhline(v, color="k", lw=0.3, alpha=0.4, zorder=2)
+        draw_grid_lines(ax, scene, grid)
     centre = scene.start_xy if block_at is None else np.asarray(block_at, dtype=float)
     b = scene.block_size
     ax.add_patch(Rectangle(centre - b / 2, b, b, color=_rgb("block"), zorder=3, label="block"))

@@ -304,3 +304,20 @@ def test_needs_discrete_spaces_and_fast_needs_the_grid():
         q_learning(gym.make("FrozenLake-v1"), 5, method="fast")
     with pytest.raises(ValueError, match="VisitSchedule"):
         VisitSchedule(power=0.0)
+
+
+def test_sweep_results_round_trip_through_csv(tmp_path):
+    import csv
+
+    from pegtutor.qlearning import sweep, write_rows_csv
+
+    res = sweep(sizes=(10,), seeds=range(2), n_episodes=30, alpha=0.5, gamma=0.99, epsilon=0.1)
+    res.to_csv(tmp_path / "sweep.csv")
+    with open(tmp_path / "sweep.csv", newline="") as fh:
+        back = list(csv.DictReader(fh))
+    assert len(back) == len(res.rows) == 2
+    assert list(back[0]) == list(res.rows[0])
+    assert [int(r["seed"]) for r in back] == [r["seed"] for r in res.rows]
+    assert [int(r["total_steps"]) for r in back] == [r["total_steps"] for r in res.rows]
+    with pytest.raises(ValueError, match="no rows"):
+        write_rows_csv([], tmp_path / "empty.csv")

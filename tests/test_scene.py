@@ -114,3 +114,21 @@ def test_draw_scene_draws_every_solid():
     ax = draw_scene(s)
     # one patch per solid, plus the block
     assert len(ax.patches) == len(s.solids()) + 1
+
+
+def test_grid_lines_fall_on_cell_boundaries():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from pegtutor.scene import draw_grid_lines
+
+    _, ax = plt.subplots()
+    draw_grid_lines(ax, default_scene(), 4)
+    xs = sorted(
+        line.get_xdata()[0] for line in ax.lines if line.get_xdata()[0] == line.get_xdata()[1]
+    )
+    assert xs == pytest.approx([0.0, 0.25, 0.5, 0.75, 1.0])
+    assert len(ax.lines) == 10
+    plt.close("all")
