@@ -208,6 +208,16 @@ def _assert_live_widgets(page, name: str) -> None:
     assert outputs.filter(has_text="Error displaying widget").count() == 0
 
 
+def _wait_for_change(page, read: str, before: str) -> str:
+    """Wait until the JavaScript expression ``read`` (an element's state) differs from ``before``."""
+    page.wait_for_function(
+        f"(old) => {{ const v = {read}; return v !== null && v !== undefined && v !== old; }}",
+        arg=before,
+        timeout=30_000,
+    )
+    return page.evaluate(f"() => {read}")
+
+
 def test_welcome_notebook_runs_and_its_slider_redraws(lab, browser, tmp_path, request):
     base, token = lab
     page = browser.new_page()
@@ -222,13 +232,10 @@ def test_welcome_notebook_runs_and_its_slider_redraws(lab, browser, tmp_path, re
     handle.focus()
     for _ in range(5):
         page.keyboard.press("ArrowRight")
-    page.wait_for_function(
-        "(old) => { const i = document.querySelector('.widget-output img');"
-        " return i && i.getAttribute('src') !== old; }",
-        arg=before,
-        timeout=30_000,
+    after = _wait_for_change(
+        page, "document.querySelector('.widget-output img')?.getAttribute('src')", before
     )
-    assert page.locator(".widget-output img").first.get_attribute("src") != before
+    assert after != before
     page.wait_for_timeout(1000)  # let the new image finish loading before the screenshot
     page.screenshot(path=str(tmp_path / "00_welcome.png"), full_page=True)
 
@@ -249,11 +256,8 @@ def test_arm_sandbox_teleoperation_moves_the_block(lab, browser, tmp_path, reque
     button = page.locator(".pegtutor-teleop-right").first
     button.scroll_into_view_if_needed()
     button.click()
-    page.wait_for_function(
-        "(old) => { const s = document.querySelector('.pegtutor-teleop-state');"
-        " return s && s.innerText !== old; }",
-        arg=before,
-        timeout=30_000,
+    after = _wait_for_change(
+        page, "document.querySelector('.pegtutor-teleop-state')?.innerText", before
     )
-    assert state.inner_text() != before
+    assert after != before
     page.screenshot(path=str(tmp_path / "05_arm_sandbox.png"), full_page=True)
