@@ -49,7 +49,9 @@ from pegtutor.policies import LinearPolicy, Policy, RBFPolicy
 __all__ = [
     "PILCO",
     "DynamicsGP",
+    "IndefiniteCovarianceError",
     "Prediction",
+    "RoundingJitterWarning",
     "TrialRecord",
     "collision_probability",
     "cost_from_dict",
@@ -70,6 +72,47 @@ def _moment_match(gp, m, S, grad):
     from pegtutor.moment_matching import moment_match  # issue 6; imported late on purpose
 
     return moment_match(gp, m, S, noise=True, grad=grad)
+
+
+# A covariance built from exact moments is positive semi-definite in exact arithmetic; rounding
+# can leave a smallest eigenvalue a little below zero when the matrix is nearly singular (a
+# command that is almost a function of the state).  Down to -ROUNDING_TOL x max|S| that is
+# treated as rounding and lifted, with a warning; anything more negative is a real error.
+ROUNDING_TOL = 1e-6
+
+
+class RoundingJitterWarning(RuntimeWarning):
+    """A propagated covariance was lifted back to positive semi-definite (see ``ROUNDING_TOL``)."""
+
+
+class IndefiniteCovarianceError(ValueError):
+    """A propagated covariance is further from positive semi-definite than rounding explains."""
+
+
+def _lift_rounding(S: np.ndarray, what: str) -> np.ndarray:
+    """``S`` made exactly symmetric, and lifted by ``-lambda_min`` on the diagonal (with a
+    :class:`RoundingJitterWarning`) if rounding left it outside the tolerance of
+    :func:`pegtutor.moment_matching.validate_gaussian`; :class:`IndefiniteCovarianceError` if
+    it is far from PSD."""
+    from pegtutor.moment_matching import SYMMETRY_TOL
+
+    S = (S + S.T) / 2
+    scale = float(np.abs(S).max())
+    lam = float(np.linalg.eigvalsh(S)[0])
+    if lam >= -SYMMETRY_TOL * scale:
+        return S
+    if lam < -ROUNDING_TOL * scale:
+        raise IndefiniteCovarianceError(
+            f"the {what} is not positive semi-definite: smallest eigenvalue {lam:.3g} with "
+            f"max|S| = {scale:.3g}, more than rounding can explain"
+        )
+    warnings.warn(
+        f"rounding left the {what} with eigenvalue {lam:.3g} (max|S| = {scale:.3g}); "
+        f"added jitter {-lam:.2e} to its diagonal",
+        RoundingJitterWarning,
+        stacklevel=3,
+    )
+    return S - lam * np.eye(S.shape[0])
 
 
 def _td(J: np.ndarray, d: np.ndarray, k: int) -> np.ndarray:
@@ -145,14 +188,22 @@ def propagate(
     m1, S1, dm1, dS1, (mean_u, cov_u)
         The next state's moments, their derivatives (None without ``dm``), and the moments
         of the command at this step.
+
+    Notes
+    -----
+    The joint covariance of ``(x, u)`` and ``S1`` are exactly symmetrised; if rounding leaves
+    either with a smallest eigenvalue below ``-1e-8 x max|S|`` it is lifted to zero with a
+    :class:`RoundingJitterWarning` (the lift is treated as a constant in the derivatives),
+    and beyond ``-ROUNDING_TOL x max|S|`` :class:`IndefiniteCovarianceError` is raised.
     """
     grad = dm is not None
     D = m.shape[0]
     pm = policy.moments(m, S, grad=grad)
     F = pm.mean.shape[0]
     mt = np.concatenate([m, pm.mean])
-    St = np.block([[S, pm.cross_cov], [pm.cross_cov.T, pm.cov]])
-    St = (St + St.T) / 2
+    St = _lift_rounding(
+        np.block([[S, pm.cross_cov], [pm.cross_cov.T, pm.cov]]), "joint covariance of (x, u)"
+    )
     mm = _moment_match(gp, mt, St, grad)
     if mm.mean.shape != (D,):
         raise ValueError(
@@ -161,8 +212,7 @@ def propagate(
         )
     Cxd = mm.cross_cov[:D]
     m1 = m + mm.mean
-    S1 = S + mm.cov + Cxd + Cxd.T
-    S1 = (S1 + S1.T) / 2
+    S1 = _lift_rounding(S + mm.cov + Cxd + Cxd.T, "next state's covariance")
     u_moments = (pm.mean, pm.cov)
     if not grad:
         return m1, S1, None, None, u_moments
@@ -330,25 +380,38 @@ def optimise_policy(
     runs starts from them plus Gaussian noise of standard deviation ``restart_scale``
     (seeded).  The lowest ``J`` found wins and is written into ``policy.params``.
 
+    A trial step whose parameters overflow (an infinite length scale), whose prediction fails
+    (a matrix that is not positive definite even with jitter, a covariance that lost its
+    precision: :class:`IndefiniteCovarianceError`) or is not finite gets ``J = 1e10``, so the
+    line search backs off from it.  Warnings
+    raised inside the search (overflow at extreme trial steps, jitter) are counted, not
+    printed per call; if any evaluation needed jitter, one summary ``RuntimeWarning`` says so.
+
     Returns
     -------
     dict
-        ``J`` (the best value), ``runs`` (J of each run), ``evaluations`` (objective calls).
+        ``J`` (the best value), ``runs`` (J of each run), ``evaluations`` (objective calls),
+        ``rejected`` (calls given 1e10), ``jitter`` (calls in which a covariance or kernel
+        matrix needed jitter).
     """
     rng = np.random.default_rng(seed)
     p0 = policy.params.copy()
-    calls = [0]
+    counts = {"evaluations": 0, "rejected": 0, "jitter": 0}
 
     def objective(p: np.ndarray) -> tuple[float, np.ndarray]:
-        calls[0] += 1
-        policy.params = p
-        try:
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore", RuntimeWarning)
-                pred = rollout(gp, policy, cost, m0, S0, horizon, grad=True)
-        except np.linalg.LinAlgError:
-            return 1e10, np.zeros_like(p)
-        if not (np.isfinite(pred.J) and np.all(np.isfinite(pred.dJ))):
+        counts["evaluations"] += 1
+        pred = None
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            policy.params = p
+            if np.all(np.isfinite(policy.params)):
+                try:
+                    pred = rollout(gp, policy, cost, m0, S0, horizon, grad=True)
+                except (np.linalg.LinAlgError, IndefiniteCovarianceError):
+                    pass
+        counts["jitter"] += any("jitter" in str(w.message) for w in caught)
+        if pred is None or not (np.isfinite(pred.J) and np.all(np.isfinite(pred.dJ))):
+            counts["rejected"] += 1
             return 1e10, np.zeros_like(p)
         return pred.J, pred.dJ
 
@@ -362,7 +425,15 @@ def optimise_policy(
         if res.fun < best_J:
             best_p, best_J = res.x.copy(), float(res.fun)
     policy.params = best_p
-    return {"J": float(best_J), "runs": runs, "evaluations": calls[0]}
+    if counts["jitter"]:
+        warnings.warn(
+            f"policy search: {counts['jitter']} of {counts['evaluations']} evaluations needed "
+            "jitter on a nearly singular covariance or kernel matrix (rounding; see "
+            "pegtutor.pilco.ROUNDING_TOL)",
+            RuntimeWarning,
+            stacklevel=2,
+        )
+    return {"J": float(best_J), "runs": runs, **counts}
 
 
 # -- serialisation of policies and costs (JSON, no pickle) ---------------------------------------

@@ -1,6 +1,7 @@
 """PILCO: propagation against exact and Monte Carlo answers, dJ/dpsi against finite differences,
 saving and resuming, and learning the puck."""
 
+import warnings
 from types import SimpleNamespace
 
 import numpy as np
@@ -303,3 +304,59 @@ def test_pilco_with_an_rbf_policy_gets_out_of_the_pit_and_a_linear_one_does_not(
     assert not any(r["out_of_pit"] for r in lin[1:])
     assert rbf[-1]["out_of_pit"] and rbf[-1]["final_distance"] < 0.1
     assert rbf[-1]["real_cost"] < min(r["real_cost"] for r in lin) - 4.0
+
+
+class _RoundedPolicy:
+    """A linear policy whose command covariance is reported ``shrink`` x max|S_u| too small:
+    the joint covariance of (x, u) -- exactly singular for u = A x + b -- then has a slightly
+    negative eigenvalue, as rounding can leave it."""
+
+    def __init__(self, shrink):
+        self.inner = LinearPolicy(np.array([[1.0, 0, 0, 0], [0, 1.0, 0, 0]]), np.zeros(F))
+        self.shrink = shrink
+
+    def moments(self, m, S, grad=False):
+        pm = self.inner.moments(m, S, grad=grad)
+        pm.cov = pm.cov - self.shrink * np.abs(pm.cov).max() * np.eye(F)
+        return pm
+
+
+def test_rounding_in_the_joint_covariance_is_lifted_with_a_warning(linear_model):
+    S = 1e-2 * np.diag([1.0, 1.0, 0.5, 0.5])
+    with pytest.warns(pilco.RoundingJitterWarning, match="joint covariance"):
+        _, S1, *_ = pilco.propagate(linear_model, _RoundedPolicy(1e-7), M0, S)
+    assert np.linalg.eigvalsh(S1)[0] > 0
+    # the lift is of the size of the rounding: the result is the exact one to 1e-6
+    exact = pilco.propagate(linear_model, _RoundedPolicy(0.0), M0, S)[1]
+    assert np.abs(S1 - exact).max() < 1e-6 * np.abs(exact).max()
+    # far from PSD is not rounding: a clear error, not a silent repair
+    with pytest.raises(pilco.IndefiniteCovarianceError, match="more than rounding"):
+        pilco.propagate(linear_model, _RoundedPolicy(1e-3), M0, S)
+
+
+def test_policy_search_rejects_overflowing_steps_and_reports_jitter(linear_model, monkeypatch):
+    cost = COSTS["saturating"]
+    policy = policies()["rbf"]
+    # a start whose length scales overflow to infinity is rejected, not propagated
+    p = policy.params.copy()
+    p[-D:] = 800.0
+    with np.errstate(over="ignore"):
+        policy.params = p
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, maxiter=3)
+    assert out["rejected"] >= 1 and out["J"] == 1e10
+    # jitter inside the search is counted and summarised in one warning
+    real_rollout = pilco.rollout
+
+    def rollout_with_jitter(*args, **kwargs):
+        warnings.warn("added jitter 1e-12", pilco.RoundingJitterWarning, stacklevel=2)
+        return real_rollout(*args, **kwargs)
+
+    monkeypatch.setattr(pilco, "rollout", rollout_with_jitter)
+    policy = policies()["rbf"]
+    with pytest.warns(RuntimeWarning, match="evaluations needed jitter") as record:
+        out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, maxiter=3)
+    assert out["jitter"] == out["evaluations"] > 1
+    assert len(record) == 1
+    assert out["J"] < real_rollout(linear_model, policies()["rbf"], cost, M0, S0, 5).J
