@@ -131,33 +131,17 @@ class DynamicsGP(GaussianProcess):
     positive definite.  So, as in Deisenroth's PILCO code:
 
     - length scales are bounded above by ``max_lengthscale`` times the input's standard
-      deviation (a function that varies that slowly is already linear across the data);
-    - the signal-to-noise ratio ``alpha / sigma_eps`` is at most ``max_snr``: after fitting,
-      a smaller noise variance is raised to ``alpha^2 / max_snr^2``.
+      deviation (a function that varies that slowly is already linear across the data):
+      30 here, against :class:`GaussianProcess`'s general-purpose 1000;
+    - the signal-to-noise ratio ``alpha / sigma_eps`` is at most ``max_snr`` (500).
 
-    Both only matter for fitting; a saved model reloads as a plain ``GaussianProcess``.
+    Both are options of :class:`GaussianProcess` (bounds of its evidence maximisation); this
+    class only sets PILCO's values.  They only matter for fitting; a saved model reloads as a
+    plain ``GaussianProcess``.
     """
 
     def __init__(self, *args, max_lengthscale: float = 30.0, max_snr: float = 500.0, **kwargs):
-        super().__init__(*args, **kwargs)
-        if max_lengthscale <= 0 or max_snr <= 0:
-            raise ValueError("max_lengthscale and max_snr must be positive")
-        self.max_lengthscale, self.max_snr = float(max_lengthscale), float(max_snr)
-
-    def _bounds(self, a: int) -> list[tuple[float, float]]:
-        bounds = super()._bounds(a)
-        for d, sd in enumerate(self._input_scale()):
-            lo, hi = bounds[d]
-            bounds[d] = (lo, min(hi, np.log(self.max_lengthscale * sd)))
-        return bounds
-
-    def fit(self, X: np.ndarray, Y: np.ndarray, optimize: bool = True) -> DynamicsGP:
-        super().fit(X, Y, optimize)
-        if optimize:
-            floor = self.signal_var / self.max_snr**2
-            if np.any(self.noise_var < floor):
-                self.noise_var = np.maximum(self.noise_var, floor)
-        return self
+        super().__init__(*args, max_lengthscale=max_lengthscale, max_snr=max_snr, **kwargs)
 
 
 # -- one step -------------------------------------------------------------------------------------
