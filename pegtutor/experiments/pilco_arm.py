@@ -4,13 +4,21 @@ The arm sandbox (:class:`pegtutor.arm.PegArmEnv`, default scene, no obstacles), 
 saturating cost averaged over two widths (``COST_WIDTHS``: 0.25 m to find the hole, 0.05 m so
 that the last centimetres still pay; with 0.25 m alone a block resting against the hole's far
 side, 3.5 cm from the target, is almost as cheap as one on it), one trial of random commands,
-then up to ``MAX_TRIALS`` learned trials of 4 s each (10 trials in all), for ``SEEDS`` seeds.
+then up to ``MAX_TRIALS`` learned trials of 4 s each (10 trials in all), for ``SEEDS`` seeds
+(``LINEAR_SEEDS`` for the linear policy: a seed it fails takes all ten trials, about 2 min).
 A run stops at its first success (the block rests within 2 cm of the target on the hole's
 floor: the environment's ``info["success"]``).  Reported per seed: the trial of the first
 success and of the first trial that ends with the block in the hole, the seconds of
 experience (random trial included) up to the first success, and where the block ended.
 
-- ``pilco-arm``: an RBF policy of 10 centres squashed by ``0.3 sin`` (:func:`arm_rbf_policy`);
+- ``pilco-arm``: an RBF policy of 20 centres squashed by ``0.3 sin`` (:func:`arm_rbf_policy`).
+  Both its size and the policy search's iteration limit were chosen by measuring: with 10
+  centres and 40 iterations one seed of five never got off the hole's far side, with 20 centres
+  and 40 iterations one of ten; with 20 centres and 80 iterations none of ten.  That failure is
+  a local optimum of the policy search, not a wrong model: the model predicted the block's
+  resting place against the far wall correctly, and the search, started from the last
+  policy, stayed there (a policy that pushes into a wall can change a little without moving
+  the block at all, so the predicted cost is nearly flat around it);
 - ``pilco-arm-linear``: the squashed linear policy ``u = 0.3 sin(A x + b)`` starting at zero.
   Its weak spot is precision: a sine of a linear function cannot be steep near the target
   (to stop there) and saturated far from it (to get there fast) -- a large gain wraps the
@@ -32,11 +40,14 @@ from pegtutor.reproduce import Section, experiment
 
 HORIZON = 40
 MAX_TRIALS = 9  # learned trials: with the random one, at most 10 trials in all
-SEEDS = (0, 1, 2, 3, 4)
+SEEDS = tuple(range(10))
+LINEAR_SEEDS = SEEDS[:5]
 COST_WIDTHS = (0.05, 0.25)
-# L-BFGS-B iterations per policy search.  80 instead was measured too: the RBF policy then
-# succeeded in seed 1 and not in seed 0 (4 of 5 again) and the experiment took twice as long.
-POLICY_MAXITER = 40
+# L-BFGS-B iterations per policy search.  Measured with 20 centres over seeds 0-9: 40
+# iterations left seed 6 resting against the hole's far side in all ten trials (9 of 10); 80
+# brought every seed to the target.
+POLICY_MAXITER = 80
+N_CENTRES = 20
 
 
 def wall_contacts(scene):
@@ -124,7 +135,7 @@ def first(rows, key):
     return next((r["trial"] for r in rows if r["kind"] == "policy" and r[key]), None)
 
 
-def arm_rbf_policy(seed: int, n_basis: int = 10, u_max: float = 0.3):
+def arm_rbf_policy(seed: int, n_basis: int = N_CENTRES, u_max: float = 0.3):
     """The RBF policy the arm experiment starts from: ``n_basis`` centres drawn around the
     middle of the way from start to hole (0.45, 0.5) m, standard deviations 0.2 m and
     0.2 m/s, length scales the same, small random weights (0.1): close to ``u = 0``."""
@@ -150,7 +161,8 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
     results = {}
     last_agent = None
     t_all = time.perf_counter()
-    for seed in SEEDS:
+    seeds = SEEDS if kind == "rbf" else LINEAR_SEEDS
+    for seed in seeds:
         t0 = time.perf_counter()
         policy = arm_rbf_policy(seed) if kind == "rbf" else None
         agent, rows = run_pilco_on_arm(
@@ -190,7 +202,7 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
     n_ok = sum(v["first_success"] is not None for v in results.values())
     n_hole = sum(v["first_in_hole"] is not None for v in results.values())
     name = (
-        "an RBF policy (10 centres, squashed by 0.3 sin)"
+        f"an RBF policy ({N_CENTRES} centres, squashed by 0.3 sin)"
         if kind == "rbf"
         else "the squashed linear policy"
     )
@@ -200,13 +212,13 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
         f"(4 s), policy search of at most {POLICY_MAXITER} L-BFGS-B iterations, one random "
         f"trial then at most {MAX_TRIALS} learned trials ({MAX_TRIALS + 1} in all; a run "
         "stops at its first success); trial 0 is the random one.  The block "
-        f"ended a trial in the hole in {n_hole} of {len(SEEDS)} seeds; in {n_ok} of "
-        f"{len(SEEDS)} it also came to rest within 2 cm of the target (the environment's "
+        f"ended a trial in the hole in {n_hole} of {len(seeds)} seeds; in {n_ok} of "
+        f"{len(seeds)} it also came to rest within 2 cm of the target (the environment's "
         "success).  The hole is 12 cm wide and the block 5 cm, so a block resting against "
         "the hole's far side is 3.5 cm from the target.  "
         f"{time.perf_counter() - t_all:.0f} s in all.\n\n"
         + "\n".join(table)
-        + f"\n\n![first and last learned trial of seed {SEEDS[-1]}]({stem}.png)"
+        + f"\n\n![first and last learned trial of seed {seeds[-1]}]({stem}.png)"
     )
     return Section(md, results)
 

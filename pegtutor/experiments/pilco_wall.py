@@ -1,8 +1,9 @@
 """Experiment ``pilco-wall``: a wall between start and hole -- saturating vs constrained cost.
 
 The scene of :func:`pegtutor.scene.obstacle_scene` (a wall standing on the table between the
-start and the hole).  Both runs use the squashed linear policy and PILCO of ``pilco-arm``;
-they differ only in the cost:
+start and the hole).  Both runs use the squashed linear policy and the loop of
+:func:`pegtutor.experiments.pilco_arm.run_pilco_on_arm` (policy search of at most 40
+L-BFGS-B iterations); they differ only in the cost:
 
 - **saturating**: the source's ``1 - exp(-d^2 / sigma_c^2)``, ``sigma_c = 0.25`` m, which
   knows nothing of the wall;

@@ -10,8 +10,10 @@ Figures printed:
    (10 parameters) and an RBF policy (10 centres, 64 parameters): analytic forward-mode
    gradient against central finite differences (2P + 1 rollouts without gradients), measured
    in the same run (target: analytic >= 5x faster);
-2. the wall time of one PILCO iteration (fit the GP on 300 transitions, optimise the policy
-   with L-BFGS-B for at most 50 iterations, run the 40-step trial) (target <= 30 s).
+2. the wall time of one PILCO iteration (fit the GP on 300 transitions, optimise the policy,
+   run the 40-step trial) (target <= 30 s): for the linear policy with at most 50 L-BFGS-B
+   iterations, and for the configuration of the ``pilco-arm`` experiment (an RBF policy of
+   20 centres, the two-width cost, at most 80 iterations).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import numpy as np
 
 from pegtutor.arm import PegArmEnv
 from pegtutor.costs import SaturatingCost
+from pegtutor.experiments.pilco_arm import COST_WIDTHS, N_CENTRES, POLICY_MAXITER, arm_rbf_policy
 from pegtutor.pilco import PILCO, DynamicsGP, rollout
 from pegtutor.policies import LinearPolicy, RBFPolicy
 
@@ -99,33 +102,48 @@ def main() -> None:
             f"analytic is {fd / analytic:5.1f}x faster"
         )
 
-    # one PILCO iteration with a full training set
-    agent = PILCO(
-        env,
-        LinearPolicy.zeros(4, 2, u_max=0.3),
-        cost,
-        HORIZON,
-        restarts=0,
-        maxiter=50,
-        gp_restarts=0,
-        max_data=N_DATA,
-        progress=False,
-    )
-    agent.m0 = m0
-    agent.X, agent.Y = X, Y
-    agent.trial_of = np.zeros(len(X), dtype=int)
-    t0 = time.perf_counter()
-    agent.fit_model()
-    t1 = time.perf_counter()
-    info = agent.improve_policy()
-    t2 = time.perf_counter()
-    agent.run_trial()
-    t3 = time.perf_counter()
-    print(
-        f"one PILCO iteration (n = {N_DATA}, T = {HORIZON}, linear policy): {t3 - t0:.1f} s "
-        f"(GP fit {t1 - t0:.1f} s, policy search {t2 - t1:.1f} s with {info['evaluations']} "
-        f"evaluations, trial {t3 - t2:.2f} s)"
-    )
+    # one PILCO iteration with a full training set: the linear policy, and the configuration
+    # of the pilco-arm experiment (RBF policy, two-width cost, its iteration limit)
+    configs = {
+        "linear policy, at most 50 L-BFGS-B iterations": (
+            LinearPolicy.zeros(4, 2, u_max=0.3),
+            cost,
+            50,
+        ),
+        f"pilco-arm: RBF policy of {N_CENTRES} centres (P = {arm_rbf_policy(0).n_params}), "
+        f"cost widths {COST_WIDTHS}, at most {POLICY_MAXITER} iterations": (
+            arm_rbf_policy(0),
+            SaturatingCost(env.target, width=COST_WIDTHS),
+            POLICY_MAXITER,
+        ),
+    }
+    for name, (policy, cost_k, maxiter) in configs.items():
+        agent = PILCO(
+            env,
+            policy,
+            cost_k,
+            HORIZON,
+            restarts=0,
+            maxiter=maxiter,
+            gp_restarts=0,
+            max_data=N_DATA,
+            progress=False,
+        )
+        agent.m0 = m0
+        agent.X, agent.Y = X, Y
+        agent.trial_of = np.zeros(len(X), dtype=int)
+        t0 = time.perf_counter()
+        agent.fit_model()
+        t1 = time.perf_counter()
+        info = agent.improve_policy()
+        t2 = time.perf_counter()
+        agent.run_trial()
+        t3 = time.perf_counter()
+        print(
+            f"one PILCO iteration (n = {N_DATA}, T = {HORIZON}; {name}): {t3 - t0:.1f} s "
+            f"(GP fit {t1 - t0:.1f} s, policy search {t2 - t1:.1f} s with "
+            f"{info['evaluations']} evaluations, trial {t3 - t2:.2f} s)"
+        )
 
 
 if __name__ == "__main__":
