@@ -7,7 +7,8 @@ Figures printed:
 
 1. one evaluation of J and dJ/dpsi (Eq 3-19) on a GP model of the arm (n = 300 transitions,
    inputs (x, u) in R^6, outputs Delta x in R^4), horizon T = 40, for the linear policy
-   (10 parameters) and an RBF policy (10 centres, 64 parameters): analytic forward-mode
+   (10 parameters) and RBF policies of 10 centres (64 parameters) and of 20 (124, the
+   ``pilco-arm`` policy): analytic forward-mode
    gradient against central finite differences (2P + 1 rollouts without gradients), measured
    in the same run (target: analytic >= 5x faster);
 2. the wall time of one PILCO iteration (fit the GP on 300 transitions, optimise the policy,
@@ -75,6 +76,7 @@ def main() -> None:
     policies = {
         "linear (P=10)": LinearPolicy(0.1 * np.ones((2, 4)), [0.1, -0.1], u_max=0.3),
         "rbf (P=64)": RBFPolicy.random(m0, [0.2, 0.2, 0.2, 0.2], 2, n_basis=10, u_max=0.3, seed=0),
+        f"rbf (P={arm_rbf_policy(0).n_params})": arm_rbf_policy(0),
     }
     for name, policy in policies.items():
         P = policy.n_params
