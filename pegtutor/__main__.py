@@ -19,7 +19,11 @@ def main(argv: list[str] | None = None) -> int:
     )
     rep.add_argument("--out", required=True, help="folder for report.md, figures and results.json")
     rep.add_argument(
-        "--only", action="append", metavar="NAME", help="run only this experiment (repeatable)"
+        "--only",
+        action="extend",
+        nargs="+",
+        metavar="NAME",
+        help="run only these experiments (--only a b, or --only a --only b)",
     )
     rep.add_argument("--list", action="store_true", help="list the experiments and exit")
     args = parser.parse_args(argv)

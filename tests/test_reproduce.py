@@ -38,6 +38,17 @@ def test_command_line(tmp_path):
     assert "--only" in help_text and "--out" in help_text
 
 
+@pytest.mark.parametrize(
+    "args", [["--only", "scene", "arm-sandbox"], ["--only", "scene", "--only", "arm-sandbox"]]
+)
+def test_only_takes_several_names_either_way(tmp_path, args):
+    from pegtutor.__main__ import main
+
+    assert main(["reproduce", "--out", str(tmp_path), *args]) == 0
+    results = json.loads((tmp_path / "results.json").read_text())
+    assert sorted(results) == ["arm-sandbox", "scene"]
+
+
 def test_tracking_experiment_meets_the_accuracy_the_course_claims(tmp_path):
     report = reproduce(tmp_path, only=["tracking"], log=lambda *_: None)
     results = json.loads((tmp_path / "results.json").read_text())["tracking"]
