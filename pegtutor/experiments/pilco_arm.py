@@ -159,7 +159,7 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
         "|---|---|---|---|---|---|",
     ]
     results = {}
-    last_agent = None
+    shown, shown_seed = None, None  # the seed that needed the most trials is drawn
     t_all = time.perf_counter()
     seeds = SEEDS if kind == "rbf" else LINEAR_SEEDS
     for seed in seeds:
@@ -192,10 +192,11 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
             f"| {f'{experience:.1f}' if experience is not None else '-'} | {100 * final_d:.1f} "
             f"| {wall:.0f} |"
         )
-        last_agent = agent
+        if shown is None or len(agent.history) > len(shown.history):
+            shown, shown_seed = agent, seed
     fig, axes = plt.subplots(1, 2, figsize=(11, 5))
-    draw_trial(last_agent.history[1], scene=scene, ax=axes[0])
-    draw_trial(last_agent.history[-1], scene=scene, ax=axes[1])
+    draw_trial(shown.history[1], scene=scene, ax=axes[0])
+    draw_trial(shown.history[-1], scene=scene, ax=axes[1])
     fig.tight_layout()
     fig.savefig(out / f"{stem}.png", dpi=100)
     plt.close(fig)
@@ -218,7 +219,7 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
         "the hole's far side is 3.5 cm from the target.  "
         f"{time.perf_counter() - t_all:.0f} s in all.\n\n"
         + "\n".join(table)
-        + f"\n\n![first and last learned trial of seed {seeds[-1]}]({stem}.png)"
+        + f"\n\n![first and last learned trial of seed {shown_seed}, the one that needed the most trials]({stem}.png)"
     )
     return Section(md, results)
 
