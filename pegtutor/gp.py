@@ -40,6 +40,7 @@ from scipy.optimize import minimize
 
 __all__ = [
     "GaussianProcess",
+    "JitterWarning",
     "cholesky_with_jitter",
     "evidence_over_lengthscale",
     "log_evidence",
@@ -123,12 +124,17 @@ def se_ard_kernel(
     return float(signal_var) * np.exp(-0.5 * _sq_dist(A, B, ell))
 
 
+class JitterWarning(RuntimeWarning):
+    """Jitter was added to a matrix's diagonal to keep it positive (semi-)definite."""
+
+
 def cholesky_with_jitter(K: np.ndarray, what: str = "kernel matrix") -> np.ndarray:
     """Lower Cholesky factor of ``K``; if it fails, add growing jitter and warn.
 
     The jitter starts at 1e-10 times the mean diagonal and grows tenfold up to 1e-2 times
-    it; a ``RuntimeWarning`` says how much was added.  Raises ``np.linalg.LinAlgError`` if
-    even that fails (the matrix is then far from positive definite).
+    it; a :class:`JitterWarning` (a ``RuntimeWarning``) says how much was added.  Raises
+    ``np.linalg.LinAlgError`` if even that fails (the matrix is then far from positive
+    definite).
     """
     try:
         return np.linalg.cholesky(K)
@@ -146,7 +152,7 @@ def cholesky_with_jitter(K: np.ndarray, what: str = "kernel matrix") -> np.ndarr
         warnings.warn(
             f"Cholesky factorisation of the {what} failed; added jitter {jitter:.2e} "
             "to its diagonal (the noise variance may be too small for these data).",
-            RuntimeWarning,
+            JitterWarning,
             stacklevel=3,
         )
         return L
@@ -538,6 +544,8 @@ class GaussianProcess:
             y = self.Y_[:, a]
 
             def objective(theta: np.ndarray, y: np.ndarray = y) -> tuple[float, np.ndarray]:
+                # overflow or jitter at a trial point of the search is not reported: the
+                # fitted model's own factorisation (cholesky_with_jitter) warns if it needs it
                 with warnings.catch_warnings():
                     warnings.simplefilter("ignore", RuntimeWarning)
                     try:

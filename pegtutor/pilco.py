@@ -43,7 +43,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
-from pegtutor.gp import GaussianProcess
+from pegtutor.gp import GaussianProcess, JitterWarning
 from pegtutor.policies import LinearPolicy, Policy, RBFPolicy
 
 __all__ = [
@@ -81,7 +81,7 @@ def _moment_match(gp, m, S, grad):
 ROUNDING_TOL = 1e-6
 
 
-class RoundingJitterWarning(RuntimeWarning):
+class RoundingJitterWarning(JitterWarning):
     """A propagated covariance was lifted back to positive semi-definite (see ``ROUNDING_TOL``)."""
 
 
@@ -367,9 +367,9 @@ def optimise_policy(
     A trial step whose parameters overflow (an infinite length scale), whose prediction fails
     (a matrix that is not positive definite even with jitter, a covariance that lost its
     precision: :class:`IndefiniteCovarianceError`) or is not finite gets ``J = 1e10``, so the
-    line search backs off from it.  Warnings
-    raised inside the search (overflow at extreme trial steps, jitter) are counted, not
-    printed per call; if any evaluation needed jitter, one summary ``RuntimeWarning`` says so.
+    line search backs off from it.  Warnings raised inside the search (overflow at extreme
+    trial steps, :class:`pegtutor.gp.JitterWarning`) are not printed per call; the calls that
+    needed jitter are counted, and if there were any, one summary ``JitterWarning`` says so.
 
     Returns
     -------
@@ -393,7 +393,7 @@ def optimise_policy(
                     pred = rollout(gp, policy, cost, m0, S0, horizon, grad=True)
                 except (np.linalg.LinAlgError, IndefiniteCovarianceError):
                     pass
-        counts["jitter"] += any("jitter" in str(w.message) for w in caught)
+        counts["jitter"] += any(issubclass(w.category, JitterWarning) for w in caught)
         if pred is None or not (np.isfinite(pred.J) and np.all(np.isfinite(pred.dJ))):
             counts["rejected"] += 1
             return 1e10, np.zeros_like(p)
@@ -414,7 +414,7 @@ def optimise_policy(
             f"policy search: {counts['jitter']} of {counts['evaluations']} evaluations needed "
             "jitter on a nearly singular covariance or kernel matrix (rounding; see "
             "pegtutor.pilco.ROUNDING_TOL)",
-            RuntimeWarning,
+            JitterWarning,
             stacklevel=2,
         )
     return {"J": float(best_J), "runs": runs, **counts}

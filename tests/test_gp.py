@@ -11,7 +11,7 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 from threadpoolctl import threadpool_limits
 
-from pegtutor.gp import GaussianProcess, log_evidence, sample_prior, se_ard_kernel
+from pegtutor.gp import GaussianProcess, JitterWarning, log_evidence, sample_prior, se_ard_kernel
 
 
 def toy_data(n=40, D=3, E=2, noise=0.1, seed=0):
@@ -198,7 +198,7 @@ def test_cholesky_failure_adds_jitter_with_warning():
     Y = np.sin(X)
     gp = GaussianProcess().set_data(X, Y)
     gp.noise_var = 1e-300
-    with pytest.warns(RuntimeWarning, match="jitter"):
+    with pytest.warns(JitterWarning, match="jitter"):
         mean, _ = gp.predict(np.array([[0.5]]), noise=False)
     assert np.all(np.isfinite(mean)) and abs(mean[0, 0] - np.sin(0.5)) < 1e-2
 

@@ -9,6 +9,7 @@ import pytest
 
 import pegtutor.pilco as pilco
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
+from pegtutor.gp import JitterWarning
 from pegtutor.pilco import PILCO, DynamicsGP, rollout, simulate_gp
 from pegtutor.policies import LinearPolicy, RBFPolicy, _sym
 from pegtutor.puck import PuckEnv
@@ -355,7 +356,7 @@ def test_policy_search_rejects_overflowing_steps_and_reports_jitter(linear_model
 
     monkeypatch.setattr(pilco, "rollout", rollout_with_jitter)
     policy = policies()["rbf"]
-    with pytest.warns(RuntimeWarning, match="evaluations needed jitter") as record:
+    with pytest.warns(JitterWarning, match="evaluations needed jitter") as record:
         out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, maxiter=3)
     assert out["jitter"] == out["evaluations"] > 1
     assert len(record) == 1
