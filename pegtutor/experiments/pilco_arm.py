@@ -1,4 +1,4 @@
-"""Experiments ``pilco-arm`` and ``pilco-arm-linear``: PILCO puts the block into the hole, from scratch.
+"""Experiments ``pilco-arm``, ``pilco-arm-linear``, ``pilco-arm-settings``: the block into the hole.
 
 The arm sandbox (:class:`pegtutor.arm.PegArmEnv`, default scene, no obstacles), the source's
 saturating cost averaged over two widths (``COST_WIDTHS``: 0.25 m to find the hole, 0.05 m so
@@ -12,9 +12,10 @@ success and of the first trial that ends with the block in the hole, the seconds
 experience (random trial included) up to the first success, and where the block ended.
 
 - ``pilco-arm``: an RBF policy of 20 centres squashed by ``0.3 sin`` (:func:`arm_rbf_policy`).
-  Both its size and the policy search's iteration limit were chosen by measuring: with 10
-  centres and 40 iterations one seed of five never got off the hole's far side, with 20 centres
-  and 40 iterations one of ten; with 20 centres and 80 iterations none of ten.  That failure is
+  Both its size and the policy search's iteration limit were chosen by measuring (experiment
+  ``pilco-arm-settings``): with 10 centres and 40 iterations one seed of five never got off
+  the hole's far side, with 20 centres and 40 iterations one of ten; with 20 centres and 80
+  iterations none of ten.  That failure is
   a local optimum of the policy search, not a wrong model: the model predicted the block's
   resting place against the far wall correctly, and the search, started from the last
   policy, stayed there (a policy that pushes into a wall can change a little without moving
@@ -25,7 +26,8 @@ experience (random trial included) up to the first success, and where the block 
   sine round -- so in some seeds its fixed point stays beyond the target and the block rests
   against the hole's far side.
 
-The helpers here (:func:`run_pilco_on_arm`) are shared with ``pilco_wall`` and notebooks 08-10.
+One seed from scratch is :func:`arm_seed`; the loop itself, :func:`run_pilco_on_arm`, is
+shared with ``pilco_wall`` and notebooks 08-10.
 """
 
 from __future__ import annotations
@@ -146,14 +148,49 @@ def arm_rbf_policy(seed: int, n_basis: int = N_CENTRES, u_max: float = 0.3):
     )
 
 
+def arm_seed(seed: int, policy=None, maxiter: int = POLICY_MAXITER) -> tuple[object, dict]:
+    """One seed of the from-scratch arm experiment; returns ``(agent, result)``.
+
+    ``policy`` None is the squashed linear policy.  ``result``: the first learned trial in the
+    hole and the first success (None if none), the seconds of experience up to the success
+    (random trial included), the final distance from the target (m), the per-trial rows and
+    the wall time (s).
+    """
+    from pegtutor.costs import SaturatingCost
+    from pegtutor.scene import default_scene
+
+    scene = default_scene()
+    t0 = time.perf_counter()
+    agent, rows = run_pilco_on_arm(
+        scene,
+        SaturatingCost(scene.target, width=COST_WIDTHS),
+        seed,
+        MAX_TRIALS,
+        stop_on_success=True,
+        policy=policy,
+        maxiter=maxiter,
+    )
+    success = first(rows, "success")
+    experience = None
+    if success is not None:
+        experience = sum(len(r.states) - 1 for r in agent.history[: success + 1]) * agent.env.dt
+    final = np.array(agent.history[-1].states[-1][:2])
+    return agent, {
+        "first_in_hole": first(rows, "in_hole"),
+        "first_success": success,
+        "experience_s": experience,
+        "final_distance": float(np.linalg.norm(final - scene.target)),
+        "rows": rows,
+        "wall_s": time.perf_counter() - t0,
+    }
+
+
 def arm_table(kind: str, out: Path, stem: str) -> Section:
     """The from-scratch arm experiment with the ``kind`` of policy ("rbf" or "linear")."""
-    from pegtutor.costs import SaturatingCost
     from pegtutor.pilco import draw_trial
     from pegtutor.scene import default_scene
 
     scene = default_scene()
-    cost = SaturatingCost(scene.target, width=COST_WIDTHS)
     table = [
         "| seed | first trial in the hole | first success (at target) | seconds of experience to success | final distance from the target (cm) | wall time (s) |",
         "|---|---|---|---|---|---|",
@@ -163,34 +200,13 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
     t_all = time.perf_counter()
     seeds = SEEDS if kind == "rbf" else LINEAR_SEEDS
     for seed in seeds:
-        t0 = time.perf_counter()
-        policy = arm_rbf_policy(seed) if kind == "rbf" else None
-        agent, rows = run_pilco_on_arm(
-            scene,
-            cost,
-            seed,
-            MAX_TRIALS,
-            stop_on_success=True,
-            policy=policy,
-            maxiter=POLICY_MAXITER,
-        )
-        wall = time.perf_counter() - t0
-        hole, success = first(rows, "in_hole"), first(rows, "success")
-        experience = None
-        final_d = float(np.linalg.norm(np.array(agent.history[-1].states[-1][:2]) - scene.target))
-        if success is not None:
-            experience = sum(len(r.states) - 1 for r in agent.history[: success + 1]) * 0.1
-        results[f"seed {seed}"] = {
-            "first_in_hole": hole,
-            "first_success": success,
-            "experience_s": experience,
-            "final_distance": final_d,
-            "rows": rows,
-        }
+        agent, res = arm_seed(seed, arm_rbf_policy(seed) if kind == "rbf" else None)
+        results[f"seed {seed}"] = res
+        hole, success, experience = res["first_in_hole"], res["first_success"], res["experience_s"]
         table.append(
             f"| {seed} | {hole if hole is not None else '-'} | {success if success is not None else f'none in {MAX_TRIALS + 1}'} "
-            f"| {f'{experience:.1f}' if experience is not None else '-'} | {100 * final_d:.1f} "
-            f"| {wall:.0f} |"
+            f"| {f'{experience:.1f}' if experience is not None else '-'} | {100 * res['final_distance']:.1f} "
+            f"| {res['wall_s']:.0f} |"
         )
         if shown is None or len(agent.history) > len(shown.history):
             shown, shown_seed = agent, seed
@@ -236,3 +252,53 @@ def run(out: Path) -> Section:
 )
 def run_linear(out: Path) -> Section:
     return arm_table("linear", out, "pilco_arm_linear")
+
+
+# The settings compared by ``pilco-arm-settings``: (centres, L-BFGS-B iterations, seeds).  The
+# chosen one (N_CENTRES, POLICY_MAXITER over SEEDS) is the ``pilco-arm`` experiment itself.
+SETTINGS = ((10, 40, SEEDS[:5]), (20, 40, SEEDS))
+
+
+@experiment(
+    "pilco-arm-settings",
+    "Why the arm's RBF policy has 20 centres and 80 policy-search iterations",
+    order=80,
+)
+def run_settings(out: Path) -> Section:
+    table = [
+        "| centres | L-BFGS-B iterations | seeds | at rest on the target | ended in the hole | "
+        "stuck against the far side (final distance >= 3 cm) | first success per seed | wall time (s) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    results = {}
+    for n_centres, maxiter, seeds in SETTINGS:
+        t0 = time.perf_counter()
+        runs = {
+            seed: arm_seed(seed, arm_rbf_policy(seed, n_basis=n_centres), maxiter)[1]
+            for seed in seeds
+        }
+        ok = sum(r["first_success"] is not None for r in runs.values())
+        hole = sum(r["first_in_hole"] is not None for r in runs.values())
+        stuck = [
+            s for s, r in runs.items() if r["first_success"] is None and r["final_distance"] >= 0.03
+        ]
+        trials = ", ".join(
+            "-" if r["first_success"] is None else str(r["first_success"]) for r in runs.values()
+        )
+        table.append(
+            f"| {n_centres} | {maxiter} | {seeds[0]}-{seeds[-1]} | {ok}/{len(seeds)} | "
+            f"{hole}/{len(seeds)} | {', '.join(f'seed {s}' for s in stuck) or 'none'} | {trials} "
+            f"| {time.perf_counter() - t0:.0f} |"
+        )
+        results[f"{n_centres} centres, {maxiter} iterations"] = {
+            f"seed {s}": {k: v for k, v in r.items() if k != "rows"} for s, r in runs.items()
+        }
+    md = (
+        "The ``pilco-arm`` experiment (same cost, horizon, trials and stopping rule) with "
+        "smaller settings of its RBF policy and policy search; the chosen setting, "
+        f"{N_CENTRES} centres and {POLICY_MAXITER} iterations over seeds "
+        f"{SEEDS[0]}-{SEEDS[-1]}, is ``pilco-arm`` itself.  A seed that fails ends against "
+        "the hole's far side: a local optimum of the policy search (the model predicts that "
+        "resting place correctly).\n\n" + "\n".join(table)
+    )
+    return Section(md, results)
