@@ -13,13 +13,12 @@ experience (random trial included) up to the first success, and where the block 
 
 - ``pilco-arm``: an RBF policy of 20 centres squashed by ``0.3 sin`` (:func:`arm_rbf_policy`).
   Both its size and the policy search's iteration limit were chosen by measuring (experiment
-  ``pilco-arm-settings``): with 10 centres and 40 iterations one seed of five never got off
-  the hole's far side, with 20 centres and 40 iterations one of ten; with 20 centres and 80
-  iterations none of ten.  That failure is
-  a local optimum of the policy search, not a wrong model: the model predicted the block's
-  resting place against the far wall correctly, and the search, started from the last
-  policy, stayed there (a policy that pushes into a wall can change a little without moving
-  the block at all, so the predicted cost is nearly flat around it);
+  ``pilco-arm-settings``): with 10 centres and 40 iterations one seed of five ended every
+  trial against the hole's far side, with 20 centres and 40 iterations one of ten, with 20
+  centres and 80 iterations none of ten.  The search is the limit there, not the model class:
+  with the same model and policy, 80 iterations instead of 40 got seed 6 off the wall (a
+  policy that pushes into a wall can change a little without moving the block at all, so
+  the predicted cost is nearly flat around it: a local optimum);
 - ``pilco-arm-linear``: the squashed linear policy ``u = 0.3 sin(A x + b)`` starting at zero.
   Its weak spot is precision: a sine of a linear function cannot be steep near the target
   (to stop there) and saturated far from it (to get there fast) -- a large gain wraps the
@@ -45,9 +44,8 @@ MAX_TRIALS = 9  # learned trials: with the random one, at most 10 trials in all
 SEEDS = tuple(range(10))
 LINEAR_SEEDS = SEEDS[:5]
 COST_WIDTHS = (0.05, 0.25)
-# L-BFGS-B iterations per policy search.  Measured with 20 centres over seeds 0-9: 40
-# iterations left seed 6 resting against the hole's far side in all ten trials (9 of 10); 80
-# brought every seed to the target.
+# The RBF policy's centres and the policy search's L-BFGS-B iterations (pilco-arm-settings
+# measures smaller values)
 POLICY_MAXITER = 80
 N_CENTRES = 20
 
@@ -298,7 +296,7 @@ def run_settings(out: Path) -> Section:
         "smaller settings of its RBF policy and policy search; the chosen setting, "
         f"{N_CENTRES} centres and {POLICY_MAXITER} iterations over seeds "
         f"{SEEDS[0]}-{SEEDS[-1]}, is ``pilco-arm`` itself.  A seed that fails ends against "
-        "the hole's far side: a local optimum of the policy search (the model predicts that "
-        "resting place correctly).\n\n" + "\n".join(table)
+        "the hole's far side, a local optimum of the policy search: with the same model and "
+        "policy, the longer search gets it off the wall.\n\n" + "\n".join(table)
     )
     return Section(md, results)
