@@ -2,7 +2,7 @@
 
     python tests/benchmarks/bench_sparse_gp.py [--seeds 0 1 2] [--max-data 80] [--n-trials 8]
         [--benchmark pendulum] [--models window FITC] [--skip-model] [--skip-pilco]
-        [--out results.json]
+        [--out results.json] [--jobs 2]
 
 Figures printed:
 
@@ -14,7 +14,12 @@ Figures printed:
    that the data outgrow it after a few trials, once with the sliding window and once with
    ``n_pseudo = max_data`` (FITC on all data), the same seeds: per seed the trials to the
    first success (random trial included) and the median wall time per learned iteration,
-   then the success count of each.  Rows are also written as JSON to ``--out``.
+   then the success count of each.  Rows are also written as JSON to ``--out``.  ``--jobs``
+   runs the seeds of each model in that many worker processes
+   (:func:`pegtutor.parallel.map_seeds`; the same numbers for every value).
+
+A seed that succeeds before its data outgrow ``max_data`` runs the same with both models,
+number for number: only the seeds that need more trials tell the two apart.
 """
 
 from __future__ import annotations
@@ -75,28 +80,35 @@ MODELS = {"window": {}, "FITC": None}  # FITC: n_pseudo = max_data
 
 
 def pilco_figures(
-    benchmark: str, seeds, max_data: int, n_trials: int, out: Path | None, models=tuple(MODELS)
+    benchmark: str,
+    seeds,
+    max_data: int,
+    n_trials: int,
+    out: Path | None,
+    models=tuple(MODELS),
+    jobs: int = 1,
 ) -> None:
     from pegtutor.experiments.swing_up import run_one
+    from pegtutor.parallel import map_seeds
 
     print(
         f"\n2. PILCO on the {benchmark} swing-up, max_data = {max_data}, at most {n_trials} "
         "learned trials, stopping at the first success"
     )
-    print(f"{'seed':>4s} {'model':>8s} {'first success':>14s} {'s / iteration':>14s}")
     rows = []
-    for seed in seeds:
-        for name in models:
-            extra = {} if name == "window" else {"n_pseudo": max_data}
-            r = run_one(
-                seed, benchmark, n_trials=n_trials, max_data=max_data, progress=True, **extra
-            )
-            r["model"] = name
-            rows.append(r)
-            it = float(np.median(r["seconds"][1:])) if len(r["seconds"]) > 1 else float("nan")
-            print(f"{seed:4d} {name:>8s} {r['first_success']!s:>14s} {it:14.1f}", flush=True)
-            if out is not None:
-                out.write_text(json.dumps(rows, indent=1))
+    for name in models:
+        extra = {} if name == "window" else {"n_pseudo": max_data}
+        runs = map_seeds(
+            run_one, seeds, n_jobs=jobs, desc=name, benchmark=benchmark, n_trials=n_trials,
+            max_data=max_data, **extra,
+        )  # fmt: skip
+        rows += [{**r, "model": name} for r in runs]
+        if out is not None:
+            out.write_text(json.dumps(rows, indent=1))
+    print(f"{'seed':>4s} {'model':>8s} {'first success':>14s} {'s / iteration':>14s}")
+    for r in sorted(rows, key=lambda r: r["seed"]):
+        it = float(np.median(r["seconds"][1:])) if len(r["seconds"]) > 1 else float("nan")
+        print(f"{r['seed']:4d} {r['model']:>8s} {r['first_success']!s:>14s} {it:14.1f}")
     for name in models:
         mine = [r for r in rows if r["model"] == name]
         ok = [r["first_success"] for r in mine if r["first_success"] is not None]
@@ -117,11 +129,12 @@ def main() -> None:
     p.add_argument("--skip-pilco", action="store_true")
     p.add_argument("--models", nargs="+", default=list(MODELS), choices=list(MODELS))
     p.add_argument("--out", type=Path, default=None)
+    p.add_argument("--jobs", type=int, default=1, help="worker processes for the seeds")
     a = p.parse_args()
     if not a.skip_model:
         model_figures()
     if not a.skip_pilco:
-        pilco_figures(a.benchmark, a.seeds, a.max_data, a.n_trials, a.out, a.models)
+        pilco_figures(a.benchmark, a.seeds, a.max_data, a.n_trials, a.out, a.models, a.jobs)
 
 
 if __name__ == "__main__":
