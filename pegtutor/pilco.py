@@ -47,7 +47,7 @@ from scipy.optimize import minimize
 from pegtutor import validation as check
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
 from pegtutor.gp import GaussianProcess, JitterWarning, single_threaded_blas
-from pegtutor.policies import LinearPolicy, Policy, RBFPolicy
+from pegtutor.policies import GPMeanPolicy, LinearPolicy, Policy, RBFPolicy
 from pegtutor.sparse_gp import SparseGP
 
 __all__ = [
@@ -580,6 +580,8 @@ def policy_from_dict(d: dict) -> Policy:
         return LinearPolicy(d["A"], d["b"], d["u_max"])
     if d.get("kind") == "rbf":
         return RBFPolicy(d["centres"], d["weights"], d["lengthscales"], d["u_max"])
+    if d.get("kind") == "gp-mean":
+        return GPMeanPolicy(d["centres"], d["targets"], d["lengthscales"], d["u_max"], d["noise"])
     raise ValueError(f"unknown policy kind {d.get('kind')!r}")
 
 

@@ -36,6 +36,7 @@ from pegtutor import validation as check
 from pegtutor.costs import _expected_bump
 
 __all__ = [
+    "GPMeanPolicy",
     "LinearPolicy",
     "Policy",
     "PolicyMoments",
@@ -514,6 +515,112 @@ class RBFPolicy(Policy):
             "weights": self.weights.tolist(),
             "lengthscales": self.lengthscales.tolist(),
             "u_max": None if self.u_max is None else self.u_max.tolist(),
+        }
+
+
+class GPMeanPolicy(RBFPolicy):
+    """Deisenroth's policy: the mean of a GP through pseudo-training points (beyond the source).
+
+    The same function as :class:`RBFPolicy`, ``z(x) = sum_i beta_i k_i(x)``, but its weights
+    are those of a GP's posterior mean through the pseudo-inputs ``c_i`` with pseudo-targets
+    ``t_i``: ``beta = (K + noise^2 I)^-1 t`` with ``K_ij = k(c_i, c_j)`` (unit signal
+    variance), and the parameters are ``(centres, targets, log lengthscales)``.  Deisenroth's
+    PILCO code (``congp``) uses this form with noise 0.01.
+
+    Why another coordinate system for the same functions?  With centres close together ``K``
+    is nearly singular and ``beta`` large, so a small step in ``t`` is a large, smooth change
+    of the function: policy search sees a differently shaped landscape than in the weights.
+    The moments are those of the RBF network with ``W = beta``; their derivatives with
+    respect to ``(C, t, log l)`` follow by the chain rule through ``beta``:
+    ``d beta = (K + noise^2 I)^-1 (dt - dK beta)``.
+
+    Parameters
+    ----------
+    centres
+        Pseudo-inputs ``c_i``, shape (n, D).
+    targets
+        Pseudo-targets ``t_i``, shape (n, F).
+    lengthscales
+        ``l``, shape (D,), positive.
+    u_max
+        Command bound, a scalar or (F,); None gives an unsquashed network.
+    noise
+        The pseudo-training noise standard deviation, positive.
+
+    Notes
+    -----
+    ``params`` is ``[centres.ravel(), targets.ravel(), log(lengthscales)]``.  It is here to
+    compare with Deisenroth's code; the notebooks use :class:`RBFPolicy`.
+    """
+
+    def __init__(
+        self, centres, targets, lengthscales, u_max: float | np.ndarray | None = 1.0, noise=0.01
+    ):
+        super().__init__(centres, targets, lengthscales, u_max)
+        self.noise = check.positive("noise", noise)
+        self.targets = self.weights
+        self._update_weights()
+
+    def _gram(self) -> tuple[np.ndarray, np.ndarray]:
+        """``K`` (n, n) and ``(K + noise^2 I)^-1`` of the centres."""
+        d = (self.centres[:, None, :] - self.centres[None]) / self.lengthscales
+        K = np.exp(-0.5 * np.sum(d**2, axis=2))
+        return K, np.linalg.inv(K + self.noise**2 * np.eye(len(K)))
+
+    def _update_weights(self) -> None:
+        self.weights = self._gram()[1] @ self.targets
+
+    @property
+    def params(self) -> np.ndarray:
+        return np.concatenate(
+            [self.centres.ravel(), self.targets.ravel(), np.log(self.lengthscales)]
+        )
+
+    @params.setter
+    def params(self, p: np.ndarray) -> None:
+        RBFPolicy.params.fset(self, p)  # centres, "weights" (the targets here), length scales
+        self.targets = self.weights
+        self._update_weights()
+
+    def _weight_jacobian(self) -> np.ndarray:
+        """``d (C, beta, log l) / d (C, t, log l)``, shape (P, P)."""
+        C, B, ell = self.centres, self.weights, self.lengthscales
+        n, D = C.shape
+        F = B.shape[1]
+        K, Ainv = self._gram()
+        jac = np.eye(n * D + n * F + D)
+        rows = slice(n * D, n * D + n * F)
+        jac[rows, rows] = np.kron(Ainv, np.eye(F))
+        diff = C[None, :, :] - C[:, None, :]  # diff[r, i] = c_i - c_r
+        for d in range(D):
+            G = -K * diff[:, :, d] / ell[d] ** 2  # G[r, i] = d K_ri / d c_id (r != i)
+            # d(K beta)/d c_id: row i gets sum_j G[j, i] beta_j, row r gets G[r, i] beta_i
+            V = G[:, :, None] * B[None, :, :]  # (r, i, f)
+            V[np.arange(n), np.arange(n)] += G.T @ B
+            dB = -np.einsum("kr,rif->kfi", Ainv, V)  # d beta_kf / d c_id
+            jac[rows, d : n * D : D] = dB.reshape(n * F, n)
+            H = K * diff[:, :, d] ** 2 / ell[d] ** 2  # d K / d log l_d
+            jac[rows, n * D + n * F + d] = (-Ainv @ H @ B).ravel()
+        return jac
+
+    def _raw_moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
+        out = super()._raw_moments(m, S, grad)
+        if grad:
+            jac = self._weight_jacobian()
+            out.dmean_dp = out.dmean_dp @ jac
+            out.dcov_dp = out.dcov_dp @ jac
+            out.dcross_dp = out.dcross_dp @ jac
+        return out
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (see :func:`pegtutor.pilco.policy_from_dict`)."""
+        return {
+            "kind": "gp-mean",
+            "centres": self.centres.tolist(),
+            "targets": self.targets.tolist(),
+            "lengthscales": self.lengthscales.tolist(),
+            "u_max": None if self.u_max is None else self.u_max.tolist(),
+            "noise": self.noise,
         }
 
 

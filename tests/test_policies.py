@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from pegtutor.policies import LinearPolicy, PolicyMoments, RBFPolicy, squash_moments
+from pegtutor.policies import GPMeanPolicy, LinearPolicy, PolicyMoments, RBFPolicy, squash_moments
 
 D, F = 4, 2
 
@@ -24,10 +24,15 @@ def make(name):
         return LinearPolicy(rng.normal(size=(F, D)), rng.normal(size=F), u_max=[1.0, 2.0])
     if name == "rbf-raw":
         return RBFPolicy.random(np.zeros(D), 0.5, F, n_basis=5, u_max=None, weight_scale=1, seed=0)
+    if name.startswith("gp-mean"):
+        # centres close together, as Deisenroth's code starts them: K far from the identity
+        C = 0.3 * rng.normal(size=(5, D))
+        u_max = None if name == "gp-mean-raw" else 2.0
+        return GPMeanPolicy(C, 0.1 * rng.normal(size=(5, F)), [0.8, 1.0, 1.2, 0.9], u_max, 0.1)
     return RBFPolicy.random(np.zeros(D), 0.5, F, n_basis=5, u_max=2.0, weight_scale=1, seed=0)
 
 
-NAMES = ["linear", "linear-squashed", "rbf-raw", "rbf"]
+NAMES = ["linear", "linear-squashed", "rbf-raw", "rbf", "gp-mean-raw", "gp-mean"]
 
 
 def flat(r: PolicyMoments) -> np.ndarray:
@@ -40,7 +45,7 @@ def monte_carlo(policy, m, S, n=200_000, seed=0):
     return u.mean(0), np.cov(u.T), (x - x.mean(0)).T @ (u - u.mean(0)) / n
 
 
-@pytest.mark.parametrize("name", ["linear", "linear-squashed", "rbf-raw"])
+@pytest.mark.parametrize("name", ["linear", "linear-squashed", "rbf-raw", "gp-mean-raw"])
 def test_moments_match_monte_carlo(name, gaussian):
     """Exact moments: linear (Eq 3-11), linear+sine (Gaussian z) and the raw RBF network."""
     m, S = gaussian
@@ -142,3 +147,24 @@ def test_params_round_trip_and_bad_input():
         LinearPolicy(np.zeros((2, 4)), np.zeros(2), u_max=-1)
     with pytest.raises(ValueError, match="shape"):
         LinearPolicy.zeros(4, 2)(np.zeros(3))
+
+
+def test_gp_mean_policy_is_the_posterior_mean_through_its_pseudo_targets():
+    """Independent check: at its centres the network returns the GP posterior mean
+    K (K + s^2 I)^-1 t, computed here from scratch, which is near the targets for a small
+    noise; a checkpoint's dict rebuilds the same function; bad noise is named."""
+    from pegtutor.pilco import policy_from_dict
+
+    rng = np.random.default_rng(3)
+    C, t, ell = rng.normal(size=(6, 3)), rng.normal(size=(6, 1)), np.array([1.5, 1.0, 2.0])
+    pol = GPMeanPolicy(C, t, ell, u_max=None, noise=0.01)
+    d2 = (((C[:, None] - C[None]) / ell) ** 2).sum(-1)
+    K = np.exp(-0.5 * d2)
+    np.testing.assert_allclose(pol(C), K @ np.linalg.solve(K + 1e-4 * np.eye(6), t), atol=1e-10)
+    np.testing.assert_allclose(pol(C), t, atol=1e-3)
+    again = policy_from_dict(pol.to_dict())
+    x = rng.normal(size=(20, 3))
+    np.testing.assert_allclose(again(x), pol(x))
+    np.testing.assert_allclose(again.params, pol.params)
+    with pytest.raises(ValueError, match="noise"):
+        GPMeanPolicy(C, t, ell, noise=0.0)
