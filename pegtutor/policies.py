@@ -556,6 +556,7 @@ class GPMeanPolicy(RBFPolicy):
     def __init__(
         self, centres, targets, lengthscales, u_max: float | np.ndarray | None = 1.0, noise=0.01
     ):
+        targets = check.array("targets", targets)  # named here, not as the parent's weights
         super().__init__(centres, targets, lengthscales, u_max)
         self.noise = check.positive("noise", noise)
         self.targets = self.weights

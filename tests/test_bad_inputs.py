@@ -34,7 +34,7 @@ from pegtutor.guidance import steps_to_return
 from pegtutor.mdp import FiniteMDP, policy_evaluation, value_iteration
 from pegtutor.moment_matching import moment_match, validate_gaussian
 from pegtutor.pilco import PILCO, collision_probability, optimise_policy, rollout, simulate_gp
-from pegtutor.policies import LinearPolicy, RBFPolicy
+from pegtutor.policies import GPMeanPolicy, LinearPolicy, RBFPolicy
 from pegtutor.puck import PitEnv, PuckEnv
 from pegtutor.qlearning import q_learning
 from pegtutor.render import Camera
@@ -112,6 +112,16 @@ CASES = [
     ("RBFPolicy", lambda: rbf(lengthscales=[1, 1, NAN, 1]), "lengthscales"),
     ("RBFPolicy", lambda: rbf(lengthscales=[1, 1, 0, 1]), "lengthscales"),
     ("RBFPolicy", lambda: rbf(centres=np.full((3, 4), NAN)), "centres"),
+    (
+        "GPMeanPolicy",
+        lambda: GPMeanPolicy(np.zeros((3, 4)), np.full((3, 1), NAN), np.ones(4)),
+        "targets",
+    ),
+    (
+        "GPMeanPolicy",
+        lambda: GPMeanPolicy(np.zeros((3, 4)), np.zeros((3, 1)), np.ones(4), noise=-1.0),
+        "noise",
+    ),
     ("RBFPolicy", lambda: rbf(weights=np.full((3, 2), INF)), "weights"),
     ("RBFPolicy.random", lambda: RBFPolicy.random(M4, -1.0, 2), "spread"),
     ("RBFPolicy.random", lambda: RBFPolicy.random(M4, 1.0, 2, n_basis=0), "n_basis"),
