@@ -37,7 +37,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pegtutor.angles import TipCost
-from pegtutor.policies import Policy, RBFPolicy
+from pegtutor.policies import GPMeanPolicy, Policy, RBFPolicy
 
 __all__ = [
     "Benchmark",
@@ -300,7 +300,7 @@ class CartPoleSwingUpEnv(gym.Env):
         return self._obs(), float(reward), False, self.steps >= self.max_steps, info
 
 
-def cartpole_swingup(n_trials: int = 15, n_centres: int = 10) -> Benchmark:
+def cartpole_swingup(n_trials: int = 15, n_centres: int = 10, policy: str = "rbf") -> Benchmark:
     """The cart-pole swing-up of Deisenroth's PILCO code (see :class:`CartPoleSwingUpEnv`).
 
     ``angle_dims=[3]``; the policy reads ``(x, x_dot, theta_dot, sin theta, cos theta)``
@@ -318,7 +318,14 @@ def cartpole_swingup(n_trials: int = 15, n_centres: int = 10) -> Benchmark:
     states a swing-up passes through: ``x, x_dot ~ N(0, 1)``, ``theta_dot ~ N(0, 3^2)``,
     ``sin, cos ~ U(-1, 1)`` (seed 0: solved after 7 learned trials instead of unsolved after
     12).
+
+    ``policy="gp-mean"`` gives the original's own policy instead, for comparison: a
+    :class:`pegtutor.policies.GPMeanPolicy` (weights through pseudo-targets, noise 0.01) with
+    its centres drawn from the start distribution and targets ``0.1 N(0, 1)``, as in
+    ``settings_cp.m``.
     """
+    if policy not in ("rbf", "gp-mean"):
+        raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")
     l = 0.5
     G = np.zeros((2, 6))
     G[0, 0], G[0, 4] = 1.0, l  # x + l sin(theta)
@@ -331,6 +338,11 @@ def cartpole_swingup(n_trials: int = 15, n_centres: int = 10) -> Benchmark:
 
     def make_policy(seed: int) -> Policy:
         rng = np.random.default_rng(seed)
+        if policy == "gp-mean":  # the original's: centres from the start, small targets
+            x0 = 0.1 * rng.standard_normal((n_centres, 4))
+            C = np.column_stack([x0[:, :3], np.sin(x0[:, 3]), np.cos(x0[:, 3])])
+            t = 0.1 * rng.standard_normal((n_centres, 1))
+            return GPMeanPolicy(C, t, [1.0, 1.0, 1.0, 0.7, 0.7], u_max=10.0, noise=0.01)
         # centres over (x, x_dot, theta_dot, sin, cos) the way the swing-up will use them
         C = np.column_stack(
             [

@@ -116,3 +116,20 @@ def test_pilco_swings_gymnasiums_pendulum_up_and_holds_it_after_one_learned_tria
     last = agent.history[-1]
     # hanging the whole 6 s costs about 61; seed 0 swings up in about 4 s and holds it
     assert last.real_cost < 50 and abs(last.predicted_cost - last.real_cost) < 3.0
+
+
+def test_cart_pole_with_the_originals_policy_starts_its_centres_at_the_start():
+    """``policy="gp-mean"``: Deisenroth's GP-mean policy, its 10 centres drawn from the start
+    N(0, 0.1^2 I) read through (x, x_dot, theta_dot, sin, cos), targets of size 0.1, so its
+    command at the start is small; the default stays the spread RBF network."""
+    from pegtutor.policies import GPMeanPolicy
+
+    pol = cartpole_swingup(policy="gp-mean").make_policy(0)
+    assert isinstance(pol, GPMeanPolicy) and pol.centres.shape == (10, 5)
+    assert np.all(np.abs(pol.centres[:, :4]) < 0.5) and np.all(pol.centres[:, 4] > 0.95)
+    np.testing.assert_allclose(pol.centres[:, 3] ** 2 + pol.centres[:, 4] ** 2, 1.0)
+    assert np.all(np.abs(pol.targets) < 0.5)
+    spread = cartpole_swingup().make_policy(0)
+    assert type(spread).__name__ == "RBFPolicy" and np.ptp(spread.centres[:, 4]) > 1.0
+    with pytest.raises(ValueError, match="policy"):
+        cartpole_swingup(policy="linear")

@@ -27,11 +27,17 @@ SEEDS = tuple(range(10))
 
 
 def run_one(
-    seed: int, benchmark: str = "pendulum", n_trials: int | None = None, **overrides
+    seed: int,
+    benchmark: str = "pendulum",
+    n_trials: int | None = None,
+    benchmark_kwargs: dict | None = None,
+    **overrides,
 ) -> dict:
     """One seed of a benchmark: PILCO until the first success or ``n_trials`` learned trials.
 
-    ``overrides`` replace entries of the benchmark's ``pilco_kwargs`` (e.g. ``maxiter``).
+    ``benchmark_kwargs`` go to the benchmark's function (e.g. ``{"policy": "gp-mean"}`` for
+    :func:`pegtutor.benchmarks.cartpole_swingup`); ``overrides`` replace entries of its
+    ``pilco_kwargs`` (e.g. ``maxiter``).
     Returns a JSON-ready dict: ``seed``, ``benchmark``, ``real_costs`` and ``seconds`` (per
     trial, the random one first), ``solved`` (per trial), ``first_success`` (the number of
     trials, the random one included, up to and including the first success; None if none),
@@ -40,7 +46,8 @@ def run_one(
     from pegtutor.benchmarks import cartpole_swingup, pendulum_swingup
     from pegtutor.pilco import PILCO
 
-    b = {"pendulum": pendulum_swingup, "cartpole": cartpole_swingup}[benchmark]()
+    make = {"pendulum": pendulum_swingup, "cartpole": cartpole_swingup}[benchmark]
+    b = make(**(benchmark_kwargs or {}))
     n_trials = b.n_trials if n_trials is None else int(n_trials)
     kwargs = {**b.pilco_kwargs, "progress": False, **overrides}
     t0 = time.perf_counter()
