@@ -167,8 +167,9 @@ def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20)
     4 s horizon the hold is a small part of the summed cost, and policy search settled, for 4 of
     10 seeds, on swinging up late and falling through (seeds 2, 4, 6, 7 failed in 10 learned
     trials); over 6 s the hold weighs as much as the swing, all four are held (after 7, 2, 1
-    and 4 learned trials) and so are the other six: 10 seeds of 10.  Deisenroth's own pendulum
-    scenario plans over 25 s.
+    and 4 learned trials) and so are the other six: 10 seeds of 10.  (The pendulum scenario of
+    Deisenroth's PILCO code, ``settings_pendulum.m`` in UCL-SML/pilco-matlab at commit
+    f9707a9, plans over 25 s with a torque limit of 6.)
 
     The random trial holds each of its commands for 0.5 s (``random_hold=5``): Pendulum-v1's
     torque (at most 2 against a gravity torque of 5) redrawn every 0.1 s barely stirs the
