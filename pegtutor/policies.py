@@ -399,9 +399,13 @@ class RBFPolicy(Policy):
         self.weights = p[n * D : n * D + n * F].reshape(n, F).copy()
         self.lengthscales = np.exp(p[n * D + n * F :])
 
-    def _raw(self, x: np.ndarray) -> np.ndarray:
+    def _features(self, x: np.ndarray) -> np.ndarray:
+        """The basis functions ``k_i(x)`` at the rows of ``x`` (N, D): shape (N, n)."""
         d = (x[:, None, :] - self.centres[None]) / self.lengthscales
-        return np.exp(-0.5 * np.sum(d**2, axis=2)) @ self.weights
+        return np.exp(-0.5 * np.sum(d**2, axis=2))
+
+    def _raw(self, x: np.ndarray) -> np.ndarray:
+        return self._features(x) @ self.weights
 
     def _raw_moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
         C, Y, ell = self.centres, self.weights, self.lengthscales
@@ -564,8 +568,7 @@ class GPMeanPolicy(RBFPolicy):
 
     def _gram(self) -> tuple[np.ndarray, np.ndarray]:
         """``K`` (n, n) and ``(K + noise^2 I)^-1`` of the centres."""
-        d = (self.centres[:, None, :] - self.centres[None]) / self.lengthscales
-        K = np.exp(-0.5 * np.sum(d**2, axis=2))
+        K = self._features(self.centres)
         return K, np.linalg.inv(K + self.noise**2 * np.eye(len(K)))
 
     def _update_weights(self) -> None:

@@ -102,8 +102,8 @@ def test_cart_pole_one_step_model_and_policy_moments_match_the_real_system():
 @pytest.mark.slow
 def test_pilco_swings_gymnasiums_pendulum_up_and_holds_it_after_one_learned_trial():
     """The benchmark end to end, small enough for CI: seed 0 of ``pendulum_swingup()`` with its
-    own settings, one random trial and one learned trial (one learned iteration).  The learned trial must
-    hold the pendulum within 0.25 rad of upright for its whole last second, and the model's
+    own settings, one random trial and one learned trial.  The learned trial must hold the
+    pendulum within 0.25 rad of upright for its whole last second, and the model's
     prediction of that trial's cost must be close to the real one (a broken model, gradient,
     angle handling or start distribution breaks one of the two)."""
     from pegtutor.pilco import PILCO
