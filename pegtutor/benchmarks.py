@@ -37,7 +37,7 @@ import numpy as np
 from gymnasium import spaces
 
 from pegtutor.angles import TipCost
-from pegtutor.policies import GPMeanPolicy, Policy, RBFPolicy
+from pegtutor.policies import SQUASHES, GPMeanPolicy, Policy, RBFPolicy
 
 __all__ = [
     "Benchmark",
@@ -301,7 +301,9 @@ class CartPoleSwingUpEnv(gym.Env):
         return self._obs(), float(reward), False, self.steps >= self.max_steps, info
 
 
-def cartpole_swingup(n_trials: int = 15, n_centres: int = 10, policy: str = "rbf") -> Benchmark:
+def cartpole_swingup(
+    n_trials: int = 15, n_centres: int = 10, policy: str = "rbf", squash: str = "sin"
+) -> Benchmark:
     """The cart-pole swing-up of Deisenroth's PILCO code (see :class:`CartPoleSwingUpEnv`).
 
     ``angle_dims=[3]``; the policy reads ``(x, x_dot, theta_dot, sin theta, cos theta)``
@@ -323,10 +325,14 @@ def cartpole_swingup(n_trials: int = 15, n_centres: int = 10, policy: str = "rbf
     ``policy="gp-mean"`` gives the original's own policy instead, for comparison: a
     :class:`pegtutor.policies.GPMeanPolicy` (weights through pseudo-targets, noise 0.01) with
     its centres drawn from the start distribution and targets ``0.1 N(0, 1)``, as in
-    ``settings_cp.m``.
+    ``settings_cp.m``.  ``squash="sat"`` bounds either policy by the original's ``gSat``,
+    ``10 (9 sin z + sin 3z) / 8``, instead of ``10 sin z`` (see
+    :func:`pegtutor.policies.saturate_moments`).
     """
     if policy not in ("rbf", "gp-mean"):
         raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")
+    if squash not in SQUASHES:
+        raise ValueError(f"squash must be one of {SQUASHES}, got {squash!r}")
     l = 0.5
     G = np.zeros((2, 6))
     G[0, 0], G[0, 4] = 1.0, l  # x + l sin(theta)
@@ -343,7 +349,8 @@ def cartpole_swingup(n_trials: int = 15, n_centres: int = 10, policy: str = "rbf
             x0 = 0.1 * rng.standard_normal((n_centres, 4))
             C = np.column_stack([x0[:, :3], np.sin(x0[:, 3]), np.cos(x0[:, 3])])
             t = 0.1 * rng.standard_normal((n_centres, 1))
-            return GPMeanPolicy(C, t, [1.0, 1.0, 1.0, 0.7, 0.7], u_max=10.0, noise=0.01)
+            ell = [1.0, 1.0, 1.0, 0.7, 0.7]
+            return GPMeanPolicy(C, t, ell, u_max=10.0, noise=0.01, squash=squash)
         # centres over (x, x_dot, theta_dot, sin, cos) the way the swing-up will use them
         C = np.column_stack(
             [
@@ -355,7 +362,7 @@ def cartpole_swingup(n_trials: int = 15, n_centres: int = 10, policy: str = "rbf
             ]
         )
         W = 0.1 * rng.standard_normal((n_centres, 1))
-        return RBFPolicy(C, W, lengthscales=[1.0, 1.0, 1.0, 0.7, 0.7], u_max=10.0)
+        return RBFPolicy(C, W, [1.0, 1.0, 1.0, 0.7, 0.7], u_max=10.0, squash=squash)
 
     def solved(agent) -> bool:
         last = _last_second(agent, 0.1)

@@ -576,12 +576,15 @@ def optimise_policy(
 # -- serialisation of policies and costs (JSON, no pickle) ---------------------------------------
 def policy_from_dict(d: dict) -> Policy:
     """Rebuild a policy from its ``to_dict()``."""
+    squash = d.get("squash", "sin")  # files saved before the choice existed are "sin"
     if d.get("kind") == "linear":
-        return LinearPolicy(d["A"], d["b"], d["u_max"])
+        return LinearPolicy(d["A"], d["b"], d["u_max"], squash)
     if d.get("kind") == "rbf":
-        return RBFPolicy(d["centres"], d["weights"], d["lengthscales"], d["u_max"])
+        return RBFPolicy(d["centres"], d["weights"], d["lengthscales"], d["u_max"], squash)
     if d.get("kind") == "gp-mean":
-        return GPMeanPolicy(d["centres"], d["targets"], d["lengthscales"], d["u_max"], d["noise"])
+        return GPMeanPolicy(
+            d["centres"], d["targets"], d["lengthscales"], d["u_max"], d["noise"], squash
+        )
     raise ValueError(f"unknown policy kind {d.get('kind')!r}")
 
 

@@ -17,7 +17,10 @@ needs their derivatives with respect to ``m``, ``S`` and the policy's parameters
 Either can be *squashed* with ``u = u_max sin(pi~(x))``, ``pi~`` the unsquashed output, so
 that ``|u| <= u_max`` always holds
 (the sine's moments under a Gaussian are closed-form, as in PILCO's ``gSin``; see
-:func:`squash_moments`).
+:func:`squash_moments`).  ``squash="sat"`` gives Deisenroth's ``gSat`` instead,
+``u = u_max (9 sin z + sin 3z) / 8``: the same bound, but flat to fourth order at the bound
+(a saturated command stays saturated while ``z`` moves) and 1.5 times steeper at zero
+(:func:`saturate_moments`).
 
 Parameters are one flat vector ``policy.params`` (get and set) for the optimiser; each class
 documents its layout.  Derivatives with respect to a covariance ``S`` follow the convention of
@@ -42,8 +45,11 @@ __all__ = [
     "PolicyMoments",
     "RBFPolicy",
     "plot_policy_field",
+    "saturate_moments",
     "squash_moments",
 ]
+
+SQUASHES = ("sin", "sat")
 
 
 @dataclass
@@ -173,6 +179,38 @@ def squash_moments(inner: PolicyMoments, u_max: np.ndarray) -> PolicyMoments:
     return out
 
 
+def _linear_moments(pm: PolicyMoments, L: np.ndarray) -> PolicyMoments:
+    """Moments of ``y = L z`` (L of shape (G, F)) from those of ``z``, derivatives included:
+    ``E[y] = L E[z]``, ``Cov[y] = L Cov[z] L^T``, ``Cov[x, y] = Cov[x, z] L^T`` (exact)."""
+    out = PolicyMoments(L @ pm.mean, L @ pm.cov @ L.T, pm.cross_cov @ L.T)
+    if pm.dmean_dm is None:
+        return out
+    for wrt in ("m", "S", "p"):
+        dmu = getattr(pm, f"dmean_d{wrt}")
+        setattr(out, f"dmean_d{wrt}", np.tensordot(L, dmu, axes=(1, 0)))
+        dcov = getattr(pm, f"dcov_d{wrt}")
+        setattr(out, f"dcov_d{wrt}", np.einsum("if,fg...,jg->ij...", L, dcov, L))
+        dC = getattr(pm, f"dcross_d{wrt}")
+        setattr(out, f"dcross_d{wrt}", np.einsum("df...,jf->dj...", dC, L))
+    return out
+
+
+def saturate_moments(inner: PolicyMoments, u_max: np.ndarray) -> PolicyMoments:
+    """Moments of ``u = u_max (9 sin z + sin 3z) / 8`` (Deisenroth's ``gSat``) from those of z.
+
+    ``y = (z, 3z)`` is Gaussian when z is, so the sine moments of :func:`squash_moments` on y
+    are exact, and u is a linear function of ``sin y``; both linear steps carry the
+    derivatives.  ``|u| <= u_max``, with ``u = u_max`` exactly where ``u_max sin z`` has it
+    (``z = pi/2``), but the top is flat to fourth order there.
+    """
+    F = inner.mean.shape[0]
+    a = np.broadcast_to(np.asarray(u_max, dtype=float), (F,))
+    eye = np.eye(F)
+    y = _linear_moments(inner, np.vstack([eye, 3.0 * eye]))
+    sin_y = squash_moments(y, np.ones(2 * F))
+    return _linear_moments(sin_y, np.hstack([np.diag(9.0 * a / 8.0), np.diag(a / 8.0)]))
+
+
 class Policy:
     """Common interface: ``policy(x)``, ``policy.moments(m, S, grad)``, ``policy.params``.
 
@@ -183,6 +221,7 @@ class Policy:
     state_dim: int
     action_dim: int
     u_max: np.ndarray | None
+    squash: str = "sin"
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """The command for a state (D,) -> (F,), or a batch (N, D) -> (N, F)."""
@@ -192,7 +231,12 @@ class Policy:
                 f"x must have shape ({self.state_dim},) or (N, {self.state_dim}), got {x.shape}"
             )
         z = self._raw(np.atleast_2d(x))
-        u = z if self.u_max is None else self.u_max * np.sin(z)
+        if self.u_max is None:
+            u = z
+        elif self.squash == "sat":
+            u = self.u_max * (9.0 * np.sin(z) + np.sin(3.0 * z)) / 8.0
+        else:
+            u = self.u_max * np.sin(z)
         return u[0] if x.ndim == 1 else u
 
     def moments(self, m: np.ndarray, S: np.ndarray, grad: bool = False) -> PolicyMoments:
@@ -208,14 +252,20 @@ class Policy:
         """:meth:`moments` on a Gaussian already checked (long-term prediction calls it at
         every step of every objective evaluation, on covariances it has checked itself)."""
         inner = self._raw_moments(m, S, grad)
-        return inner if self.u_max is None else squash_moments(inner, self.u_max)
+        if self.u_max is None:
+            return inner
+        squash = saturate_moments if self.squash == "sat" else squash_moments
+        return squash(inner, self.u_max)
 
     @property
     def n_params(self) -> int:
         """Length of the flat parameter vector."""
         return self.params.size
 
-    def _set_u_max(self, u_max) -> None:
+    def _set_u_max(self, u_max, squash: str = "sin") -> None:
+        if squash not in SQUASHES:
+            raise ValueError(f"squash must be one of {SQUASHES}, got {squash!r}")
+        self.squash = squash
         if u_max is None:
             self.u_max = None
             return
@@ -236,6 +286,9 @@ class LinearPolicy(Policy):
         Offset, shape (F,).
     u_max
         If given (a scalar or (F,)), the command is ``u_max * sin(A x + b)`` so ``|u| <= u_max``.
+    squash
+        ``"sin"`` (the default, as above) or ``"sat"``: ``u_max (9 sin z + sin 3z) / 8``
+        (:func:`saturate_moments`).
 
     Notes
     -----
@@ -245,7 +298,13 @@ class LinearPolicy(Policy):
     Taught in ``08_pilco.ipynb``.
     """
 
-    def __init__(self, A: np.ndarray, b: np.ndarray, u_max: float | np.ndarray | None = None):
+    def __init__(
+        self,
+        A: np.ndarray,
+        b: np.ndarray,
+        u_max: float | np.ndarray | None = None,
+        squash: str = "sin",
+    ):
         A = np.array(A, dtype=float, ndmin=2)
         b = np.array(b, dtype=float, ndmin=1)
         if A.ndim != 2 or b.shape != (A.shape[0],):
@@ -254,7 +313,7 @@ class LinearPolicy(Policy):
         check.array("b", b)
         self.A, self.b = A, b
         self.action_dim, self.state_dim = A.shape
-        self._set_u_max(u_max)
+        self._set_u_max(u_max, squash)
 
     @classmethod
     def zeros(cls, state_dim: int, action_dim: int, u_max=None) -> LinearPolicy:
@@ -309,6 +368,7 @@ class LinearPolicy(Policy):
             "A": self.A.tolist(),
             "b": self.b.tolist(),
             "u_max": None if self.u_max is None else self.u_max.tolist(),
+            "squash": self.squash,
         }
 
 
@@ -334,6 +394,9 @@ class RBFPolicy(Policy):
         ``l``, shape (D,), positive.
     u_max
         Command bound, a scalar or (F,); None gives an unsquashed network.
+    squash
+        ``"sin"`` (``u_max sin z``, the default) or ``"sat"`` (``u_max (9 sin z + sin 3z) / 8``,
+        Deisenroth's ``gSat``; see :func:`saturate_moments`).
 
     Notes
     -----
@@ -343,7 +406,14 @@ class RBFPolicy(Policy):
     Taught in ``08_pilco.ipynb``.
     """
 
-    def __init__(self, centres, weights, lengthscales, u_max: float | np.ndarray | None = 1.0):
+    def __init__(
+        self,
+        centres,
+        weights,
+        lengthscales,
+        u_max: float | np.ndarray | None = 1.0,
+        squash: str = "sin",
+    ):
         C = np.array(check.array("centres", centres), ndmin=2)
         Wt = np.array(check.array("weights", weights), ndmin=2)
         ell = np.array(check.array("lengthscales", lengthscales), ndmin=1)
@@ -357,7 +427,7 @@ class RBFPolicy(Policy):
         self.centres, self.weights, self.lengthscales = C, Wt, ell
         self.state_dim = C.shape[1]
         self.action_dim = Wt.shape[1]
-        self._set_u_max(u_max)
+        self._set_u_max(u_max, squash)
 
     @classmethod
     def random(
@@ -519,6 +589,7 @@ class RBFPolicy(Policy):
             "weights": self.weights.tolist(),
             "lengthscales": self.lengthscales.tolist(),
             "u_max": None if self.u_max is None else self.u_max.tolist(),
+            "squash": self.squash,
         }
 
 
@@ -550,6 +621,8 @@ class GPMeanPolicy(RBFPolicy):
         Command bound, a scalar or (F,); None gives an unsquashed network.
     noise
         The pseudo-training noise standard deviation, positive.
+    squash
+        As for :class:`RBFPolicy`.
 
     Notes
     -----
@@ -558,10 +631,16 @@ class GPMeanPolicy(RBFPolicy):
     """
 
     def __init__(
-        self, centres, targets, lengthscales, u_max: float | np.ndarray | None = 1.0, noise=0.01
+        self,
+        centres,
+        targets,
+        lengthscales,
+        u_max: float | np.ndarray | None = 1.0,
+        noise: float = 0.01,
+        squash: str = "sin",
     ):
         targets = check.array("targets", targets)  # named here, not as the parent's weights
-        super().__init__(centres, targets, lengthscales, u_max)
+        super().__init__(centres, targets, lengthscales, u_max, squash)
         self.noise = check.positive("noise", noise)
         self.targets = self.weights
         self._update_weights()
@@ -624,6 +703,7 @@ class GPMeanPolicy(RBFPolicy):
             "targets": self.targets.tolist(),
             "lengthscales": self.lengthscales.tolist(),
             "u_max": None if self.u_max is None else self.u_max.tolist(),
+            "squash": self.squash,
             "noise": self.noise,
         }
 

@@ -109,6 +109,7 @@ CASES = [
     ("LinearPolicy", lambda: LinearPolicy([[NAN] * 4] * 2, [0, 0]), "A"),
     ("LinearPolicy", lambda: LinearPolicy(np.zeros((2, 4)), [0, 0], u_max=-1), "u_max"),
     ("LinearPolicy.zeros", lambda: LinearPolicy.zeros(4.5, 2), "state_dim"),
+    ("LinearPolicy", lambda: LinearPolicy(np.zeros((2, 4)), [0, 0], 1.0, "tanh"), "squash"),
     ("RBFPolicy", lambda: rbf(lengthscales=[1, 1, NAN, 1]), "lengthscales"),
     ("RBFPolicy", lambda: rbf(lengthscales=[1, 1, 0, 1]), "lengthscales"),
     ("RBFPolicy", lambda: rbf(centres=np.full((3, 4), NAN)), "centres"),

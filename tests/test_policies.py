@@ -1,9 +1,18 @@
 """Policy moments against Monte Carlo, their derivatives against finite differences."""
 
+import json
+
 import numpy as np
 import pytest
 
-from pegtutor.policies import GPMeanPolicy, LinearPolicy, PolicyMoments, RBFPolicy, squash_moments
+from pegtutor.policies import (
+    GPMeanPolicy,
+    LinearPolicy,
+    PolicyMoments,
+    RBFPolicy,
+    saturate_moments,
+    squash_moments,
+)
 
 D, F = 4, 2
 
@@ -22,6 +31,16 @@ def make(name):
         return LinearPolicy(rng.normal(size=(F, D)), rng.normal(size=F))
     if name == "linear-squashed":
         return LinearPolicy(rng.normal(size=(F, D)), rng.normal(size=F), u_max=[1.0, 2.0])
+    if name == "linear-sat":
+        A, b = rng.normal(size=(F, D)), rng.normal(size=F)
+        return LinearPolicy(A, b, u_max=[1.0, 2.0], squash="sat")
+    if name == "rbf-sat":
+        pol = RBFPolicy.random(np.zeros(D), 0.5, F, n_basis=5, u_max=2.0, weight_scale=1, seed=0)
+        return RBFPolicy(pol.centres, pol.weights, pol.lengthscales, 2.0, squash="sat")
+    if name == "gp-mean-sat":
+        C = 0.3 * rng.normal(size=(5, D))
+        t = 0.1 * rng.normal(size=(5, F))
+        return GPMeanPolicy(C, t, [0.8, 1.0, 1.2, 0.9], 2.0, 0.1, squash="sat")
     if name == "rbf-raw":
         return RBFPolicy.random(np.zeros(D), 0.5, F, n_basis=5, u_max=None, weight_scale=1, seed=0)
     if name.startswith("gp-mean"):
@@ -33,6 +52,7 @@ def make(name):
 
 
 NAMES = ["linear", "linear-squashed", "rbf-raw", "rbf", "gp-mean-raw", "gp-mean"]
+NAMES += ["linear-sat", "rbf-sat", "gp-mean-sat"]
 
 
 def flat(r: PolicyMoments) -> np.ndarray:
@@ -45,7 +65,9 @@ def monte_carlo(policy, m, S, n=200_000, seed=0):
     return u.mean(0), np.cov(u.T), (x - x.mean(0)).T @ (u - u.mean(0)) / n
 
 
-@pytest.mark.parametrize("name", ["linear", "linear-squashed", "rbf-raw", "gp-mean-raw"])
+@pytest.mark.parametrize(
+    "name", ["linear", "linear-squashed", "linear-sat", "rbf-raw", "gp-mean-raw"]
+)
 def test_moments_match_monte_carlo(name, gaussian):
     """Exact moments: linear (Eq 3-11), linear+sine (Gaussian z) and the raw RBF network."""
     m, S = gaussian
@@ -88,6 +110,51 @@ def test_sine_squash_of_a_gaussian_matches_monte_carlo():
     r = squash_moments(PolicyMoments(mu, Sig, np.zeros((1, 2))), [1.5, 0.5])
     np.testing.assert_allclose(r.mean, u.mean(0), atol=5e-3)
     np.testing.assert_allclose(r.cov, np.cov(u.T), atol=5e-3)
+
+
+def test_saturation_of_a_gaussian_matches_monte_carlo():
+    """gSat's moments, Cov[x, u] included, for a Gaussian z correlated with x: Monte Carlo."""
+    rng = np.random.default_rng(4)
+    L = rng.normal(size=(3, 3))
+    Sxz = L @ L.T  # joint covariance of (x, z1, z2), x one-dimensional
+    mean = np.array([0.2, 0.4, -1.2])
+    xz = rng.multivariate_normal(mean, Sxz, size=400_000)
+    x, z = xz[:, :1], xz[:, 1:]
+    a = np.array([1.5, 0.5])
+    u = a * (9 * np.sin(z) + np.sin(3 * z)) / 8
+    r = saturate_moments(PolicyMoments(mean[1:], Sxz[1:, 1:], Sxz[:1, 1:]), a)
+    np.testing.assert_allclose(r.mean, u.mean(0), atol=5e-3)
+    np.testing.assert_allclose(r.cov, np.cov(u.T), atol=5e-3)
+    cross = (x - x.mean(0)).T @ (u - u.mean(0)) / len(x)
+    np.testing.assert_allclose(r.cross_cov, cross, atol=1e-2)
+
+
+def test_saturation_is_bounded_flat_at_the_bound_and_steeper_at_zero():
+    """The shape that sets gSat apart from the sine: same bound, a flatter top, slope 1.5."""
+    pol = LinearPolicy([[1.0]], [0.0], u_max=2.0, squash="sat")
+    z = np.linspace(-10, 10, 20001)[:, None]
+    assert np.all(np.abs(pol(z)) <= 2.0 + 1e-12)
+    np.testing.assert_allclose(pol(np.array([np.pi / 2])), [2.0])
+    # 0.2 away from the top the sine has lost 2 (1 - cos 0.2) = 0.040; gSat, flat to fourth
+    # order, loses 0.0012
+    assert 2.0 - pol(np.array([np.pi / 2 - 0.2]))[0] < 0.002
+    np.testing.assert_allclose((pol(np.array([1e-6])) - pol(np.array([-1e-6])))[0] / 2e-6, 3.0)
+
+
+def test_saturation_survives_a_json_round_trip_and_rejects_unknown_squashes():
+    from pegtutor.pilco import policy_from_dict
+
+    for name in ("linear-sat", "rbf-sat", "gp-mean-sat"):
+        pol = make(name)
+        back = policy_from_dict(json.loads(json.dumps(pol.to_dict())))
+        assert back.squash == "sat"
+        x = np.random.default_rng(0).normal(size=(5, D))
+        np.testing.assert_allclose(back(x), pol(x))
+    old = make("rbf").to_dict()
+    del old["squash"]  # a file saved before the choice existed
+    assert policy_from_dict(old).squash == "sin"
+    with pytest.raises(ValueError, match="squash"):
+        RBFPolicy(np.zeros((2, D)), np.zeros((2, F)), np.ones(D), 1.0, squash="tanh")
 
 
 def fd_jacobian(fun, x0, h=1e-6):
