@@ -598,7 +598,18 @@ def _bump_dict(b: Bump) -> dict:
 
 
 def cost_to_dict(cost) -> dict:
-    """JSON-ready description of a :class:`SaturatingCost` or :class:`ConstrainedCost`."""
+    """JSON-ready description of a :class:`SaturatingCost`, :class:`ConstrainedCost` or
+    :class:`pegtutor.angles.TipCost`."""
+    from pegtutor.angles import TipCost
+
+    if isinstance(cost, TipCost):
+        return {
+            "kind": "tip",
+            "G": cost.G.tolist(),
+            "target": cost.target.tolist(),
+            "width": cost.width,
+            "angle_dims": list(cost.angle_dims),
+        }
     if isinstance(cost, SaturatingCost):
         return {
             "kind": "saturating",
@@ -617,6 +628,10 @@ def cost_to_dict(cost) -> dict:
 
 def cost_from_dict(d: dict):
     """Rebuild a cost from :func:`cost_to_dict`."""
+    if d.get("kind") == "tip":
+        from pegtutor.angles import TipCost
+
+        return TipCost(d["G"], d["target"], d["width"], d["angle_dims"])
     if d.get("kind") == "saturating":
         return SaturatingCost(d["target"], d["width"], d["dims"])
     if d.get("kind") == "constrained":

@@ -148,3 +148,26 @@ def test_cart_pole_with_the_originals_saturation_bounds_by_gsat():
         np.testing.assert_allclose(sat(x), 10 * (9 * np.sin(z) + np.sin(3 * z)) / 8)
     with pytest.raises(ValueError, match="squash"):
         cartpole_swingup(squash="tanh")
+
+
+@pytest.mark.parametrize("policy", ["rbf", "gp-mean"])
+def test_a_benchmark_run_checkpoints_and_resumes(tmp_path, policy):
+    """The swing-ups' tip cost, angles, start distribution and (saturated) policies all go into
+    a checkpoint: the reloaded run predicts exactly what the saved one did."""
+    from pegtutor.angles import TipCost
+    from pegtutor.pilco import PILCO
+
+    b = cartpole_swingup(policy=policy, squash="sat")
+    kw = {**b.pilco_kwargs, "progress": False}
+    agent = PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **kw)
+    agent.run(0)
+    agent.fit_model()
+    before = agent.predict()
+    agent.save(tmp_path)
+    again = PILCO.load(tmp_path, env=b.make_env(0), progress=False)
+    assert isinstance(again.cost, TipCost) and again.policy.squash == "sat"
+    assert type(again.policy) is type(agent.policy) and again.angle_dims == (3,)
+    np.testing.assert_array_equal(again.policy.params, agent.policy.params)
+    after = again.predict()
+    np.testing.assert_array_equal(before.means, after.means)
+    np.testing.assert_array_equal(before.covs, after.covs)
