@@ -302,7 +302,7 @@ class CartPoleSwingUpEnv(gym.Env):
 
 
 def cartpole_swingup(
-    n_trials: int = 15, n_centres: int = 10, policy: str = "rbf", squash: str = "sat"
+    n_trials: int = 15, n_centres: int = 10, policy: str = "rbf", squash: str = "sin"
 ) -> Benchmark:
     """The cart-pole swing-up of Deisenroth's PILCO code (see :class:`CartPoleSwingUpEnv`).
 
@@ -327,11 +327,13 @@ def cartpole_swingup(
     its centres drawn from the start distribution and targets ``0.1 N(0, 1)``, as in
     ``settings_cp.m``.
 
-    Either policy is bounded as the original bounds it (``conCat(@congp, @gSat, ...)``), by
-    ``gSat``: ``u = 10 (9 sin z + sin 3z) / 8`` (:func:`pegtutor.policies.saturate_moments`),
-    flat at +-10 N to fourth order, so a full push stays full while the network's output
-    moves.  ``squash="sin"`` gives the course's ``10 sin z`` instead (seed 0: solved after 7
-    learned trials with it, after 4 with ``gSat``).
+    Either policy is bounded by the course's ``10 sin z``; ``squash="sat"`` bounds it as the
+    original does (``conCat(@congp, @gSat, ...)``), by ``gSat``,
+    ``u = 10 (9 sin z + sin 3z) / 8`` (:func:`pegtutor.policies.saturate_moments`), flat at
+    +-10 N to fourth order.  It is not the default because it was not clearly better over
+    seeds: seed 0 was solved after 4 learned trials instead of 7, but seeds 5 and 6, which the
+    sine solves within the budget of 15, were still unsolved after 12 and 11 (seed 3 was
+    unsolved after 13 with it, and fails with the sine).
     """
     if policy not in ("rbf", "gp-mean"):
         raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")

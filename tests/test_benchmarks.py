@@ -135,12 +135,12 @@ def test_cart_pole_with_the_originals_policy_starts_its_centres_at_the_start():
         cartpole_swingup(policy="linear")
 
 
-def test_cart_pole_policies_saturate_as_the_originals_gsat():
-    """Either policy is bounded by 10 (9 sin z + sin 3z) / 8, the original's gSat (the
-    default), with the same centres and weights as under ``squash="sin"``'s ``10 sin z``."""
+def test_cart_pole_policies_can_saturate_as_the_originals_gsat():
+    """``squash="sat"``: either policy is bounded by 10 (9 sin z + sin 3z) / 8, the original's
+    gSat, with the same centres and weights as under the default's ``10 sin z``."""
     for kind in ("rbf", "gp-mean"):
-        sat = cartpole_swingup(policy=kind).make_policy(3)
-        sin = cartpole_swingup(policy=kind, squash="sin").make_policy(3)
+        sat = cartpole_swingup(policy=kind, squash="sat").make_policy(3)
+        sin = cartpole_swingup(policy=kind).make_policy(3)
         assert sat.squash == "sat" and sin.squash == "sin"
         np.testing.assert_array_equal(sat.params, sin.params)
         x = np.random.default_rng(0).normal(size=(7, 5))
