@@ -129,6 +129,7 @@ def map_seeds(
     n_jobs: int | None = None,
     desc: str | None = None,
     progress: bool = True,
+    on_result: Callable[[Any, Any], None] | None = None,
     **settings: Any,
 ) -> list[Any]:
     """``[fn(seed, **settings) for seed in seeds]``, the runs spread over worker processes.
@@ -147,6 +148,10 @@ def map_seeds(
         The label of the progress bar (the experiment's name, say).
     progress
         Show a tqdm bar over the finished runs.
+    on_result
+        If given, called as ``on_result(seed, result)`` in this process as each run finishes
+        (in the order they finish), e.g. to save it at once: a run that is stopped then keeps
+        the seeds it finished.
     **settings
         Passed to every run unchanged.
 
@@ -165,6 +170,8 @@ def map_seeds(
     """
     if not callable(fn):
         raise ValueError(f"fn must be a function fn(seed, **settings), got {fn!r}")
+    if on_result is not None and not callable(on_result):
+        raise ValueError(f"on_result must be a function on_result(seed, result), got {on_result!r}")
     seeds = list(seeds)
     jobs = current_jobs() if n_jobs is None else check_jobs(n_jobs)
     client = _STATE["scheduler"]
@@ -181,6 +188,8 @@ def map_seeds(
             with threadpool_limits(limits=1):  # once for the loop: as in a worker
                 for i, seed in enumerate(seeds):
                     results[i] = _run_one(fn, i, seed, settings, limit=False)[1]
+                    if on_result is not None:
+                        on_result(seed, results[i])
                     if bar is not None:
                         bar.update(1)
             return results
@@ -193,6 +202,8 @@ def map_seeds(
             )
             for i, result in runs:
                 results[i] = result
+                if on_result is not None:
+                    on_result(seeds[i], result)
                 if bar is not None:
                     bar.update(1)
         return results

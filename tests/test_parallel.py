@@ -62,6 +62,36 @@ def test_the_sweep_is_bit_identical_at_two_jobs():
 
 
 @pytest.mark.parametrize("n_jobs", [1, 2])
+def test_each_finished_run_is_handed_over_as_it_finishes(n_jobs, tmp_path):
+    """on_result sees every seed once with its own result, in the order the runs finish (at
+    two jobs the delays make later seeds finish first); the swing-up experiments' writer then
+    leaves one file per finished seed."""
+    from pegtutor.experiments.swing_up import seed_writer
+    from pegtutor.storage import read_json
+
+    seeds = [4, 0, 3, 1]
+    seen = []
+    write = seed_writer(tmp_path / "seeds")
+
+    def keep(seed, result):
+        seen.append((seed, result))
+        write(seed, {"seed": seed, "logdet": result["logdet"]})
+
+    out = map_seeds(blas_run, seeds, n_jobs=n_jobs, progress=False, on_result=keep, delay=0.05)
+    assert sorted(s for s, _ in seen) == sorted(seeds)
+    for seed, result in seen:
+        assert result is out[seeds.index(seed)]
+        assert read_json(tmp_path / "seeds" / f"seed_{seed}.json")["logdet"] == result["logdet"]
+    if n_jobs == 2:  # seed 4 sleeps least and seed 0 most: 3 (after 4) finishes before 0
+        order = [s for s, _ in seen]
+        assert order[0] == 4 and order.index(3) < order.index(0)
+    else:
+        assert [s for s, _ in seen] == seeds
+    with pytest.raises(ValueError, match="on_result"):
+        map_seeds(blas_run, seeds, progress=False, on_result="print")
+
+
+@pytest.mark.parametrize("n_jobs", [1, 2])
 def test_a_failing_seed_is_named(n_jobs):
     with pytest.raises(SeedFailed, match=r"seed 3 failed: ArithmeticError: seed three") as info:
         map_seeds(failing_run, range(6), n_jobs=n_jobs, progress=False)

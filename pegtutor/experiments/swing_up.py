@@ -71,6 +71,18 @@ def run_one(
     }
 
 
+def seed_writer(folder: Path):
+    """A :func:`pegtutor.parallel.map_seeds` ``on_result`` that writes each finished seed's
+    row to ``folder/seed_<seed>.json`` (atomically, :func:`pegtutor.storage.write_json`)."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+
+    def write(seed, row: dict) -> None:
+        write_json(folder / f"seed_{seed}.json", row, indent=1)
+
+    return write
+
+
 def summarise(rows: list[dict], n_trials: int) -> dict:
     """Success count, trials and experience to the first success (median, max), success rate
     after each number of learned trials, and the wall time per learned iteration."""
@@ -134,8 +146,15 @@ def _section(benchmark: str, out: Path, seeds=SEEDS) -> Section:
     from pegtutor.benchmarks import cartpole_swingup, pendulum_swingup
 
     b = {"pendulum": pendulum_swingup, "cartpole": cartpole_swingup}[benchmark]()
-    # one worker process a seed (reproduce --jobs), merged in seed order
-    rows = map_seeds(run_one, seeds, desc=f"{benchmark}-swingup", benchmark=benchmark)
+    # one worker process a seed (reproduce --jobs), merged in seed order; each seed's row is
+    # also written as it finishes (a run of an hour that is stopped keeps the seeds it did)
+    rows = map_seeds(
+        run_one,
+        seeds,
+        desc=f"{benchmark}-swingup",
+        on_result=seed_writer(out / f"{benchmark}_swingup_seeds"),
+        benchmark=benchmark,
+    )
     write_json(out / f"{benchmark}_swingup.json", rows, indent=1)
     s = summarise(rows, b.n_trials)
     trial_s = b.horizon * b.dt
