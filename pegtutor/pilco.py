@@ -45,6 +45,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from pegtutor import validation as check
+from pegtutor.angles import TipCost
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
 from pegtutor.gp import GaussianProcess, JitterWarning, single_threaded_blas
 from pegtutor.policies import GPMeanPolicy, LinearPolicy, Policy, RBFPolicy
@@ -600,8 +601,6 @@ def _bump_dict(b: Bump) -> dict:
 def cost_to_dict(cost) -> dict:
     """JSON-ready description of a :class:`SaturatingCost`, :class:`ConstrainedCost` or
     :class:`pegtutor.angles.TipCost`."""
-    from pegtutor.angles import TipCost
-
     if isinstance(cost, TipCost):
         return {
             "kind": "tip",
@@ -629,8 +628,6 @@ def cost_to_dict(cost) -> dict:
 def cost_from_dict(d: dict):
     """Rebuild a cost from :func:`cost_to_dict`."""
     if d.get("kind") == "tip":
-        from pegtutor.angles import TipCost
-
         return TipCost(d["G"], d["target"], d["width"], d["angle_dims"])
     if d.get("kind") == "saturating":
         return SaturatingCost(d["target"], d["width"], d["dims"])
