@@ -285,7 +285,7 @@ class TipCost:
         m, S = check.gaussian(m, S, self.state_dim)
         tm = trig_moments(m, S, self.angle_dims, grad=grad)
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
-        e = _expected_bump(tm.mean, tm.cov, self.centre[None], self.W, grad)
+        e = _expected_bump(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
         b = float(e["value"][0])
         variance = float("nan")
         if var:

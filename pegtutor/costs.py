@@ -95,13 +95,16 @@ def expected_bump(
 
 
 def _expected_bump(
-    m: np.ndarray, S: np.ndarray, Z: np.ndarray, W: np.ndarray, grad: bool
+    m: np.ndarray, S: np.ndarray, Z: np.ndarray, W: np.ndarray, grad: bool, dW: str | None = "full"
 ) -> dict[str, np.ndarray]:
     """:func:`expected_bump` on arguments already checked: ``Z`` (n, D), ``W`` symmetric PSD.
 
     Policy search evaluates it a few hundred times per objective call (the policy's and the
     cost's moments at every step), always on arguments checked where they entered (the
-    rollout's start, a cost's or a policy's constructor), so it skips the checks.
+    rollout's start, a cost's or a policy's constructor), so it skips the checks.  With
+    ``grad``, ``dW`` says how much of the derivative with respect to ``W`` to compute:
+    ``"full"`` (n, D, D), ``"diag"`` only its diagonal, as ``"dW_diag"`` (n, D) (all an RBF
+    policy's length scales need), or None (a cost's fixed W needs none).
     """
     D = m.shape[0]
     I = np.eye(D)
@@ -118,10 +121,17 @@ def _expected_bump(
         out["dm"] = -value[:, None] * Tnu
         out["dz"] = value[:, None] * Tnu
         out["dS"] = 0.5 * value[:, None, None] * (Tnu[:, :, None] * Tnu[:, None, :] - T[None])
+        if dW is None:
+            return out
         Bnu = nu @ B.T  # rows are B nu_i
         SBt = S @ B.T
         SBt = (SBt + SBt.T) / 2
-        out["dW"] = -0.5 * value[:, None, None] * (SBt[None] + Bnu[:, :, None] * Bnu[:, None, :])
+        if dW == "diag":
+            out["dW_diag"] = -0.5 * value[:, None] * (np.diag(SBt)[None] + Bnu**2)
+        else:
+            out["dW"] = (
+                -0.5 * value[:, None, None] * (SBt[None] + Bnu[:, :, None] * Bnu[:, None, :])
+            )
     return out
 
 
@@ -227,15 +237,24 @@ class Bump:
         check.nonnegative("weight (a penalty weight iota)", self.weight)
 
     def full(self, D: int) -> tuple[np.ndarray, np.ndarray]:
-        """Centre (D,) and matrix W (D, D) on the full state (zeros outside ``dims``)."""
-        if max(self.dims) >= D:
-            raise ValueError(f"the bump looks at coordinates {self.dims} but the state has D={D}")
-        idx = np.array(self.dims)
-        z = np.zeros(D)
-        z[idx] = self.centre
-        W = np.zeros((D, D))
-        W[np.ix_(idx, idx)] = np.linalg.inv(_width_matrix(self.width, len(idx)))
-        return z, W
+        """Centre (D,) and matrix W (D, D) on the full state (zeros outside ``dims``).
+
+        Computed once per D (the bump is frozen; policy search asks at every step) and
+        returned read-only."""
+        cache = self.__dict__.setdefault("_full", {})
+        if D not in cache:
+            if max(self.dims) >= D:
+                raise ValueError(
+                    f"the bump looks at coordinates {self.dims} but the state has D={D}"
+                )
+            idx = np.array(self.dims)
+            z = np.zeros(D)
+            z[idx] = self.centre
+            W = np.zeros((D, D))
+            W[np.ix_(idx, idx)] = np.linalg.inv(_width_matrix(self.width, len(idx)))
+            z.flags.writeable = W.flags.writeable = False
+            cache[D] = (z, W)
+        return cache[D]
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """b(x) for states ``x`` of shape (..., D)."""
@@ -287,7 +306,7 @@ class _BumpSum:
         dS = np.zeros((D, D)) if grad else None
         values = []
         for a, z, W in terms:  # z, W were checked when the bump was made
-            e = _expected_bump(m, S, z[None], W, grad)
+            e = _expected_bump(m, S, z[None], W, grad, dW=None)
             values.append(float(e["value"][0]))
             mean += a * values[-1]
             if grad:

@@ -31,6 +31,7 @@ Taught in ``08_pilco.ipynb``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -95,12 +96,20 @@ def _chain(pairs: list[tuple[np.ndarray, np.ndarray]], out_shape: tuple, x_shape
 
     ``J`` has shape ``out_shape + in_shape`` and ``dI`` has ``in_shape + x_shape``.
     """
-    n_out = int(np.prod(out_shape, dtype=int))
-    n_x = int(np.prod(x_shape, dtype=int))
+    n_out, n_x = math.prod(out_shape), math.prod(x_shape)
     total = np.zeros((n_out, n_x))
     for J, dI in pairs:
         total += J.reshape(n_out, -1) @ dI.reshape(-1, n_x)
     return total.reshape(*out_shape, *x_shape)
+
+
+def _sandwich(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
+    """``sum_ij Y_if Y_jg T_ij...``: ``Y`` (n, F), ``T`` (n, n, ...) -> (F, F, ...), as two
+    matrix products (``einsum("if,jg,ij...->fg...")`` without its generic loop)."""
+    n, F = Y.shape
+    left = (Y.T @ T.reshape(n, -1)).reshape(F, n, -1)  # sum_i Y_if T_ij.  (F, n, R)
+    out = np.tensordot(left, Y, axes=(1, 0))  # (F, R, F)
+    return out.transpose(0, 2, 1).reshape(F, F, *T.shape[2:])
 
 
 def squash_moments(inner: PolicyMoments, u_max: np.ndarray) -> PolicyMoments:
@@ -484,14 +493,14 @@ class RBFPolicy(Policy):
         iL = 1.0 / ell**2
         Wl = np.diag(iL)
         # first moments: q_i = E[k_i(x)]
-        eq = _expected_bump(m, S, C, Wl, grad)
+        eq = _expected_bump(m, S, C, Wl, grad, dW="diag")
         q = eq["value"]
         mu = Y.T @ q
         # second moments: Q_ij = a_ij E[bump at (c_i + c_j)/2 with matrix 2 Lambda^{-1}]
         delta = C[:, None, :] - C[None, :, :]  # (n, n, D)
         a = np.exp(-0.25 * np.sum(delta**2 * iL, axis=2))
         cbar = 0.5 * (C[:, None, :] + C[None, :, :]).reshape(n * n, D)
-        eg = _expected_bump(m, S, cbar, 2 * Wl, grad)
+        eg = _expected_bump(m, S, cbar, 2 * Wl, grad, dW="diag")
         g = eg["value"].reshape(n, n)
         Q = a * g
         Sig = Y.T @ Q @ Y - np.outer(mu, mu)
@@ -510,8 +519,8 @@ class RBFPolicy(Policy):
 
         nP = n * D + n * F + D
         iC, iY, iL_ = slice(0, n * D), slice(n * D, n * D + n * F), slice(n * D + n * F, nP)
-        dq_dm, dq_dS, dq_dz, dq_dW = eq["dm"], eq["dS"], eq["dz"], eq["dW"]
-        dq_dlog = np.einsum("kdd->kd", dq_dW) * (-2 * iL)  # (n, D)
+        dq_dm, dq_dS, dq_dz = eq["dm"], eq["dS"], eq["dz"]
+        dq_dlog = eq["dW_diag"] * (-2 * iL)  # (n, D)
         # mean
         out.dmean_dm = Y.T @ dq_dm
         out.dmean_dS = np.einsum("kf,kij->fij", Y, dq_dS)
@@ -525,7 +534,7 @@ class RBFPolicy(Policy):
         gm = eg["dm"].reshape(n, n, D)
         gS = eg["dS"].reshape(n, n, D, D)
         gz = eg["dz"].reshape(n, n, D)
-        gW = np.einsum("pdd->pd", eg["dW"]).reshape(n, n, D)
+        gW = eg["dW_diag"].reshape(n, n, D)
         dQ_dm = a[:, :, None] * gm
         dQ_dS = a[:, :, None, None] * gS
         da_di = -0.5 * a[:, :, None] * delta * iL  # d a_ij / d c_i; d/dc_j is its negative
@@ -539,15 +548,19 @@ class RBFPolicy(Policy):
             mu_e = mu.reshape(F, *([1] * (dmu.ndim - 1)))
             return dmu[:, None] * mu_e[None] + mu_e[:, None] * dmu[None]
 
-        out.dcov_dm = np.einsum("if,jg,ijd->fgd", Y, Y, dQ_dm) - outer_mu(out.dmean_dm)
-        out.dcov_dS = np.einsum("if,jg,ijab->fgab", Y, Y, dQ_dS) - outer_mu(out.dmean_dS)
-        dM2_dC = np.einsum("kf,jg,kjd->fgkd", Y, Y, partI) + np.einsum(
-            "if,kg,ikd->fgkd", Y, Y, partJ
+        out.dcov_dm = _sandwich(Y, dQ_dm) - outer_mu(out.dmean_dm)
+        out.dcov_dS = _sandwich(Y, dQ_dS) - outer_mu(out.dmean_dS)
+        # d M2_fg / d c_kd = Y_kf sum_j Y_jg partI_kjd + Y_kg sum_i Y_if partJ_ikd
+        sI = np.tensordot(partI, Y, axes=(1, 0))  # (k, d, g)
+        sJ = np.tensordot(Y, partJ, axes=(0, 0))  # (f, k, d)
+        dM2_dC = (
+            Y.T[:, None, :, None] * sI.transpose(2, 0, 1)[None]
+            + sJ[:, None] * Y.T[None, :, :, None]
         )
         QY = Q @ Y  # (n, F)
         eF = np.eye(F)
         dM2_dY = np.einsum("fh,kg->fgkh", eF, QY) + np.einsum("gh,kf->fgkh", eF, QY)
-        dM2_dlog = np.einsum("if,jg,ijd->fgd", Y, Y, dQ_dlog)
+        dM2_dlog = _sandwich(Y, dQ_dlog)
         dM2_dp = np.concatenate(
             [dM2_dC.reshape(F, F, -1), dM2_dY.reshape(F, F, -1), dM2_dlog], axis=2
         )

@@ -129,6 +129,14 @@ def test_bump_derivatives_match_finite_differences(gaussian):
 
         np.testing.assert_allclose(e["dW"][k].ravel(), fd_jacobian(of_W, W.ravel()), atol=1e-8)
 
+    # the policy's length scales need only the diagonal: the same numbers, and nothing of W
+    # is computed for a cost (a fixed W)
+    from pegtutor.costs import _expected_bump
+
+    diag = _expected_bump(m, S, z, W, grad=True, dW="diag")
+    np.testing.assert_allclose(diag["dW_diag"], np.einsum("kdd->kd", e["dW"]), rtol=1e-12)
+    assert "dW" not in diag and "dW" not in _expected_bump(m, S, z, W, grad=True, dW=None)
+
 
 def test_from_scene_penalises_the_wall():
     scene = obstacle_scene()
