@@ -103,15 +103,6 @@ def _chain(pairs: list[tuple[np.ndarray, np.ndarray]], out_shape: tuple, x_shape
     return total.reshape(*out_shape, *x_shape)
 
 
-def _sandwich(Y: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """``sum_ij Y_if Y_jg T_ij...``: ``Y`` (n, F), ``T`` (n, n, ...) -> (F, F, ...), as two
-    matrix products (``einsum("if,jg,ij...->fg...")`` without its generic loop)."""
-    n, F = Y.shape
-    left = (Y.T @ T.reshape(n, -1)).reshape(F, n, -1)  # sum_i Y_if T_ij.  (F, n, R)
-    out = np.tensordot(left, Y, axes=(1, 0))  # (F, R, F)
-    return out.transpose(0, 2, 1).reshape(F, F, *T.shape[2:])
-
-
 def squash_moments(inner: PolicyMoments, u_max: np.ndarray) -> PolicyMoments:
     """Moments of ``u = u_max * sin(z)`` from those of ``z`` (exact for Gaussian ``z``).
 
@@ -548,19 +539,15 @@ class RBFPolicy(Policy):
             mu_e = mu.reshape(F, *([1] * (dmu.ndim - 1)))
             return dmu[:, None] * mu_e[None] + mu_e[:, None] * dmu[None]
 
-        out.dcov_dm = _sandwich(Y, dQ_dm) - outer_mu(out.dmean_dm)
-        out.dcov_dS = _sandwich(Y, dQ_dS) - outer_mu(out.dmean_dS)
-        # d M2_fg / d c_kd = Y_kf sum_j Y_jg partI_kjd + Y_kg sum_i Y_if partJ_ikd
-        sI = np.tensordot(partI, Y, axes=(1, 0))  # (k, d, g)
-        sJ = np.tensordot(Y, partJ, axes=(0, 0))  # (f, k, d)
-        dM2_dC = (
-            Y.T[:, None, :, None] * sI.transpose(2, 0, 1)[None]
-            + sJ[:, None] * Y.T[None, :, :, None]
+        out.dcov_dm = np.einsum("if,jg,ijd->fgd", Y, Y, dQ_dm) - outer_mu(out.dmean_dm)
+        out.dcov_dS = np.einsum("if,jg,ijab->fgab", Y, Y, dQ_dS) - outer_mu(out.dmean_dS)
+        dM2_dC = np.einsum("kf,jg,kjd->fgkd", Y, Y, partI) + np.einsum(
+            "if,kg,ikd->fgkd", Y, Y, partJ
         )
         QY = Q @ Y  # (n, F)
         eF = np.eye(F)
         dM2_dY = np.einsum("fh,kg->fgkh", eF, QY) + np.einsum("gh,kf->fgkh", eF, QY)
-        dM2_dlog = _sandwich(Y, dQ_dlog)
+        dM2_dlog = np.einsum("if,jg,ijd->fgd", Y, Y, dQ_dlog)
         dM2_dp = np.concatenate(
             [dM2_dC.reshape(F, F, -1), dM2_dY.reshape(F, F, -1), dM2_dlog], axis=2
         )
