@@ -325,6 +325,43 @@ def test_wall_contacts_count_only_walls_and_obstacles():
     assert count(infos) == 2
 
 
+def test_the_arm_experiment_keeps_every_transition_in_fitc_once_it_outgrows_max_data(
+    monkeypatch,
+):
+    """``run_pilco_on_arm`` hands its model settings to PILCO: past ``max_data`` the model is
+    FITC on every transition, the random trial's included (a window would have dropped them),
+    with ``n_pseudo`` pseudo-inputs; and ``arm_seed`` uses the experiment's own settings."""
+    import pegtutor.experiments.pilco_arm as pa
+    from pegtutor.costs import SaturatingCost
+    from pegtutor.scene import default_scene
+    from pegtutor.sparse_gp import SparseGP
+
+    scene = default_scene()
+    cost = SaturatingCost(scene.target, width=0.25)
+    agent, _ = pa.run_pilco_on_arm(
+        scene, cost, 0, 2, horizon=8, maxiter=2, max_data=12, n_pseudo=10
+    )
+    # the fit before the second learned trial saw both earlier trials: 16 > 12 transitions
+    assert agent.history[-1].n_data == 16 and len(agent.X) == 24
+    assert isinstance(agent.gp, SparseGP)
+    assert agent.gp.Xu_.shape == (10, agent.X.shape[1])
+    np.testing.assert_array_equal(agent.gp.X_, agent.X[:16])  # the oldest are still there
+
+    seen = {}
+
+    class Stop(Exception):
+        pass
+
+    def spy(*args, **kwargs):
+        seen.update(kwargs)
+        raise Stop
+
+    monkeypatch.setattr(pa, "run_pilco_on_arm", spy)
+    with pytest.raises(Stop):
+        pa.arm_seed(0)
+    assert (seen["max_data"], seen["n_pseudo"]) == (pa.MAX_DATA, pa.N_PSEUDO)
+
+
 # -- the pit: a task that separates the linear and the RBF policy --------------------------------
 def swing_then_brake(x: float, v: float) -> float:
     """A hand-written nonlinear policy for the pit: pump energy inside it, brake outside."""

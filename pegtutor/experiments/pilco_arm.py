@@ -25,6 +25,15 @@ experience (random trial included) up to the first success, and where the block 
   sine round -- so in some seeds its fixed point stays beyond the target and the block rests
   against the hole's far side.
 
+Both use the same model: a full GP until the data pass ``MAX_DATA`` (150) transitions, then
+FITC on all of them with ``N_PSEUDO`` (150) pseudo-inputs (:class:`pegtutor.sparse_gp.SparseGP`),
+as Deisenroth's code switches at 300.  Every ``pilco-arm`` seed succeeds within three learned
+trials, on fits of at most 120 transitions, so it never switches.  A seed that keeps failing
+does, and then keeps all its data at the cost of a 150-point model.  Measured on the five
+``pilco-arm-linear`` seeds against the sliding window of 300 it replaces: three seeds instead
+of two at rest on the target (after 1, 6 and 8 learned trials, against 1 and 6), and
+``tests/benchmarks/bench_pilco.py`` times an iteration at 300 transitions both ways.
+
 One seed from scratch is :func:`arm_seed`; the loop itself, :func:`run_pilco_on_arm`, is
 shared with ``pilco_wall`` and notebooks 08-10.
 """
@@ -50,6 +59,10 @@ COST_WIDTHS = (0.05, 0.25)
 # measures smaller values)
 POLICY_MAXITER = 80
 N_CENTRES = 20
+# The model: a full GP up to MAX_DATA transitions, then FITC on all of them with N_PSEUDO
+# pseudo-inputs (Deisenroth's code switches the same way, at 300; see the module docstring).
+MAX_DATA = 150
+N_PSEUDO = 150
 
 
 def wall_contacts(scene):
@@ -77,11 +90,16 @@ def run_pilco_on_arm(
     progress: bool = False,
     policy=None,
     restarts: int = 0,
+    max_data: int = 300,
+    n_pseudo: int | None = None,
 ):
     """PILCO on the arm in ``scene`` with ``cost``; returns ``(agent, rows)``.
 
     One random trial, then up to ``n_trials`` learned ones.  ``policy`` defaults to the
-    squashed linear policy starting at zero; ``restarts`` and ``maxiter`` set the policy search.  Each row: trial, real and
+    squashed linear policy starting at zero; ``restarts`` and ``maxiter`` set the policy search;
+    ``max_data`` and ``n_pseudo`` the model (:class:`pegtutor.pilco.PILCO`'s: a full GP on at
+    most ``max_data`` transitions, then a sliding window, or FITC on all of them with
+    ``n_pseudo`` pseudo-inputs).  Each row: trial, real and
     predicted cost, success (at target), in_hole (final state), wall collisions, the largest
     predicted probability of touching a wall along the horizon, wall time.
     """
@@ -99,6 +117,8 @@ def run_pilco_on_arm(
         restarts=restarts,
         maxiter=maxiter,
         gp_restarts=0,
+        max_data=max_data,
+        n_pseudo=n_pseudo,
         collisions=wall_contacts(scene),
         progress=progress,
     )
@@ -169,6 +189,8 @@ def arm_seed(seed: int, policy=None, maxiter: int = POLICY_MAXITER) -> tuple[obj
         stop_on_success=True,
         policy=policy,
         maxiter=maxiter,
+        max_data=MAX_DATA,
+        n_pseudo=N_PSEUDO,
     )
     success = first(rows, "success")
     experience = None

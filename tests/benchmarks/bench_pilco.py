@@ -10,11 +10,15 @@ Figures printed:
    (10 parameters) and RBF policies of 10 centres (64 parameters) and of 20 (124, the
    ``pilco-arm`` policy): analytic forward-mode
    gradient against central finite differences (2P + 1 rollouts without gradients), measured
-   in the same run (target: analytic >= 5x faster);
+   in the same run (target: analytic >= 5x faster); then the ``pilco-arm`` policy's J + dJ on
+   the experiment's FITC model of the same 300 transitions, against the full GP's;
 2. the wall time of one PILCO iteration (fit the GP on 300 transitions, optimise the policy,
    run the 40-step trial) (target <= 30 s): for the linear policy with at most 50 L-BFGS-B
    iterations, and for the configuration of the ``pilco-arm`` experiment (an RBF policy of
-   20 centres, the two-width cost, at most 80 iterations).
+   20 centres, the two-width cost, at most 80 iterations): first with a full GP on all 300
+   transitions, then with the experiment's own model, FITC with ``N_PSEUDO`` pseudo-inputs
+   on all of them once they pass ``MAX_DATA`` (:data:`pegtutor.experiments.pilco_arm.N_PSEUDO`);
+   the ratio of the two, both from this run, and what each planned policy really did.
 """
 
 from __future__ import annotations
@@ -25,9 +29,17 @@ import numpy as np
 
 from pegtutor.arm import PegArmEnv
 from pegtutor.costs import SaturatingCost
-from pegtutor.experiments.pilco_arm import COST_WIDTHS, N_CENTRES, POLICY_MAXITER, arm_rbf_policy
+from pegtutor.experiments.pilco_arm import (
+    COST_WIDTHS,
+    MAX_DATA,
+    N_CENTRES,
+    N_PSEUDO,
+    POLICY_MAXITER,
+    arm_rbf_policy,
+)
 from pegtutor.pilco import PILCO, DynamicsGP, rollout
 from pegtutor.policies import LinearPolicy, RBFPolicy
+from pegtutor.sparse_gp import SparseGP
 
 HORIZON = 40
 N_DATA = 300
@@ -104,22 +116,45 @@ def main() -> None:
             f"analytic is {fd / analytic:5.1f}x faster"
         )
 
+    # the pilco-arm policy's J + dJ on the experiment's model of the same 300 transitions
+    fitc = SparseGP(N_PSEUDO, seed=0, n_restarts=0, max_lengthscale=30.0).fit(X, Y)
+    policy, cost_2 = arm_rbf_policy(0), SaturatingCost(env.target, width=COST_WIDTHS)
+    on_full = best_of(lambda: rollout(gp, policy, cost_2, m0, S0, HORIZON, grad=True))
+    on_fitc = best_of(lambda: rollout(fitc, policy, cost_2, m0, S0, HORIZON, grad=True))
+    print(
+        f"pilco-arm policy, J + analytic dJ: full GP on {N_DATA} points {on_full * 1e3:.1f} ms | "
+        f"FITC with {N_PSEUDO} pseudo-inputs on the same points {on_fitc * 1e3:.1f} ms | "
+        f"{on_full / on_fitc:.2f}x faster"
+    )
+
     # one PILCO iteration with a full training set: the linear policy, and the configuration
     # of the pilco-arm experiment (RBF policy, two-width cost, its iteration limit)
-    configs = {
-        "linear policy, at most 50 L-BFGS-B iterations": (
+    arm_name = (
+        f"pilco-arm: RBF policy of {N_CENTRES} centres (P = {arm_rbf_policy(0).n_params}), "
+        f"cost widths {COST_WIDTHS}, at most {POLICY_MAXITER} iterations"
+    )
+    configs = {  # name: (policy, cost, iteration limit, model settings)
+        "linear policy, at most 50 L-BFGS-B iterations, full GP": (
             LinearPolicy.zeros(4, 2, u_max=0.3),
             cost,
             50,
+            {"max_data": N_DATA},
         ),
-        f"pilco-arm: RBF policy of {N_CENTRES} centres (P = {arm_rbf_policy(0).n_params}), "
-        f"cost widths {COST_WIDTHS}, at most {POLICY_MAXITER} iterations": (
+        f"{arm_name}, full GP": (
             arm_rbf_policy(0),
             SaturatingCost(env.target, width=COST_WIDTHS),
             POLICY_MAXITER,
+            {"max_data": N_DATA},
+        ),
+        f"{arm_name}, the experiment's FITC with {N_PSEUDO} pseudo-inputs": (
+            arm_rbf_policy(0),
+            SaturatingCost(env.target, width=COST_WIDTHS),
+            POLICY_MAXITER,
+            {"max_data": MAX_DATA, "n_pseudo": N_PSEUDO},
         ),
     }
-    for name, (policy, cost_k, maxiter) in configs.items():
+    seconds = {}
+    for name, (policy, cost_k, maxiter, model) in configs.items():
         agent = PILCO(
             env,
             policy,
@@ -128,8 +163,8 @@ def main() -> None:
             restarts=0,
             maxiter=maxiter,
             gp_restarts=0,
-            max_data=N_DATA,
             progress=False,
+            **model,
         )
         agent.m0 = m0
         agent.X, agent.Y = X, Y
@@ -139,13 +174,20 @@ def main() -> None:
         t1 = time.perf_counter()
         info = agent.improve_policy()
         t2 = time.perf_counter()
-        agent.run_trial()
+        states, _, infos = agent.run_trial()
         t3 = time.perf_counter()
+        seconds[name] = t3 - t0
         print(
             f"one PILCO iteration (n = {N_DATA}, T = {HORIZON}; {name}): {t3 - t0:.1f} s "
             f"(GP fit {t1 - t0:.1f} s, policy search {t2 - t1:.1f} s with "
-            f"{info['evaluations']} evaluations, trial {t3 - t2:.2f} s)"
+            f"{info['evaluations']} evaluations, {(t2 - t1) / info['evaluations']:.3f} s each; "
+            f"trial {t3 - t2:.2f} s); the planned trial: real cost {cost_k(states).sum():.1f}, "
+            f"block at rest on the target: {bool(infos[-1]['success'])}"
         )
+    full, fitc = (seconds[k] for k in list(configs)[1:])
+    print(
+        f"pilco-arm iteration: FITC {fitc:.1f} s against the full GP's {full:.1f} s, {full / fitc:.2f}x faster"
+    )
 
 
 if __name__ == "__main__":
