@@ -27,12 +27,15 @@ experience (random trial included) up to the first success, and where the block 
 
 Both use the same model: a full GP until the data pass ``MAX_DATA`` (150) transitions, then
 FITC on all of them with ``N_PSEUDO`` (150) pseudo-inputs (:class:`pegtutor.sparse_gp.SparseGP`),
-as Deisenroth's code switches at 300.  Every ``pilco-arm`` seed succeeds within three learned
-trials, on fits of at most 120 transitions, so it never switches.  A seed that keeps failing
-does, and then keeps all its data at the cost of a 150-point model.  Measured on the five
-``pilco-arm-linear`` seeds against the sliding window of 300 it replaces: three seeds instead
-of two at rest on the target (after 1, 6 and 8 learned trials, against 1 and 6), and
-``tests/benchmarks/bench_pilco.py`` times an iteration at 300 transitions both ways.
+as Deisenroth's code switches at 300.  A seed that keeps failing then keeps all its data at
+the cost of a 150-point model.  Measured against the full GP on a sliding window of 300 that
+it replaces:
+
+- ``pilco-arm``: eight seeds succeed after one learned trial and never switch; seeds 5 and 6
+  succeed after four with either model (their last fit saw 160 transitions);
+- ``pilco-arm-linear``: three seeds of five at rest on the target instead of two (after 1, 6
+  and 8 learned trials, against 1 and 6);
+- ``tests/benchmarks/bench_pilco.py`` times an iteration at 300 transitions both ways.
 
 One seed from scratch is :func:`arm_seed`; the loop itself, :func:`run_pilco_on_arm`, is
 shared with ``pilco_wall`` and notebooks 08-10.
