@@ -8,7 +8,8 @@ Runs (or, if ``DIR/seed_<k>`` already holds a checkpoint, loads) two seeds of
 (``PILCO(save_dir=...)``).  Then it refits the stuck seed's model on all its data and prints:
 
 1. the expected cost J its model gives its own policy and the solving seed's policy, next to
-   the solving policy's real cost and the solving seed's own prediction of it;
+   the solving policy's real cost and the solving seed's own prediction of it, and the J of
+   that policy's mirror image (the same swing-up on the other side of the top);
 2. along the solving trial's real trajectory, the angle the stuck model predicts for that
    policy (mean and standard deviation) and its expected step cost;
 3. for each trial of both seeds, where the pole came within 0.6 rad of upright: the step, the
@@ -20,6 +21,7 @@ Notebook 11 quotes these figures for seeds 0 and 3 (J 37.8 against 31.7).
 from __future__ import annotations
 
 import argparse
+import copy
 from pathlib import Path
 
 import numpy as np
@@ -61,12 +63,18 @@ def main() -> None:
     own = stuck.predict().J
     own_policy, stuck.policy = stuck.policy, good.policy  # the solving policy, on this model
     pred = stuck.predict()
+    # its mirror image, swinging up on the other side: pi'(x) = -pi(M x) with M the pole's
+    # reflection on the policy's inputs (x, x_dot, theta_dot, sin theta, cos theta)
+    stuck.policy = copy.deepcopy(good.policy)
+    stuck.policy.centres = good.policy.centres * np.array([-1.0, -1.0, -1.0, -1.0, 1.0])
+    stuck.policy.weights = -good.policy.weights
+    mirrored = stuck.predict().J
     stuck.policy = own_policy
     last = good.history[-1]
     print(
         f"\n1. seed {a.stuck}'s model: J of its own policy {own:.1f}; of seed {a.solved}'s "
         f"solving policy {pred.J:.1f} (real cost {last.real_cost:.1f}; seed {a.solved}'s model "
-        f"predicted {last.predicted_cost:.1f})"
+        f"predicted {last.predicted_cost:.1f}); of its mirror image {mirrored:.1f}"
     )
 
     real = np.asarray(last.states)
