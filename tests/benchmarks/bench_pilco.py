@@ -130,6 +130,8 @@ def main() -> None:
         f"pilco-arm: RBF policy of {N_CENTRES} centres (P = {arm_rbf_policy(0).n_params}), "
         f"cost widths {COST_WIDTHS}, at most {POLICY_MAXITER} iterations"
     )
+    full_name = f"{arm_name}, full GP"
+    fitc_name = f"{arm_name}, the experiment's FITC with {N_PSEUDO} pseudo-inputs"
     configs = {  # name: (policy, cost, iteration limit, model settings)
         "linear policy, at most 50 L-BFGS-B iterations, full GP": (
             LinearPolicy.zeros(4, 2, u_max=0.3),
@@ -137,13 +139,13 @@ def main() -> None:
             50,
             {"max_data": N_DATA},
         ),
-        f"{arm_name}, full GP": (
+        full_name: (
             arm_rbf_policy(0),
             SaturatingCost(env.target, width=COST_WIDTHS),
             POLICY_MAXITER,
             {"max_data": N_DATA},
         ),
-        f"{arm_name}, the experiment's FITC with {N_PSEUDO} pseudo-inputs": (
+        fitc_name: (
             arm_rbf_policy(0),
             SaturatingCost(env.target, width=COST_WIDTHS),
             POLICY_MAXITER,
@@ -181,7 +183,7 @@ def main() -> None:
             f"trial {t3 - t2:.2f} s); the planned trial: real cost {cost_k(states).sum():.1f}, "
             f"block at rest on the target: {bool(infos[-1]['success'])}"
         )
-    full, fitc = (seconds[k] for k in list(configs)[1:])
+    full, fitc = seconds[full_name], seconds[fitc_name]
     print(
         f"pilco-arm iteration: FITC {fitc:.1f} s against the full GP's {full:.1f} s, {full / fitc:.2f}x faster"
     )
