@@ -3,17 +3,19 @@
 The fast tests read the course's notebooks (no kernel).  The grading tests need the extra
 (``pip install -e ".[classroom]"``) and run kernels: a small fixture notebook with a
 compute exercise, a "build it" exercise and another compute exercise, graded for five
-students at once (one kernel per student), and the whole course twice (the teacher's edition
-must score full marks, the untouched student edition 0 without a crash).
+students at once (one kernel per student), and the whole course's teacher's edition (full
+marks).  Each graded cell of the untouched student edition is run on its own (0 points, no
+crash); the rest of that edition is the self-study notebooks, which nbval runs.
 """
 
 from __future__ import annotations
 
 import csv
 import json
-import multiprocessing
+import re
 import shutil
-from concurrent.futures import ProcessPoolExecutor
+import subprocess
+import sys
 from pathlib import Path
 
 import nbformat
@@ -360,56 +362,84 @@ def test_grade_rejects_bad_arguments(tmp_path):
 
 
 @pytest.mark.slow
-def test_whole_course_full_marks_for_the_teachers_edition_zero_for_the_students(tmp_path):
-    """The two full executions of the course: the solutions score every point, the untouched
-    student edition none, and both run top to bottom (errors only where a graded cell says
-    "not yet")."""
+def test_whole_course_full_marks_for_the_teachers_edition(tmp_path):
+    """The teacher's edition of the whole course, graded by nbgrader: every exercise scores
+    its points, and every notebook runs top to bottom without an error."""
     pytest.importorskip("nbgrader")
-
-    write_solutions_edition(tmp_path / "subs-teacher" / "teacher")
-    write_student_edition(tmp_path / "subs-untouched" / "untouched")
-    # the two students are graded side by side, one process each (the machine's two cores)
-    spawn = multiprocessing.get_context("spawn")
-    with ProcessPoolExecutor(max_workers=2, mp_context=spawn) as pool:
-        runs = {
-            student: pool.submit(_grade_folder, tmp_path / f"subs-{student}", tmp_path / student)
-            for student in ("teacher", "untouched")
-        }
-        seconds = {student: run.result() for student, run in runs.items()}
-    rows = [r for student in runs for r in _read(tmp_path / student / "grades.csv")]
-    exercises = registry()
-    assert {r["exercise"] for r in rows} == set(exercises)  # every exercise, both students
-    for r in rows:
-        expected = exercises[r["exercise"]].points if r["student"] == "teacher" else 0
-        assert int(r["points"]) == expected, r
-        assert int(r["max_points"]) == exercises[r["exercise"]].points
-    summary = {
-        r["student"]: r for student in runs for r in _read(tmp_path / student / "summary.csv")
-    }
-    assert summary["teacher"]["percent"] == "100.0" and summary["untouched"]["points"] == "0"
-    for student in ("teacher", "untouched"):
-        for path in sorted(
-            (tmp_path / student / "nbgrader" / "autograded" / student).rglob("*.ipynb")
-        ):
-            nb = nbformat.read(path, as_version=4)
-            for cell in nb.cells:
-                errors = [o for o in cell.get("outputs", []) if o.output_type == "error"]
-                graded = cell.metadata.get("nbgrader", {}).get("grade", False)
-                assert not errors or (graded and student == "untouched"), (
-                    path.name,
-                    cell.source[:80],
-                )
-                if errors:
-                    assert errors[0].ename == "NotGraded"
-    print("grading seconds per student, notebook seconds:", json.dumps(seconds, indent=1))
-
-
-def _grade_folder(subs, out) -> dict:
-    """Grade one folder of submissions (in a worker process); its seconds and notebooks'."""
     from pegtutor.classroom import grade_submissions
 
-    result = grade_submissions(subs, out, seed=12)
-    return {"seconds": result.seconds, "notebooks": result.notebook_seconds}
+    write_solutions_edition(tmp_path / "subs" / "teacher")
+    result = grade_submissions(tmp_path / "subs", tmp_path / "out", seed=12)
+    rows = _read(tmp_path / "out" / "grades.csv")
+    exercises = registry()
+    assert {r["exercise"] for r in rows} == set(exercises)  # every exercise of the course
+    for r in rows:
+        assert int(r["points"]) == int(r["max_points"]) == exercises[r["exercise"]].points, r
+    assert _read(tmp_path / "out" / "summary.csv")[0]["percent"] == "100.0"
+    for path in sorted((tmp_path / "out" / "nbgrader" / "autograded" / "teacher").rglob("*.ipynb")):
+        for cell in nbformat.read(path, as_version=4).cells:
+            errors = [o for o in cell.get("outputs", []) if o.output_type == "error"]
+            assert not errors, (path.name, cell.source[:80], errors[0].ename)
+    print("grading seconds, notebook seconds:", result.seconds, result.notebook_seconds)
+
+
+# The untouched student edition is not graded as a whole course: apart from its graded cells,
+# its code cells are the self-study notebooks' own, outputs and all
+# (test_student_edition_holds_no_solution), and nbval runs those top to bottom on every test
+# run.  What is left to show is that each graded cell, run on what the untouched exercise cell
+# leaves behind, gives 0 points and a NotGraded verdict instead of any other error.  The script
+# runs every graded cell's own source (hidden code included) in a fresh interpreter, as the
+# kernel would, on the variable the untouched cell binds.
+_UNTOUCHED = r"""
+import ast, json, sys
+import nbformat, numpy as np
+from pegtutor.classroom.editions import course_notebooks, find_exercises, nbgrader_source
+from pegtutor.classroom.grading import hidden_code
+from pegtutor.exercises import registry
+
+seed, out = int(sys.argv[1]), []
+points = {k: e.points for k, e in registry().items()}
+for path in course_notebooks():
+    found = find_exercises(nbformat.read(path, as_version=4), path.name)
+    hidden = {ex.key: hidden_code(ex, seed, points[ex.key], []) for ex in found}
+    graded = nbgrader_source(nbformat.read(path, as_version=4), hidden, path.name)
+    cells = {c.metadata["nbgrader"]["grade_id"]: c.source for c in graded.cells
+             if c.metadata.get("nbgrader", {}).get("grade")}
+    for ex in found:
+        # the statement of the untouched cell that binds the graded name (answer = None, or
+        # the "build it" stub); the rest of the cell is what nbval runs anyway
+        tree = ast.parse(ex.learner)
+        binding = [n for n in tree.body
+                   if (isinstance(n, ast.FunctionDef) and n.name == ex.name)
+                   or (isinstance(n, ast.Assign) and any(
+                       isinstance(t, ast.Name) and t.id == ex.name for t in n.targets))]
+        ns = {"np": np, "__name__": "__main__"}
+        exec(compile(ast.Module(body=binding, type_ignores=[]), ex.key, "exec"), ns)
+        try:
+            exec(cells[ex.grade_id], ns)
+            verdict = ("scored", str(ns.get("_pegtutor_points")))
+        except BaseException as e:
+            verdict = (type(e).__name__, str(e))
+        out.append([ex.key, len(binding), *verdict])
+print(json.dumps(out))
+"""
+
+
+def test_every_graded_cell_of_the_untouched_student_edition_scores_zero_without_a_crash():
+    run = subprocess.run(
+        [sys.executable, "-c", _UNTOUCHED, "12"], capture_output=True, text=True, timeout=300
+    )
+    assert run.returncode == 0, run.stderr[-2000:]
+    verdicts = json.loads(run.stdout.strip().splitlines()[-1])
+    exercises = registry()
+    assert sorted(v[0] for v in verdicts) == sorted(exercises)  # every exercise of the course
+    for key, n_bindings, kind, message in verdicts:
+        assert n_bindings == 1, key  # the untouched cell binds the graded name exactly once
+        assert kind == "NotGraded", (key, kind, message)
+        # the checker's own verdict on an untouched answer, not "`answer` is not defined"
+        assert re.match(
+            rf"\[{re.escape(key)}\] 0/{exercises[key].points} Not (answered|written) yet", message
+        ), (key, message)
 
 
 def test_solutions_edition_keeps_the_setup_lines_of_an_exercise():
