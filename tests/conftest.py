@@ -84,3 +84,18 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
         terminalreporter.write_line(
             f"{len(skipped)} browser test(s) skipped: no Chromium found. {INSTALL_HINT}"
         )
+
+
+def pytest_collection_modifyitems(config, items) -> None:
+    """Keep each file's tests together under ``pytest -n`` (``--dist loadgroup``).
+
+    A notebook's cells share one kernel and must run in order on one worker, and a module's
+    fixtures (the built web site, a JupyterLab server) are set up once per worker that runs
+    its tests: so every test goes to the worker of its file, unless it names a group of its
+    own (``@pytest.mark.xdist_group``, as the per-notebook grading tests do).
+    """
+    if not config.pluginmanager.hasplugin("xdist"):
+        return
+    for item in items:
+        if item.get_closest_marker("xdist_group") is None:
+            item.add_marker(pytest.mark.xdist_group(str(item.path)))

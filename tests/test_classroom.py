@@ -362,25 +362,40 @@ def test_grade_rejects_bad_arguments(tmp_path):
 
 
 @pytest.mark.slow
-def test_whole_course_full_marks_for_the_teachers_edition(tmp_path):
-    """The teacher's edition of the whole course, graded by nbgrader: every exercise scores
-    its points, and every notebook runs top to bottom without an error."""
+@pytest.mark.parametrize(
+    "path",
+    # one test per notebook, so that a parallel run (pytest -n) spreads the course's grading
+    [
+        pytest.param(p, marks=pytest.mark.xdist_group(f"teacher-{p.stem}"))
+        for p in course_notebooks()
+    ],
+    ids=lambda p: p.stem,
+)
+def test_the_teachers_edition_scores_full_marks(path, tmp_path):
+    """The teacher's edition of each notebook, graded by nbgrader: every one of its exercises
+    scores its points, and the notebook runs top to bottom without an error.  Over the
+    parametrisation this grades the whole course."""
     pytest.importorskip("nbgrader")
     from pegtutor.classroom import grade_submissions
 
-    write_solutions_edition(tmp_path / "subs" / "teacher")
-    result = grade_submissions(tmp_path / "subs", tmp_path / "out", seed=12)
+    course = tmp_path / "course"
+    course.mkdir()
+    shutil.copy(path, course / path.name)
+    write_solutions_edition(tmp_path / "subs" / "teacher", course)
+    result = grade_submissions(tmp_path / "subs", tmp_path / "out", notebooks=course, seed=12)
     rows = _read(tmp_path / "out" / "grades.csv")
     exercises = registry()
-    assert {r["exercise"] for r in rows} == set(exercises)  # every exercise of the course
+    mine = {key for key, ex in exercises.items() if ex.notebook == path.stem[:2]}
+    assert mine and {r["exercise"] for r in rows} == mine  # each exercise of the notebook
     for r in rows:
         assert int(r["points"]) == int(r["max_points"]) == exercises[r["exercise"]].points, r
     assert _read(tmp_path / "out" / "summary.csv")[0]["percent"] == "100.0"
-    for path in sorted((tmp_path / "out" / "nbgrader" / "autograded" / "teacher").rglob("*.ipynb")):
-        for cell in nbformat.read(path, as_version=4).cells:
-            errors = [o for o in cell.get("outputs", []) if o.output_type == "error"]
-            assert not errors, (path.name, cell.source[:80], errors[0].ename)
-    print("grading seconds, notebook seconds:", result.seconds, result.notebook_seconds)
+    graded = tmp_path / "out" / "nbgrader" / "autograded" / "teacher"
+    (notebook,) = graded.rglob("*.ipynb")
+    for cell in nbformat.read(notebook, as_version=4).cells:
+        errors = [o for o in cell.get("outputs", []) if o.output_type == "error"]
+        assert not errors, (cell.source[:80], errors[0].ename)
+    print(path.stem, "graded in", result.seconds["teacher"], "s")
 
 
 # The untouched student edition is not graded as a whole course: apart from its graded cells,
