@@ -92,7 +92,7 @@ def pytest_collection_modifyitems(config, items) -> None:
     A notebook's cells share one kernel and must run in order on one worker, and a module's
     fixtures (the built web site, a JupyterLab server) are set up once per worker that runs
     its tests: so every test goes to the worker of its file, unless it names a group of its
-    own (``@pytest.mark.xdist_group``, as the per-notebook grading tests do).
+    own (``@pytest.mark.xdist_group``, as the two halves of the teacher's grading do).
     """
     if not config.pluginmanager.hasplugin("xdist"):
         return

@@ -15,7 +15,7 @@ blocked, and the test checks that
 - every page has the Binder and Colab launch buttons, for its own notebook on a notebook page;
 - the search finds "moment matching" in notebook 07.
 
-The figures (pages, links, equations, images, build time) are printed (``pytest -s``) and
+The figures (pages, links, equations, images, build time) are printed (``pytest -n 0 -s``) and
 written to ``book-figures.json`` beside the site; a screenshot of notebook 07 is saved there.
 """
 

@@ -12,10 +12,12 @@ from __future__ import annotations
 
 import csv
 import json
+import multiprocessing
 import re
 import shutil
 import subprocess
 import sys
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 
 import nbformat
@@ -363,39 +365,48 @@ def test_grade_rejects_bad_arguments(tmp_path):
 
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "path",
-    # one test per notebook, so that a parallel run (pytest -n) spreads the course's grading
-    [
-        pytest.param(p, marks=pytest.mark.xdist_group(f"teacher-{p.stem}"))
-        for p in course_notebooks()
-    ],
-    ids=lambda p: p.stem,
+    "half",
+    # in two halves (every other notebook), so that a parallel run (pytest -n) grades them on
+    # both cores; one nbgrader run per notebook would cost its set-up twelve times
+    [pytest.param(k, marks=pytest.mark.xdist_group(f"teacher-{k}")) for k in (0, 1)],
+    ids=["even-notebooks", "odd-notebooks"],
 )
-def test_the_teachers_edition_scores_full_marks(path, tmp_path):
-    """The teacher's edition of each notebook, graded by nbgrader: every one of its exercises
-    scores its points, and the notebook runs top to bottom without an error.  Over the
-    parametrisation this grades the whole course."""
+def test_the_teachers_edition_scores_full_marks(half, tmp_path):
+    """The teacher's edition, graded by nbgrader: every exercise scores its points, and every
+    notebook runs top to bottom without an error.  The two halves grade the whole course."""
     pytest.importorskip("nbgrader")
-    from pegtutor.classroom import grade_submissions
-
+    paths = course_notebooks()[half::2]
     course = tmp_path / "course"
     course.mkdir()
-    shutil.copy(path, course / path.name)
+    for path in paths:
+        shutil.copy(path, course / path.name)
     write_solutions_edition(tmp_path / "subs" / "teacher", course)
-    result = grade_submissions(tmp_path / "subs", tmp_path / "out", notebooks=course, seed=12)
+    # in a fresh interpreter, as `python -m pegtutor classroom grade` runs it
+    with ProcessPoolExecutor(
+        max_workers=1, mp_context=multiprocessing.get_context("spawn")
+    ) as pool:
+        seconds = pool.submit(_grade, tmp_path / "subs", tmp_path / "out", course).result()
     rows = _read(tmp_path / "out" / "grades.csv")
     exercises = registry()
-    mine = {key for key, ex in exercises.items() if ex.notebook == path.stem[:2]}
-    assert mine and {r["exercise"] for r in rows} == mine  # each exercise of the notebook
+    mine = {key for key, ex in exercises.items() if ex.notebook in {p.stem[:2] for p in paths}}
+    assert mine and {r["exercise"] for r in rows} == mine  # each exercise of these notebooks
     for r in rows:
         assert int(r["points"]) == int(r["max_points"]) == exercises[r["exercise"]].points, r
     assert _read(tmp_path / "out" / "summary.csv")[0]["percent"] == "100.0"
-    graded = tmp_path / "out" / "nbgrader" / "autograded" / "teacher"
-    (notebook,) = graded.rglob("*.ipynb")
-    for cell in nbformat.read(notebook, as_version=4).cells:
-        errors = [o for o in cell.get("outputs", []) if o.output_type == "error"]
-        assert not errors, (cell.source[:80], errors[0].ename)
-    print(path.stem, "graded in", result.seconds["teacher"], "s")
+    graded = sorted((tmp_path / "out" / "nbgrader" / "autograded" / "teacher").rglob("*.ipynb"))
+    assert [p.name for p in graded] == [p.name for p in paths]
+    for notebook in graded:
+        for cell in nbformat.read(notebook, as_version=4).cells:
+            errors = [o for o in cell.get("outputs", []) if o.output_type == "error"]
+            assert not errors, (notebook.name, cell.source[:80], errors[0].ename)
+    print("grading seconds, per notebook:", json.dumps(seconds))
+
+
+def _grade(subs: Path, out: Path, course: Path) -> dict:
+    """Grade the folder of submissions ``subs`` (in a worker process); seconds per notebook."""
+    from pegtutor.classroom import grade_submissions
+
+    return grade_submissions(subs, out, notebooks=course, seed=12).notebook_seconds["teacher"]
 
 
 # The untouched student edition is not graded as a whole course: apart from its graded cells,
@@ -472,3 +483,37 @@ def test_solutions_edition_keeps_the_setup_lines_of_an_exercise():
     )
     teacher = solutions_edition(nb, points=FIXTURE_POINTS)
     assert find_exercises(teacher)[0].learner == "data = [2, 3]\nanswer = sum(data)"
+
+
+def test_replies_are_waited_for_in_slices_so_a_missed_wake_up_costs_a_slice_not_the_timeout():
+    import asyncio
+    import time
+    from queue import Empty
+
+    from pegtutor.classroom.grading import _wait_in_slices
+
+    class Channel:  # a reply that is there, but whose first poll misses it (waits, then Empty)
+        def __init__(self, reply):
+            self.reply, self.polls = reply, []
+
+        async def get_msg(self, timeout=None):
+            self.polls.append(timeout)
+            if len(self.polls) == 1 or self.reply is None:
+                await asyncio.sleep(timeout)
+                raise Empty
+            return self.reply
+
+    missed = Channel({"msg_type": "execute_reply"})
+    _wait_in_slices(missed, step=0.05)
+    t0 = time.monotonic()
+    assert asyncio.run(missed.get_msg(timeout=300)) == {"msg_type": "execute_reply"}
+    assert time.monotonic() - t0 < 5 and missed.polls == [0.05, 0.05]  # not the 300 s
+    silent = Channel(None)  # nothing ever comes: Empty once the whole timeout has passed
+    _wait_in_slices(silent, step=0.05)
+    t0 = time.monotonic()
+    with pytest.raises(Empty):
+        asyncio.run(silent.get_msg(timeout=0.2))
+    assert 0.2 <= time.monotonic() - t0 < 2 and len(silent.polls) >= 4
+    forever = Channel({"msg_type": "status"})  # timeout=None (iopub) polls in slices too
+    _wait_in_slices(forever, step=0.05)
+    assert asyncio.run(forever.get_msg()) == {"msg_type": "status"} and forever.polls == [0.05] * 2

@@ -69,6 +69,33 @@ def hidden_code(ex: ExerciseCell, seed: int, points: int, checkers: Sequence[str
     )
 
 
+def _wait_in_slices(channel, step: float = 1.0) -> None:
+    """Make ``channel.get_msg(timeout)`` (a kernel client's channel) wait in ``step`` slices.
+
+    nbclient waits for a cell's reply in one poll of the whole cell timeout.  pyzmq's asyncio
+    poller can miss the wake-up of a message that arrives just as it starts to wait (a ZeroMQ
+    socket's file descriptor signals edges, not levels), and a fresh poll sees the message at
+    once.  Graded under load, the reply to a cell that displays a widget was seen only when the
+    300 s cell timeout ran out (no error: the reply was there all along), once per such cell;
+    in slices, a missed wake-up costs at most ``step`` seconds.
+    """
+    from queue import Empty
+
+    get_msg = channel.get_msg
+
+    async def sliced(timeout: float | None = None):
+        deadline = None if timeout is None else time.monotonic() + timeout
+        while True:
+            left = None if deadline is None else deadline - time.monotonic()
+            try:
+                return await get_msg(timeout=step if left is None else max(0.0, min(step, left)))
+            except Empty:
+                if left is not None and left <= step:
+                    raise
+
+    channel.get_msg = sliced
+
+
 def _timed_execute_class():
     """nbgrader's ``Execute`` with a time limit for the whole notebook as well as each cell."""
     from typing import ClassVar
@@ -81,7 +108,8 @@ def _timed_execute_class():
         """Run cells until the notebook's budget is spent; the rest are marked as not run.
 
         Each cell may take ``timeout`` seconds (nbgrader interrupts it after that and goes on)
-        and no longer than what is left of ``notebook_timeout``.
+        and no longer than what is left of ``notebook_timeout``.  The kernel's replies are
+        waited for in slices of a second (:func:`_wait_in_slices`).
         """
 
         notebook_timeout = Integer(600, help="seconds for the whole notebook").tag(config=True)
@@ -98,6 +126,12 @@ def _timed_execute_class():
             finally:
                 name = (resources or {}).get("unique_key", "notebook")
                 TimedExecute.measured[name] = round(time.monotonic() - self._started, 1)
+
+        async def async_start_new_kernel_client(self):
+            kc = await super().async_start_new_kernel_client()
+            _wait_in_slices(kc.shell_channel)
+            _wait_in_slices(kc.iopub_channel)
+            return kc
 
         def preprocess_cell(self, cell, resources, index):
             left = self.notebook_timeout - (time.monotonic() - self._started)
