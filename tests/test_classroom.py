@@ -517,3 +517,26 @@ def test_replies_are_waited_for_in_slices_so_a_missed_wake_up_costs_a_slice_not_
     forever = Channel({"msg_type": "status"})  # timeout=None (iopub) polls in slices too
     _wait_in_slices(forever, step=0.05)
     assert asyncio.run(forever.get_msg()) == {"msg_type": "status"} and forever.polls == [0.05] * 2
+
+
+def test_the_graders_executor_waits_in_slices_on_its_kernel_clients_channels():
+    pytest.importorskip("nbgrader")
+    import time
+    from types import SimpleNamespace
+
+    from pegtutor.classroom.grading import _timed_execute_class
+
+    async def get_msg(timeout=None):
+        return {}
+
+    kc = SimpleNamespace(
+        shell_channel=SimpleNamespace(get_msg=get_msg),
+        iopub_channel=SimpleNamespace(get_msg=get_msg),
+    )
+    ex = _timed_execute_class()()
+    ex.kc, ex._started, ex._spent, ex._cell_timeout = kc, time.monotonic(), False, 300
+    ex.preprocess_cell(nbformat.v4.new_markdown_cell("# a heading"), {}, 0)
+    assert kc.shell_channel.get_msg.__name__ == kc.iopub_channel.get_msg.__name__ == "sliced"
+    first = kc.shell_channel.get_msg
+    ex.preprocess_cell(nbformat.v4.new_markdown_cell("more"), {}, 1)
+    assert kc.shell_channel.get_msg is first  # wrapped once, not once per cell

@@ -127,13 +127,13 @@ def _timed_execute_class():
                 name = (resources or {}).get("unique_key", "notebook")
                 TimedExecute.measured[name] = round(time.monotonic() - self._started, 1)
 
-        async def async_start_new_kernel_client(self):
-            kc = await super().async_start_new_kernel_client()
-            _wait_in_slices(kc.shell_channel)
-            _wait_in_slices(kc.iopub_channel)
-            return kc
-
         def preprocess_cell(self, cell, resources, index):
+            # (here, not in async_start_new_kernel_client: nbclient's synchronous
+            # start_new_kernel_client is bound to the base class's coroutine)
+            if self.kc is not None and not getattr(self.kc, "_pegtutor_sliced", False):
+                _wait_in_slices(self.kc.shell_channel)
+                _wait_in_slices(self.kc.iopub_channel)
+                self.kc._pegtutor_sliced = True
             left = self.notebook_timeout - (time.monotonic() - self._started)
             if cell.cell_type == "code" and (left <= 0 or self._spent):
                 cell.outputs = [
