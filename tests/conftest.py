@@ -87,13 +87,18 @@ def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
 
 
 def pytest_collection_modifyitems(config, items) -> None:
-    """Keep each file's tests together under ``pytest -n`` (``--dist loadgroup``).
+    """Keep each file's tests together under ``pytest -n`` (``--dist loadgroup``), and start
+    the longest tests first.
 
     A notebook's cells share one kernel and must run in order on one worker, and a module's
     fixtures (the built web site, a JupyterLab server) are set up once per worker that runs
     its tests: so every test goes to the worker of its file, unless it names a group of its
-    own (``@pytest.mark.xdist_group``, as the two halves of the teacher's grading do).
+    own (``@pytest.mark.xdist_group``, as the two halves of the teacher's grading do).  Tests
+    marked ``schedule_first`` go to the front; with ``--no-loadscope-reorder`` the workers take
+    the groups in this order, so the two long gradings start one on each core instead of
+    both at the end on one.
     """
+    items.sort(key=lambda item: item.get_closest_marker("schedule_first") is None)  # stable
     if not config.pluginmanager.hasplugin("xdist"):
         return
     for item in items:

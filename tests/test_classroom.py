@@ -368,7 +368,10 @@ def test_grade_rejects_bad_arguments(tmp_path):
     "half",
     # in two halves (every other notebook), so that a parallel run (pytest -n) grades them on
     # both cores; one nbgrader run per notebook would cost its set-up twelve times
-    [pytest.param(k, marks=pytest.mark.xdist_group(f"teacher-{k}")) for k in (0, 1)],
+    [
+        pytest.param(k, marks=[pytest.mark.xdist_group(f"teacher-{k}"), pytest.mark.schedule_first])
+        for k in (0, 1)
+    ],
     ids=["even-notebooks", "odd-notebooks"],
 )
 def test_the_teachers_edition_scores_full_marks(half, tmp_path):
