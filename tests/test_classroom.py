@@ -10,6 +10,7 @@ crash); the rest of that edition is the self-study notebooks, which nbval runs.
 
 from __future__ import annotations
 
+import asyncio
 import csv
 import json
 import multiprocessing
@@ -17,8 +18,11 @@ import re
 import shutil
 import subprocess
 import sys
+import time
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
+from queue import Empty
+from types import SimpleNamespace
 
 import nbformat
 import pytest
@@ -33,6 +37,7 @@ from pegtutor.classroom.editions import (
     solutions_edition,
     student_edition,
 )
+from pegtutor.classroom.grading import _timed_execute_class, _wait_in_slices
 from pegtutor.classroom.kernel import NotGraded, grade_cell
 from pegtutor.exercises import registry
 
@@ -489,12 +494,6 @@ def test_solutions_edition_keeps_the_setup_lines_of_an_exercise():
 
 
 def test_replies_are_waited_for_in_slices_so_a_missed_wake_up_costs_a_slice_not_the_timeout():
-    import asyncio
-    import time
-    from queue import Empty
-
-    from pegtutor.classroom.grading import _wait_in_slices
-
     class Channel:  # a reply that is there, but whose first poll misses it (waits, then Empty)
         def __init__(self, reply):
             self.reply, self.polls = reply, []
@@ -524,10 +523,6 @@ def test_replies_are_waited_for_in_slices_so_a_missed_wake_up_costs_a_slice_not_
 
 def test_the_graders_executor_waits_in_slices_on_its_kernel_clients_channels():
     pytest.importorskip("nbgrader")
-    import time
-    from types import SimpleNamespace
-
-    from pegtutor.classroom.grading import _timed_execute_class
 
     async def get_msg(timeout=None):
         return {}

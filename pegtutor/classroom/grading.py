@@ -35,6 +35,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from queue import Empty
 
 import nbformat
 
@@ -79,8 +80,6 @@ def _wait_in_slices(channel, step: float = 1.0) -> None:
     300 s cell timeout ran out (no error: the reply was there all along), once per such cell;
     in slices, a missed wake-up costs at most ``step`` seconds.
     """
-    from queue import Empty
-
     get_msg = channel.get_msg
 
     async def sliced(timeout: float | None = None):
