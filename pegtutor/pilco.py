@@ -35,6 +35,7 @@ Taught in ``08_pilco.ipynb`` (and used in ``09_constrained_costs.ipynb``).
 
 from __future__ import annotations
 
+import math
 import time
 import warnings
 from collections.abc import Callable
@@ -146,8 +147,15 @@ def _lift_rounding(S: np.ndarray, what: str) -> np.ndarray:
 
 
 def _td(J: np.ndarray, d: np.ndarray, k: int) -> np.ndarray:
-    """Contract the last ``k`` axes of a Jacobian with the first ``k`` axes of a derivative."""
-    return np.tensordot(J, d, axes=k)
+    """Contract the last ``k`` axes of a Jacobian with the first ``k`` axes of a derivative.
+
+    The one matrix product ``np.tensordot(J, d, axes=k)`` computes (bit for bit the same
+    numbers), without its argument handling, which cost four times the product itself on
+    these small arrays (18 calls per step of a gradient rollout).
+    """
+    out, rest = J.shape[: J.ndim - k], d.shape[k:]
+    flat = np.dot(J.reshape(math.prod(out), -1), d.reshape(-1, math.prod(rest)))
+    return flat.reshape(out + rest)
 
 
 # -- the dynamics model ---------------------------------------------------------------------------
