@@ -240,6 +240,21 @@ async () => {
 """
 
 
+OPEN_IN_APP = """
+async (path) => {
+  const app = window.jupyterapp;
+  await app.commands.execute("application:close-all");
+  const w = await app.commands.execute("docmanager:open", {path: path, factory: "Notebook"});
+  await w.context.ready;
+  for (let i = 0; i < 300; i++) {
+    if (app.shell.currentWidget === w && w.content.widgets.length > 0) { return "ok"; }
+    await new Promise(r => setTimeout(r, 100));
+  }
+  return "notebook did not open: " + path;
+}
+"""
+
+
 def _open(page, base: str, token: str, name: str, kernel: bool = True) -> None:
     """Open ``name`` (unrun) in a workspace of its own; with ``kernel``, wait for it idle."""
     workspace = "open" + name.split("_")[0]
@@ -255,8 +270,11 @@ def test_stored_notebooks_show_placeholders_not_widget_reprs(lab, browser, tmp_p
     request.addfinalizer(page.close)
     names = sorted(p.name for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
     n_placeholders = 0
-    for name in names:
-        _open(page, base, token, name, kernel=False)
+    for k, name in enumerate(names):
+        if k == 0:  # load JupyterLab once, then open the others in it, as a learner does
+            _open(page, base, token, name, kernel=False)
+        else:
+            assert page.evaluate(OPEN_IN_APP, name) == "ok", name
         page.wait_for_timeout(1500)  # let the outputs render
         texts = page.evaluate(OUTPUTS_TEXT)
         reprs = [t[:80] for t in texts if WIDGET_REPR.search(t)]
