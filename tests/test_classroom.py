@@ -538,3 +538,24 @@ def test_the_graders_executor_waits_in_slices_on_its_kernel_clients_channels():
     first = kc.shell_channel.get_msg
     ex.preprocess_cell(nbformat.v4.new_markdown_cell("more"), {}, 1)
     assert kc.shell_channel.get_msg is first  # wrapped once, not once per cell
+
+
+def test_a_graded_cell_imports_no_notebook_machinery_in_the_students_kernel():
+    """Every graded cell's hidden code imports ``pegtutor.classroom.kernel`` in the student's
+    kernel.  That must not pull in nbformat (its JSON-schema checkers took 2.5-4 s of the
+    first graded cell's time limit in every graded notebook) or nbgrader; the package's own
+    entry points still find the grader."""
+    heavy = ("nbformat", "jsonschema", "nbgrader", "nbconvert", "nbclient")
+    probe = (
+        "import sys, pegtutor.classroom.kernel\n"
+        f"print(sorted(m for m in {heavy!r} if m in sys.modules))"
+    )
+    run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "[]"
+    import pegtutor.classroom as room
+
+    assert room.grade_submissions.__module__ == "pegtutor.classroom.grading"
+    assert {"grade_submissions", "GradingResult"} <= set(dir(room))
+    with pytest.raises(AttributeError, match="no_such_thing"):
+        room.no_such_thing

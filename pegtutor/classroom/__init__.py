@@ -18,14 +18,9 @@ needs it.
 from __future__ import annotations
 
 import os
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
-import nbformat
-
-from pegtutor.classroom._files import write_notebook
-from pegtutor.classroom.editions import course_notebooks, solutions_edition, student_edition
-from pegtutor.classroom.grading import GradingResult, grade_submissions
 from pegtutor.classroom.kernel import fresh_registry
 
 __all__ = [
@@ -35,10 +30,32 @@ __all__ = [
     "write_student_edition",
 ]
 
+# This file imports nothing heavy.  A graded cell imports ``pegtutor.classroom.kernel`` inside
+# the student's kernel, and Python runs this package's ``__init__`` first: importing nbformat
+# here (its JSON-schema format checkers) took 2.5-4 s of the first graded cell's time limit in
+# every notebook graded.  So nbformat, the editions and the grader are imported where they are
+# used, and ``grade_submissions`` and ``GradingResult`` are looked up on first use (PEP 562).
+_LAZY = {"GradingResult": "grading", "grade_submissions": "grading"}
 
-def _write_edition(
-    make: Callable, out: str | os.PathLike, notebooks, checkers: Sequence[str]
-) -> list[Path]:
+
+def __getattr__(name: str):
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(f"{__name__}.{_LAZY[name]}"), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_LAZY))
+
+
+def _write_edition(make, out: str | os.PathLike, notebooks, checkers: Sequence[str]) -> list[Path]:
+    import nbformat  # (see the note on imports above)
+
+    from pegtutor.classroom._files import write_notebook
+    from pegtutor.classroom.editions import course_notebooks
+
     points = {key: ex.points for key, ex in fresh_registry([str(c) for c in checkers]).items()}
     written = []
     for path in course_notebooks(notebooks):
@@ -55,6 +72,8 @@ def write_student_edition(
     ``notebooks`` is the folder of self-study notebooks (default: the course's); ``checkers``
     are files with a teacher's own ``@exercise`` checkers.
     """
+    from pegtutor.classroom.editions import student_edition
+
     return _write_edition(student_edition, out, notebooks, checkers)
 
 
@@ -62,4 +81,6 @@ def write_solutions_edition(
     out: str | os.PathLike, notebooks: str | os.PathLike | None = None, checkers: Sequence[str] = ()
 ) -> list[Path]:
     """Write the teacher's edition (every solution in its exercise cell) into folder ``out``."""
+    from pegtutor.classroom.editions import solutions_edition
+
     return _write_edition(solutions_edition, out, notebooks, checkers)
