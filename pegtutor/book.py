@@ -261,7 +261,10 @@ def public_names() -> dict[str, str]:
         except Exception:  # an optional dependency missing: autodoc reports it
             continue
         for name in getattr(module, "__all__", ()):
-            obj = getattr(module, name, None)
+            try:
+                obj = getattr(module, name, None)
+            except ImportError:  # a name imported on first use, from a missing extra
+                continue
             home = getattr(obj, "__module__", None) or info.name
             seen.setdefault(name, set()).add(f"{home}.{name}")
     return {name: next(iter(full)) for name, full in seen.items() if len(full) == 1}
