@@ -240,6 +240,15 @@ async () => {
 """
 
 
+RENDERED = f"""
+(n) => {{
+  const panel = window.jupyterapp.shell.currentWidget;
+  const shown = Array.from(panel.node.querySelectorAll(".jp-OutputArea-output"), e => e.innerText);
+  const re = new RegExp({WIDGET_REPR.pattern!r});
+  return shown.filter(t => t.includes({PLACEHOLDER_TEXT!r}) || re.test(t)).length >= n;
+}}
+"""
+
 OPEN_IN_APP = """
 async (path) => {
   const app = window.jupyterapp;
@@ -269,13 +278,23 @@ def test_stored_notebooks_show_placeholders_not_widget_reprs(lab, browser, tmp_p
     page = browser.new_page()
     request.addfinalizer(page.close)
     names = sorted(p.name for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
+    stored = {
+        name: sum(
+            "application/vnd.jupyter.widget-view+json" in o.get("data", {})
+            for c in json.loads((ROOT / "notebooks" / name).read_text())["cells"]
+            for o in c.get("outputs", [])
+        )
+        for name in names
+    }
     n_placeholders = 0
     for k, name in enumerate(names):
         if k == 0:  # load JupyterLab once, then open the others in it, as a learner does
             _open(page, base, token, name, kernel=False)
         else:
             assert page.evaluate(OPEN_IN_APP, name) == "ok", name
-        page.wait_for_timeout(1500)  # let the outputs render
+        # the outputs have rendered once every stored panel shows something: its placeholder,
+        # or (what this test is there to catch) a repr
+        page.wait_for_function(RENDERED, arg=stored[name], timeout=30_000)
         texts = page.evaluate(OUTPUTS_TEXT)
         reprs = [t[:80] for t in texts if WIDGET_REPR.search(t)]
         assert not reprs, f"{name}: outputs show a widget's text repr: {reprs}"
@@ -285,13 +304,7 @@ def test_stored_notebooks_show_placeholders_not_widget_reprs(lab, browser, tmp_p
                 ".jp-OutputArea-output", has_text=PLACEHOLDER_TEXT
             ).first.scroll_into_view_if_needed()
             page.screenshot(path=str(tmp_path / "00_welcome_as_stored.png"))
-    stored = sum(
-        "application/vnd.jupyter.widget-view+json" in o.get("data", {})
-        for name in names
-        for c in json.loads((ROOT / "notebooks" / name).read_text())["cells"]
-        for o in c.get("outputs", [])
-    )
-    assert n_placeholders == stored, (n_placeholders, stored)
+    assert n_placeholders == sum(stored.values()), (n_placeholders, stored)
 
 
 def test_opening_and_saving_a_notebook_leaves_it_unchanged(lab, browser, request):
