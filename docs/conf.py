@@ -36,6 +36,10 @@ source_suffix = {".rst": "restructuredtext", ".md": "myst-nb", ".ipynb": "myst-n
 exclude_patterns = ["_build", "**.ipynb_checkpoints", "**/.*"]
 suppress_warnings = [
     "myst.header",  # notebooks open with "# NN · Title" then "##" sections
+    # "Further reading" links point at references.md#key, an HTML anchor (<a id="key">) that
+    # GitHub and the site both follow but MyST does not see; tests/test_book.py follows every
+    # link of the built site, fragment included
+    "myst.xref_missing",
 ]
 
 # -- notebooks: shown as stored (executed), never run -------------------------------------

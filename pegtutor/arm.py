@@ -138,6 +138,8 @@ class ArmSim:
     dt, substeps
         Control period (s) and physics steps per period.
 
+    Notes
+    -----
     Use :meth:`step` with a command ``u (2,)``; read :attr:`state` (the learner's
     ``(x_c, y_c, x'_c, y'_c)``), :attr:`q` (joint angles) and :attr:`contacts`.
     """

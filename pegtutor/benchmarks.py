@@ -3,7 +3,7 @@
 Both are systems the course did not build for PILCO, and both need the two things of
 ``11_swing_up.ipynb``: a start *distribution* (each real trial starts from a draw of it) and
 angles read through (sin, cos).  Each function returns a :class:`Benchmark`, everything needed
-to rerun it:
+to rerun it::
 
     b = cartpole_swingup()
     agent = PILCO(b.make_env(seed), b.make_policy(seed), b.cost, b.horizon, seed=seed,
@@ -284,6 +284,23 @@ class CartPoleSwingUpEnv(gym.Env):
         return self._obs(), self._info()
 
     def step(self, action):
+        """Apply the force ``action`` (N, clipped to ``u_max``) for ``dt`` (Gymnasium's ``step``).
+
+        Returns
+        -------
+        observation : ndarray, shape (4,)
+            The next state ``(x, x_dot, theta_dot, theta)`` with noise of sd ``obs_noise``.
+        reward : float
+            Minus the cost ``1 - exp(-d^2 / (2 * 0.25^2))`` of the tip's distance ``d`` from
+            its upright position.
+        terminated : bool
+            Always False.
+        truncated : bool
+            True after ``max_steps`` steps.
+        info : dict
+            ``tip`` (its position, m) and ``success`` (pole within 0.25 rad of upright and
+            cart within 0.2 m of the origin).
+        """
         f = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -self.u_max, self.u_max))
         h = self.dt / self.substeps
         z = self.state

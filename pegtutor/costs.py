@@ -4,11 +4,11 @@ PILCO never evaluates a cost at a single state while it plans: it predicts a Gau
 ``p(x_t) = N(m, S)`` for every time step and needs the *expected* cost
 ``E[c(x_t)] = \\int c(x) N(x | m, S) dx`` (Eq 3-18), plus its derivatives with respect to ``m``
 and ``S`` for the policy gradient (Eq 3-19).  Every cost in this module is built from one
-shape, the unnormalised squared-exponential *bump*
+shape, the unnormalised squared-exponential *bump*::
 
     b(x) = exp(-1/2 (x - z)^T W (x - z)),
 
-whose expectation under a Gaussian is closed-form (:func:`expected_bump`):
+whose expectation under a Gaussian is closed-form (:func:`expected_bump`)::
 
     E[b(x)] = |I + S W|^{-1/2} exp(-1/2 (m - z)^T T (m - z)),   T = W (I + S W)^{-1}.
 

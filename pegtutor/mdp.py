@@ -245,7 +245,7 @@ def value_iteration_history(
     V0: np.ndarray | None = None,
     sweep: Callable[[np.ndarray, np.ndarray, float, np.ndarray], np.ndarray] | None = None,
 ) -> np.ndarray:
-    """The first ``n_iter`` iterates of value iteration, ``V_0 .. V_n``, shape (n_iter + 1, S).
+    """The first ``n_iter`` iterates of value iteration, ``V_0, ..., V_n``, shape (n_iter + 1, S).
 
     ``V_0`` is zero unless given.  ``sweep(P, R, gamma, V) -> V_new`` replaces
     :func:`bellman_sweep` (notebook 01 runs the learner's own sweep through it).  Used to

@@ -9,21 +9,21 @@ these Gaussians to predict a whole trajectory.
 For the E independent GPs of :class:`pegtutor.gp.GaussianProcess`, with the symbols of
 ``docs/notation.md`` (the input x ~ N(mu~, Sigma~) is ``m``, ``S`` in code; inputs X (n, D);
 weights beta_e = (K_e + sigma_n,e^2 I)^-1 y_e; Lambda_e = diag(l_e^2);
-varsigma_i = x_i - mu~, ``nu`` in code):
+varsigma_i = x_i - mu~, ``nu`` in code)::
 
-* mean (Eq 3-16):  mu_e = beta_e^T q_e,
-  q_ei = sigma_f,e^2 |Sigma~ Lambda_e^-1 + I|^-1/2
-         exp(-1/2 varsigma_i^T (Sigma~ + Lambda_e)^-1 varsigma_i);
-* covariance (Eq 3-17, for every pair of outputs e, e'):
-  Sigma_ee' = beta_e^T Omega^ee' beta_e' - mu_e mu_e'
-              + delta_ee' (sigma_f,e^2 - tr((K_e + sigma_n,e^2 I)^-1 Omega^ee)
-                           + sigma_n,e^2 [noise]),
-  Omega^ee'_ij = k_e(x_i, mu~) k_e'(x_j, mu~) |Gamma|^-1/2
-                 exp(1/2 zeta_ij^T Gamma^-1 Sigma~ zeta_ij),
-  Gamma = Sigma~ (Lambda_e^-1 + Lambda_e'^-1) + I,
-  zeta_ij = Lambda_e^-1 varsigma_i + Lambda_e'^-1 varsigma_j;
-* input-output covariance:
-  Cov[x, y_e] = Sigma~ (Sigma~ + Lambda_e)^-1 sum_i beta_ei q_ei varsigma_i.
+    * mean (Eq 3-16):  mu_e = beta_e^T q_e,
+      q_ei = sigma_f,e^2 |Sigma~ Lambda_e^-1 + I|^-1/2
+             exp(-1/2 varsigma_i^T (Sigma~ + Lambda_e)^-1 varsigma_i);
+    * covariance (Eq 3-17, for every pair of outputs e, e'):
+      Sigma_ee' = beta_e^T Omega^ee' beta_e' - mu_e mu_e'
+                  + delta_ee' (sigma_f,e^2 - tr((K_e + sigma_n,e^2 I)^-1 Omega^ee)
+                               + sigma_n,e^2 [noise]),
+      Omega^ee'_ij = k_e(x_i, mu~) k_e'(x_j, mu~) |Gamma|^-1/2
+                     exp(1/2 zeta_ij^T Gamma^-1 Sigma~ zeta_ij),
+      Gamma = Sigma~ (Lambda_e^-1 + Lambda_e'^-1) + I,
+      zeta_ij = Lambda_e^-1 varsigma_i + Lambda_e'^-1 varsigma_j;
+    * input-output covariance:
+      Cov[x, y_e] = Sigma~ (Sigma~ + Lambda_e)^-1 sum_i beta_ei q_ei varsigma_i.
 
 (The source writes alpha^2 for sigma_f^2, Q_ij for Omega_ij and z_ij for zeta_ij.)
 

@@ -132,6 +132,27 @@ class PuckEnv(gym.Env):
         return np.concatenate([p, v])
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Push with the force ``action`` (2,) in N for one control period (Gymnasium's ``step``).
+
+        Returns
+        -------
+        observation : ndarray, shape (4,)
+            The next state (position, velocity); the velocity carries ``noise_std``.
+        reward : float
+            Minus the saturating cost ``1 - exp(-d^2 / reward_width^2)`` of the distance ``d``
+            to the target.
+        terminated : bool
+            Always False: the task has no end state.
+        truncated : bool
+            True after ``max_steps`` steps.
+        info : dict
+            ``distance`` (m), ``success`` (within ``success_radius``) and ``collisions`` (0).
+
+        Raises
+        ------
+        ValueError
+            If ``action`` is not a finite force of shape (2,).
+        """
         action = np.asarray(action, dtype=float)
         if action.shape != (2,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action must be a finite force (2,), got {action}")
@@ -265,6 +286,27 @@ class PitEnv(gym.Env):
         return np.array([x, v])
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict]:
+        """Push with the force ``action`` (one number, N) for one control period.
+
+        Returns
+        -------
+        observation : ndarray, shape (2,)
+            The next state ``(x, v)``; the velocity carries ``noise_std``.
+        reward : float
+            Minus the distance to the target (m).
+        terminated : bool
+            Always False.
+        truncated : bool
+            True after ``max_steps`` steps.
+        info : dict
+            ``distance`` (m), ``success`` (within ``success_radius`` of the target and at rest)
+            and ``collisions`` (0).
+
+        Raises
+        ------
+        ValueError
+            If ``action`` is not one finite number.
+        """
         action = np.asarray(action, dtype=float).reshape(-1)
         if action.shape != (1,) or not np.all(np.isfinite(action)):
             raise ValueError(f"action must be one finite force, got {action}")

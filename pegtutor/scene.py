@@ -150,6 +150,8 @@ class Scene:
         Extra solid rectangles: walls standing on the table, free-floating obstacles.
         The left and right sides of the workspace are always walls.
 
+    Notes
+    -----
     Use :func:`default_scene`, :func:`obstacle_scene` or :meth:`replace` to make variants.
     Impossible scenes raise ``ValueError`` saying what is wrong.
     """

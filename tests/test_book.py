@@ -4,6 +4,7 @@ The site is built once per test session into pytest's tmp dir and served on 127.
 Every HTML page is opened, with every request that would leave 127.0.0.1 recorded and
 blocked, and the test checks that
 
+- Sphinx builds the site without a warning (every docstring renders, every link resolves);
 - every page loads with no console error and no request leaving the machine (MathJax, the
   theme's icons and the search index are all bundled);
 - the equations are typeset (every ``.math`` element holds MathJax output, and no raw TeX
@@ -46,8 +47,8 @@ class _Quiet(http.server.SimpleHTTPRequestHandler):
 
 
 @pytest.fixture(scope="module")
-def site(tmp_path_factory):
-    """The built site, served on 127.0.0.1: yields (folder, base_url, figures dict)."""
+def built(tmp_path_factory):
+    """``pegtutor.book.build`` into pytest's tmp dir, once: its ``BookResult``."""
     if importlib.util.find_spec("sphinx") is None or importlib.util.find_spec("myst_nb") is None:
         message = 'the site builder is not installed: pip install -e ".[book]"'
         if in_ci():
@@ -56,9 +57,15 @@ def site(tmp_path_factory):
     try:
         from pegtutor.book import build
 
-        result = build(tmp_path_factory.mktemp("book") / "site")
+        return build(tmp_path_factory.mktemp("book") / "site")
     except RuntimeError as err:
         pytest.fail(str(err), pytrace=False)
+
+
+@pytest.fixture(scope="module")
+def site(built):
+    """The built site, served on 127.0.0.1: yields (folder, base_url, figures dict)."""
+    result = built
     folder = result.index.parent
     handler = functools.partial(_Quiet, directory=str(folder))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
@@ -170,6 +177,14 @@ def pages(site, browser):
     figures["pages"] = len(found)
     figures["pages_seconds"] = round(time.perf_counter() - t0, 1)
     return found
+
+
+def test_the_site_builds_without_a_warning(built):
+    """Sphinx's warnings are the API pages' docstrings that do not render (a formula read as
+    markup, a section napoleon cannot parse) and links it cannot resolve: none is allowed."""
+    assert built.warnings == [], f"{len(built.warnings)} warnings:\n" + "\n".join(
+        built.warnings[:30]
+    )
 
 
 def test_every_page_loads_without_errors_and_stays_on_the_machine(pages, browser):
