@@ -79,16 +79,16 @@ def main(argv: list[str] | None = None) -> int:
         return 0
 
     from pegtutor.parallel import SeedFailed, check_jobs
-    from pegtutor.reproduce import experiments, prepare_out, reproduce, select
+    from pegtutor.reproduce import catalogue, check_names, prepare_out, reproduce
 
     if args.list:
-        for exp in experiments():
-            print(f"{exp.name:24s} {exp.title}")
+        for name, title, _ in catalogue():
+            print(f"{name:24s} {title}")
         return 0
     if args.out is None:
         rep.error("the following argument is required: --out (except with --list)")
     try:  # usage errors (unknown names, an unusable --out) are messages, not tracebacks
-        select(args.only)
+        check_names(args.only)
         check_jobs(args.jobs, "--jobs")
         prepare_out(args.out)
     except ValueError as err:

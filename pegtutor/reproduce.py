@@ -21,7 +21,15 @@ from pathlib import Path
 
 from pegtutor.storage import write_json, write_text
 
-__all__ = ["Experiment", "Section", "experiment", "experiments", "reproduce"]
+__all__ = [
+    "Experiment",
+    "Section",
+    "catalogue",
+    "check_names",
+    "experiment",
+    "experiments",
+    "reproduce",
+]
 
 
 @dataclass
@@ -66,6 +74,55 @@ def experiments() -> list[Experiment]:
     return sorted(_REGISTRY.values(), key=lambda e: (e.order, e.name))
 
 
+def catalogue() -> list[tuple[str, str, int]]:
+    """``(name, title, order)`` of every experiment, in report order, without importing any.
+
+    Read from the ``@experiment(...)`` lines of ``pegtutor/experiments/*.py`` (their literal
+    arguments), so that the command line lists the experiments and checks ``--only`` names at
+    once: importing the experiments imports most of the course (6 s on a slow machine).  A
+    module whose decorator arguments are not literals is imported instead.
+    ``test_reproduce.py`` checks that this is exactly what :func:`experiments` registers.
+    """
+    import ast
+    import importlib.util
+    from inspect import signature
+
+    import pegtutor.experiments as package
+
+    found: list[tuple[str, str, int]] = []
+    for info in pkgutil.iter_modules(package.__path__):
+        module = f"{package.__name__}.{info.name}"
+        source = Path(importlib.util.find_spec(module).origin).read_text(encoding="utf-8")
+        entries = []
+        try:
+            for node in ast.walk(ast.parse(source)):
+                for dec in getattr(node, "decorator_list", []):
+                    if isinstance(dec, ast.Call) and getattr(dec.func, "id", "") == "experiment":
+                        given = signature(experiment).bind(
+                            *[ast.literal_eval(a) for a in dec.args],
+                            **{k.arg: ast.literal_eval(k.value) for k in dec.keywords},
+                        )
+                        given.apply_defaults()
+                        entries.append(
+                            tuple(given.arguments[k] for k in ("name", "title", "order"))
+                        )
+        except (ValueError, TypeError):  # not literals: ask the module itself
+            importlib.import_module(module)
+            entries = [
+                (e.name, e.title, e.order) for e in _REGISTRY.values() if e.run.__module__ == module
+            ]
+        found += entries
+    return sorted(found, key=lambda e: (e[2], e[0]))
+
+
+def check_names(only: list[str] | None) -> None:
+    """Raise ``ValueError`` naming the names in ``only`` that are no experiment (imports none)."""
+    names = [name for name, _, _ in catalogue()]
+    unknown = sorted(set(only or ()) - set(names))
+    if unknown:
+        raise ValueError(f"unknown experiment(s) {unknown}; known: {names}")
+
+
 def _versions() -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -93,14 +150,9 @@ def select(only: list[str] | None = None) -> list[Experiment]:
 
     Raises ``ValueError`` naming the unknown names (before anything is run or created).
     """
+    check_names(only)
     chosen = experiments()
-    names = [e.name for e in chosen]
-    if only:
-        unknown = sorted(set(only) - set(names))
-        if unknown:
-            raise ValueError(f"unknown experiment(s) {unknown}; known: {names}")
-        chosen = [e for e in chosen if e.name in only]
-    return chosen
+    return [e for e in chosen if e.name in only] if only else chosen
 
 
 def prepare_out(out: str | Path) -> Path:

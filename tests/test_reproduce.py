@@ -6,7 +6,7 @@ import sys
 
 import pytest
 
-from pegtutor.reproduce import experiments, reproduce
+from pegtutor.reproduce import catalogue, check_names, experiments, reproduce
 
 
 def test_scene_experiment_writes_report(tmp_path):
@@ -36,6 +36,30 @@ def test_command_line(tmp_path):
         [sys.executable, "-m", "pegtutor", "reproduce", "--help"], capture_output=True, text=True
     ).stdout
     assert "--only" in help_text and "--out" in help_text
+
+
+def test_the_catalogue_read_from_the_source_is_what_the_experiments_register():
+    """``catalogue`` (names, titles, orders from the ``@experiment`` lines, nothing imported)
+    must be exactly the registry that importing the experiments builds, in report order."""
+    listed = catalogue()
+    assert listed == [(e.name, e.title, e.order) for e in experiments()]
+    assert len(listed) >= 13 and "cartpole-swingup" in [name for name, _, _ in listed]
+
+
+def test_listing_and_checking_names_import_no_experiment():
+    probe = (
+        "import sys\n"
+        "from pegtutor.reproduce import catalogue, check_names\n"
+        "catalogue()\n"
+        "check_names(['scene', 'pilco-arm'])\n"
+        "print(sorted(m for m in sys.modules if m.startswith('pegtutor.experiments.')"
+        " or m in ('matplotlib', 'pymunk', 'scipy')))"
+    )
+    run = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "[]"
+    with pytest.raises(ValueError, match=r"unknown experiment\(s\) \['nope'\]; known: \['scene'"):
+        check_names(["scene", "nope"])
 
 
 @pytest.mark.parametrize(
