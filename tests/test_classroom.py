@@ -300,7 +300,7 @@ def test_grading_scores_each_exercise_and_survives_bad_submissions(tmp_path):
         tmp_path / "out",
         notebooks=course,
         seed=2024,
-        cell_timeout=20,
+        cell_timeout=10,  # the looping student waits it out
         notebook_timeout=120,
         checkers=[CHECKERS],
     )
