@@ -99,23 +99,11 @@ def test_cart_pole_one_step_model_and_policy_moments_match_the_real_system():
     np.testing.assert_allclose(x1.std(0), sd, rtol=0.15)
 
 
-@pytest.mark.slow
-def test_pilco_swings_gymnasiums_pendulum_up_and_holds_it_after_one_learned_trial():
-    """The benchmark end to end, small enough for CI: seed 0 of ``pendulum_swingup()`` with its
-    own settings, one random trial and one learned trial.  The learned trial must hold the
-    pendulum within 0.25 rad of upright for its whole last second, and the model's
-    prediction of that trial's cost must be close to the real one (a broken model, gradient,
-    angle handling or start distribution breaks one of the two)."""
-    from pegtutor.pilco import PILCO
-
-    b = pendulum_swingup()
-    agent = PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, progress=False,
-                  **b.pilco_kwargs)  # fmt: skip
-    agent.run(1)
-    assert b.solved(agent), [round(r.real_cost, 1) for r in agent.history]
-    last = agent.history[-1]
-    # hanging the whole 6 s costs about 61; seed 0 swings up in about 4 s and holds it
-    assert last.real_cost < 50 and abs(last.predicted_cost - last.real_cost) < 3.0
+# The benchmark end to end (seed 0 of pendulum_swingup() with its own settings: one random
+# trial, one learned trial, which must hold the pendulum within 0.25 rad of upright for its
+# last second, its cost predicted to 0.1) is the checked output of notebook 11, which nbval
+# runs on every test run.  It was also a test here: the same 65-90 s computation twice in CI.
+# The one-step test above checks the model and the policy's moments against the real system.
 
 
 def test_cart_pole_with_the_originals_policy_starts_its_centres_at_the_start():
