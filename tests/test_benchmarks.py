@@ -100,10 +100,11 @@ def test_cart_pole_one_step_model_and_policy_moments_match_the_real_system():
 
 
 # The benchmark end to end (seed 0 of pendulum_swingup() with its own settings: one random
-# trial, one learned trial, which must hold the pendulum within 0.25 rad of upright for its
-# last second, its cost predicted to 0.1) is the checked output of notebook 11, which nbval
-# runs on every test run.  It was also a test here: the same 65-90 s computation twice in CI.
-# The one-step test above checks the model and the policy's moments against the real system.
+# trial and one learned trial, which must hold the pendulum within 0.25 rad of upright for its
+# last second, with its real and predicted costs as stored, to 0.1) is the checked output of
+# notebook 11, which nbval runs on every test run.  It was also a test here: the same 65-90 s
+# computation twice in CI.  The one-step test above checks the model and the policy's moments
+# against the real system.
 
 
 def test_cart_pole_with_the_originals_policy_starts_its_centres_at_the_start():
