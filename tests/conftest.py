@@ -94,11 +94,19 @@ def pytest_collection_modifyitems(config, items) -> None:
     fixtures (the built web site, a JupyterLab server) are set up once per worker that runs
     its tests: so every test goes to the worker of its file, unless it names a group of its
     own (``@pytest.mark.xdist_group``, as the two halves of the teacher's grading do).  Tests
-    marked ``schedule_first`` go to the front; with ``--no-loadscope-reorder`` the workers take
-    the groups in this order, so the two long gradings start one on each core instead of
-    both at the end on one.
+    marked ``schedule_first`` go to the front, then the notebooks (20-130 s each under nbval),
+    then the rest, in collection order; with ``--no-loadscope-reorder`` the workers take the
+    groups in this order.  So the two long gradings start one on each core instead of both at
+    the end on one, and the many short test files, not a notebook collected last, fill the
+    end of the run, where one worker would otherwise wait for the other.
     """
-    items.sort(key=lambda item: item.get_closest_marker("schedule_first") is None)  # stable
+
+    def rank(item) -> int:
+        if item.get_closest_marker("schedule_first") is not None:
+            return 0
+        return 1 if item.path.suffix == ".ipynb" else 2
+
+    items.sort(key=rank)  # stable: a notebook's cells keep their order
     if not config.pluginmanager.hasplugin("xdist"):
         return
     for item in items:
