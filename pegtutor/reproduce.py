@@ -11,12 +11,15 @@ The notebooks run the same functions at smaller sizes.
 
 from __future__ import annotations
 
+import ast
 import importlib
+import importlib.util
 import pkgutil
 import platform
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from inspect import signature
 from pathlib import Path
 
 from pegtutor.storage import write_json, write_text
@@ -83,10 +86,6 @@ def catalogue() -> list[tuple[str, str, int]]:
     module whose decorator arguments are not literals is imported instead.
     ``test_reproduce.py`` checks that this is exactly what :func:`experiments` registers.
     """
-    import ast
-    import importlib.util
-    from inspect import signature
-
     import pegtutor.experiments as package
 
     found: list[tuple[str, str, int]] = []

@@ -65,13 +65,12 @@ def built(tmp_path_factory):
 @pytest.fixture(scope="module")
 def site(built):
     """The built site, served on 127.0.0.1: yields (folder, base_url, figures dict)."""
-    result = built
-    folder = result.index.parent
+    folder = built.index.parent
     handler = functools.partial(_Quiet, directory=str(folder))
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), handler)
     thread = threading.Thread(target=server.serve_forever, daemon=True)
     thread.start()
-    figures = {"build_seconds": round(result.seconds, 1), "build_warnings": len(result.warnings)}
+    figures = {"build_seconds": round(built.seconds, 1), "build_warnings": len(built.warnings)}
     yield folder, f"http://127.0.0.1:{server.server_address[1]}", figures
     server.shutdown()
     (folder.parent / "book-figures.json").write_text(json.dumps(figures, indent=2))
