@@ -1,8 +1,12 @@
 """The course's web site (``python -m pegtutor book``), read in a real headless Chromium.
 
 The site is built once per test session into pytest's tmp dir and served on 127.0.0.1.
-Every HTML page is opened, with every request that would leave 127.0.0.1 recorded and
-blocked, and the test checks that
+Every page is opened in Chromium, with every request that would leave 127.0.0.1 recorded and
+blocked, except most API pages: the 70 module pages are one template filled with docstrings
+(no equations, the same two logo images), so two of them, and any that holds math, are opened
+in Chromium, and the others are read with an HTML parser for the same checks (links, ids,
+images on disk, raw TeX, launch buttons), after checking that each loads exactly the scripts
+and style sheets of the pages opened.  That saves about 40 s a run.  The test checks that
 
 - Sphinx builds the site without a warning (every docstring renders, every link resolves);
 - every page loads with no console error and no request leaving the machine (MathJax, the
@@ -23,6 +27,7 @@ written to ``book-figures.json`` beside the site; a screenshot of notebook 07 is
 from __future__ import annotations
 
 import functools
+import html.parser
 import http.server
 import importlib.util
 import json
@@ -30,7 +35,7 @@ import re
 import threading
 import time
 from pathlib import Path
-from urllib.parse import unquote, urlsplit
+from urllib.parse import unquote, urljoin, urlsplit
 
 import pytest
 from conftest import CHROMIUM_FLAGS, in_ci
@@ -148,9 +153,99 @@ async () => {
 """
 
 
+# API pages opened in Chromium whatever they hold; the others with math are opened too
+API_IN_BROWSER = ("api/pegtutor.gp.html", "api/pegtutor.classroom.html")
+SKIP_TEXT = {"pre", "code", "script", "style", "textarea", "mjx-container"}
+VOID = {"area", "base", "br", "col", "embed", "hr", "img", "input", "link", "meta", "source", "wbr"}
+
+
+class _Reader(html.parser.HTMLParser):
+    """What :data:`INSPECT` finds on a page, read from its HTML (no scripts run): for the API
+    pages, which hold no math, so nothing on them depends on a script."""
+
+    def __init__(self, url: str):
+        super().__init__(convert_charrefs=True)
+        self.url, self.stack, self.skip = url, [], 0
+        self.launch_depth = None
+        self.info = {
+            "math": 0,
+            "typeset": 0,
+            "mjx": 0,
+            "images": [],
+            "text": [],
+            "links": [],
+            "ids": [],
+            "details": [],
+            "widgetNotes": 0,
+            "launch": [],
+            "assets": set(),
+        }
+
+    def handle_starttag(self, tag, attrs):
+        a = dict(attrs)
+        classes = (a.get("class") or "").split()
+        info = self.info
+        if "id" in a:
+            info["ids"].append(a["id"])
+        info["math"] += "math" in classes
+        info["widgetNotes"] += "pegtutor-widget-note" in classes
+        if tag == "a" and a.get("href") is not None:
+            href = urljoin(self.url, a["href"])
+            href += "#" if a["href"].endswith("#") and not href.endswith("#") else ""  # as a.href
+            info["links"].append(href)
+            if self.launch_depth is not None:
+                info["launch"].append(href)
+        if tag == "img":
+            info["images"].append(a.get("src"))
+        if tag in ("script", "link") and (a.get("src") or a.get("href")):
+            if tag == "script" or a.get("rel") in ("stylesheet", "preload"):
+                info["assets"].add((a.get("src") or a.get("href")).split("?")[0])
+        if tag in VOID:
+            return
+        self.stack.append(tag)
+        if tag in SKIP_TEXT or "highlight" in classes:
+            self.skip += 1
+            self.stack[-1] = (tag, "skip")
+        if "dropdown-launch-buttons" in classes and self.launch_depth is None:
+            self.launch_depth = len(self.stack)
+
+    def handle_endtag(self, tag):
+        if tag in VOID:
+            return
+        while self.stack:  # close up to the matching start tag (tolerates unclosed <p>, <li>)
+            top = self.stack.pop()
+            if isinstance(top, tuple):
+                self.skip -= 1
+                top = top[0]
+            if self.launch_depth is not None and len(self.stack) < self.launch_depth:
+                self.launch_depth = None
+            if top == tag:
+                break
+
+    def handle_data(self, data):
+        if not self.skip and "body" in [t if isinstance(t, str) else t[0] for t in self.stack]:
+            self.info["text"].append(data)
+
+
+def read_page(folder: Path, base: str, path: str) -> dict:
+    """:data:`INSPECT`'s findings for one page, read from the file (see :class:`_Reader`)."""
+    reader = _Reader(f"{base}/{path}")
+    reader.feed((folder / path).read_text(encoding="utf-8"))
+    info = reader.info
+    page_dir = (folder / path).parent
+    info["images"] = [
+        [src, int(bool(src) and (page_dir / unquote(urlsplit(src).path)).is_file())]
+        for src in info["images"]
+    ]
+    info["text"] = " ".join(info["text"])
+    info.update(status=200, errors=[], read=True)
+    return info
+
+
 @pytest.fixture(scope="module")
 def pages(site, browser):
-    """Open every page once; return {relative path: what INSPECT found, plus console errors}."""
+    """Every page's findings ({relative path: what INSPECT found, plus console errors}):
+    opened in Chromium, or for most API pages read from the HTML (see the module docstring)."""
     folder, base, figures = site
     paths = sorted(
         p.relative_to(folder).as_posix()
@@ -158,22 +253,33 @@ def pages(site, browser):
         if not p.relative_to(folder).as_posix().startswith("_static/")
     )
     found = {}
+    for path in paths:
+        if path.startswith("api/") and path not in API_IN_BROWSER:
+            info = read_page(folder, base, path)
+            if info["math"] == 0:
+                found[path] = info
     page = browser.new_page()
     errors: list[str] = []
     page.on("console", lambda m: errors.append(m.text) if m.type == "error" else None)
     page.on("pageerror", lambda e: errors.append(str(e)))
     t0 = time.perf_counter()
     for path in paths:
+        if path in found:
+            continue
         errors.clear()
         response = page.goto(f"{base}/{path}", wait_until="load")
         info = page.evaluate(INSPECT)
         info["status"] = response.status if response else None
         info["errors"] = list(errors)
+        info["read"] = False
+        if path.startswith("api/"):
+            info["assets"] = read_page(folder, base, path)["assets"]
         found[path] = info
         if path == "notebooks/07_moment_matching.html":
             page.screenshot(path=str(folder.parent / "07_moment_matching.png"), full_page=False)
     page.close()
     figures["pages"] = len(found)
+    figures["pages_read_not_opened"] = sum(i["read"] for i in found.values())
     figures["pages_seconds"] = round(time.perf_counter() - t0, 1)
     return found
 
@@ -197,6 +303,14 @@ def test_every_page_loads_without_errors_and_stays_on_the_machine(pages, browser
         assert name in pages, f"{name} is missing from the site"
     notebooks = [p for p in pages if re.match(r"notebooks/\d\d_", p)]
     assert len(notebooks) == len(list((ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb")))
+    # the API pages read, not opened, load exactly what the opened ones load, so their console
+    # and their requests are those checked on the opened ones
+    opened = {p: i["assets"] for p, i in pages.items() if p.startswith("api/") and not i["read"]}
+    assert set(API_IN_BROWSER) <= set(opened), sorted(opened)
+    assets = next(iter(opened.values()))
+    assert assets and all(a == assets for a in opened.values()), "the opened API pages differ"
+    odd = [p for p, i in pages.items() if i["read"] and i["assets"] != assets]
+    assert not odd, f"API pages that load other scripts than the opened ones: {odd}"
 
 
 def test_equations_are_typeset(pages, site):
