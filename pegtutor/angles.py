@@ -278,12 +278,23 @@ class TipCost:
     __call__ = cost
 
     def expected(
-        self, m: np.ndarray, S: np.ndarray, grad: bool = False, var: bool = False
+        self,
+        m: np.ndarray,
+        S: np.ndarray,
+        grad: bool = False,
+        var: bool = False,
+        trig: TrigMoments | None = None,
     ) -> ExpectedCost:
         """``E[c(x)]`` for ``x ~ N(m, S)`` (Eq 3-18 on the moment-matched augmented state), with ``dm`` (D,)
-        and ``dS`` (D, D) if ``grad``, and ``Var[c(x)]`` if ``var``."""
-        m, S = check.gaussian(m, S, self.state_dim)
-        tm = trig_moments(m, S, self.angle_dims, grad=grad)
+        and ``dS`` (D, D) if ``grad``, and ``Var[c(x)]`` if ``var``.
+
+        ``trig``: ``trig_moments(m, S, self.angle_dims, grad=grad)`` if the caller has it
+        already (:func:`pegtutor.pilco.rollout`, for a (m, S) it has checked); then it is
+        used as it is.
+        """
+        if trig is None:
+            m, S = check.gaussian(m, S, self.state_dim)
+        tm = trig_moments(m, S, self.angle_dims, grad=grad) if trig is None else trig
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
         e = _expected_bump(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
         b = float(e["value"][0])

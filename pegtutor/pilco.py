@@ -46,7 +46,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 from pegtutor import validation as check
-from pegtutor.angles import TipCost
+from pegtutor.angles import TipCost, trig_moments
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
 from pegtutor.gp import GaussianProcess, JitterWarning, single_threaded_blas
 from pegtutor.policies import GPMeanPolicy, LinearPolicy, Policy, RBFPolicy
@@ -219,6 +219,7 @@ def propagate(
     dS: np.ndarray | None = None,
     angle_dims: tuple[int, ...] = (),
     noise: bool = True,
+    trig=None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, tuple]:
     """One step of long-term prediction, ``N(m, S) -> N(m', S')`` (Eq 3-11, 3-13, 3-14).
 
@@ -243,6 +244,10 @@ def propagate(
         *observation*, ``moment_match(noise=True)``).  False: the latent function's only, as
         in Deisenroth's PILCO code, whose ``gp0``/``gp1`` leave the noise out: there it is
         the sensors' noise in the data, not a random force on the system.
+    trig
+        ``trig_moments(m, S, angle_dims, grad=dm is not None)`` if the caller already has it
+        (:func:`rollout` shares it with a :class:`pegtutor.angles.TipCost` on the same
+        angles, which needs the same moments at the same Gaussian); computed here otherwise.
 
     Returns
     -------
@@ -258,7 +263,7 @@ def propagate(
     and beyond ``-ROUNDING_TOL x max|S|`` :class:`IndefiniteCovarianceError` is raised.
     """
     if len(angle_dims):
-        return _propagate_angles(gp, policy, m, S, dm, dS, tuple(angle_dims), noise)
+        return _propagate_angles(gp, policy, m, S, dm, dS, tuple(angle_dims), noise, trig)
     grad = dm is not None
     D = m.shape[0]
     pm = _policy_moments(policy, m, S, grad)
@@ -293,7 +298,7 @@ def propagate(
     return m1, S1, dm1, dS1, u_moments
 
 
-def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True):
+def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True, trig=None):
     """:func:`propagate` when some coordinates are angles (as Deisenroth's ``propagate``).
 
     1. ``z = (x, sin x_A, cos x_A)`` gets its exact mean and covariance
@@ -312,7 +317,7 @@ def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True):
 
     grad = dm is not None
     D = m.shape[0]
-    tm = trig_moments(m, S, angle_dims, grad=grad)
+    tm = trig_moments(m, S, angle_dims, grad=grad) if trig is None else trig
     ip = input_dims(D, angle_dims)
     mz, Sz = tm.mean, tm.cov
     mp, Sp = mz[ip], Sz[np.ix_(ip, ip)]
@@ -432,9 +437,18 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     dS = np.zeros((D, D, P)) if grad else None
     means, covs, cms, cvs, ums, ucs = [m], [S], [], [], [], []
     dJ = np.zeros(P) if grad else None
+    # a tip cost on the same angles needs the trig moments that the next step computes at the
+    # same Gaussian: computed once a step and handed to both (the same numbers either way)
+    share = bool(angle_dims) and isinstance(cost, TipCost) and cost.angle_dims == angle_dims
+    tm = None
 
     def add_cost(m, S, dm, dS):
-        e = cost.expected(m, S, grad=grad, var=var)
+        nonlocal tm
+        if share:
+            tm = trig_moments(m, S, angle_dims, grad=grad)
+            e = cost.expected(m, S, grad=grad, var=var, trig=tm)
+        else:
+            e = cost.expected(m, S, grad=grad, var=var)
         cms.append(e.mean)
         cvs.append(e.var)
         if grad:
@@ -445,7 +459,7 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     if grad:
         dJ += g
     for _ in range(int(horizon)):
-        m, S, dm, dS, (mu_u, Su) = propagate(gp, policy, m, S, dm, dS, angle_dims, noise)
+        m, S, dm, dS, (mu_u, Su) = propagate(gp, policy, m, S, dm, dS, angle_dims, noise, tm)
         means.append(m)
         covs.append(S)
         ums.append(mu_u)

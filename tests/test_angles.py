@@ -205,3 +205,44 @@ def test_a_prediction_without_the_models_noise_matches_its_own_monte_carlo_and_g
         g[k] = (-J[0] + 8 * J[1] - 8 * J[2] + J[3]) / (12 * h)
     policy.params = p0
     assert np.abs(pred.dJ - g).max() <= 1e-3 * np.abs(g).max()
+
+
+def test_a_rollout_computes_the_trig_moments_once_a_step_for_cost_and_prediction(monkeypatch):
+    """The tip cost and the next step need the trig moments at the same Gaussian: ``rollout``
+    computes them once and hands them to both.  The prediction and its gradient are the same
+    numbers as when each computes its own (a cost that is not a ``TipCost`` is not given
+    them), and the count of calls halves."""
+    import pegtutor.angles as angles
+    import pegtutor.pilco as pilco
+    from pegtutor.policies import RBFPolicy
+
+    class OwnMoments:  # the same cost, computing its own trig moments
+        def __init__(self, cost):
+            self.cost = cost
+
+        def expected(self, m, S, grad=False, var=False):
+            return self.cost.expected(m, S, grad=grad, var=var)
+
+    calls = {"n": 0}
+    real = angles.trig_moments
+
+    def counted(*args, **kwargs):
+        calls["n"] += 1
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(angles, "trig_moments", counted)
+    monkeypatch.setattr(pilco, "trig_moments", counted)
+    gp = pendulum_gp()
+    policy = RBFPolicy.random(np.zeros(3), 1.0, 1, n_basis=5, u_max=2.0, weight_scale=1.0, seed=2)
+    cost = TipCost([[0, 0, 1.0, 0], [0, 0, 0, 1.0]], [0.0, 1.0], width=0.7, angle_dims=(0,))
+    m0, S0 = np.array([np.pi - 0.2, 0.0]), np.diag([0.05**2, 0.05**2])
+    T = 8
+    runs = {}
+    for name, c in (("shared", cost), ("own", OwnMoments(cost))):
+        calls["n"] = 0
+        runs[name] = pilco.rollout(gp, policy, c, m0, S0, T, grad=True, var=True, angle_dims=(0,))
+        runs[name + " calls"] = calls["n"]
+    assert runs["shared calls"] == T + 1 and runs["own calls"] == 2 * T + 1
+    for field in ("means", "covs", "cost_means", "cost_vars", "dJ"):
+        np.testing.assert_array_equal(getattr(runs["shared"], field), getattr(runs["own"], field))
+    assert runs["shared"].J == runs["own"].J
