@@ -319,7 +319,11 @@ class CartPoleSwingUpEnv(gym.Env):
 
 
 def cartpole_swingup(
-    n_trials: int = 15, n_centres: int = 10, policy: str = "rbf", squash: str = "sin"
+    n_trials: int = 15,
+    n_centres: int = 10,
+    policy: str = "rbf",
+    squash: str = "sin",
+    centres: str = "spread",
 ) -> Benchmark:
     """The cart-pole swing-up of Deisenroth's PILCO code (see :class:`CartPoleSwingUpEnv`).
 
@@ -338,6 +342,17 @@ def cartpole_swingup(
     states a swing-up passes through: ``x, x_dot ~ N(0, 1)``, ``theta_dot ~ N(0, 3^2)``,
     ``sin, cos ~ U(-1, 1)`` (seed 0: solved after 7 learned trials instead of unsolved after
     12).
+
+    ``centres="circle"`` puts the centres' (sin, cos) on the unit circle instead, at angles
+    ``theta ~ U(-pi, pi)`` (the other coordinates drawn as above): every feature then picks
+    out an angle, as the policy's inputs lie on the circle.  It is not the default because it
+    moved the failures rather than removing them.  Run exactly as ``run_one`` runs a seed
+    (``run_one(s, "cartpole", benchmark_kwargs={"centres": "circle"})``): seed 4, which fails
+    with the default, was solved after 7 learned trials; seed 3 was still unsolved after 15
+    (real cost down to 15.9, against the default's plateau of 31-34); seed 8 never left the
+    bottom in 7 learned trials (real cost 41.0 each time, predicted 36.1-36.5); and seed 0,
+    which the default solves after 7, was unsolved after 8 (real costs 24.9-38.7).  The runs
+    of seeds 8 and 0 were stopped there.
 
     ``policy="gp-mean"`` gives the original's own policy instead, for comparison: a
     :class:`pegtutor.policies.GPMeanPolicy` (weights through pseudo-targets, noise 0.01) with
@@ -362,6 +377,8 @@ def cartpole_swingup(
         raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")
     if squash not in SQUASHES:
         raise ValueError(f"squash must be one of {SQUASHES}, got {squash!r}")
+    if centres not in ("spread", "circle"):
+        raise ValueError(f"centres must be 'spread' or 'circle', got {centres!r}")
     l = 0.5
     G = np.zeros((2, 6))
     G[0, 0], G[0, 4] = 1.0, l  # x + l sin(theta)
@@ -381,15 +398,14 @@ def cartpole_swingup(
             ell = [1.0, 1.0, 1.0, 0.7, 0.7]
             return GPMeanPolicy(C, t, ell, u_max=10.0, noise=0.01, squash=squash)
         # centres over (x, x_dot, theta_dot, sin, cos) the way the swing-up will use them
-        C = np.column_stack(
-            [
-                rng.normal(0, 1, n_centres),
-                rng.normal(0, 1, n_centres),
-                rng.normal(0, 3, n_centres),
-                rng.uniform(-1, 1, n_centres),
-                rng.uniform(-1, 1, n_centres),
-            ]
-        )
+        cols = [rng.normal(0, 1, n_centres), rng.normal(0, 1, n_centres)]
+        cols.append(rng.normal(0, 3, n_centres))
+        if centres == "circle":  # (sin, cos) of an angle
+            th = rng.uniform(-np.pi, np.pi, n_centres)
+            cols += [np.sin(th), np.cos(th)]
+        else:
+            cols += [rng.uniform(-1, 1, n_centres), rng.uniform(-1, 1, n_centres)]
+        C = np.column_stack(cols)
         W = 0.1 * rng.standard_normal((n_centres, 1))
         return RBFPolicy(C, W, [1.0, 1.0, 1.0, 0.7, 0.7], u_max=10.0, squash=squash)
 

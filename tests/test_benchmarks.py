@@ -124,6 +124,19 @@ def test_cart_pole_with_the_originals_policy_starts_its_centres_at_the_start():
         cartpole_swingup(policy="linear")
 
 
+def test_cart_pole_centres_can_start_on_the_circle_of_sin_and_cos():
+    """``centres="circle"``: the same draws of x, x_dot and theta_dot, and (sin, cos) of an
+    angle uniform on the circle instead of two independent uniforms."""
+    circle = cartpole_swingup(centres="circle").make_policy(5).centres
+    spread = cartpole_swingup().make_policy(5).centres
+    np.testing.assert_allclose(circle[:, 3] ** 2 + circle[:, 4] ** 2, 1.0)
+    np.testing.assert_array_equal(circle[:, :3], spread[:, :3])
+    assert np.ptp(np.arctan2(circle[:, 3], circle[:, 4])) > np.pi  # spread round the circle
+    assert np.ptp(spread[:, 3] ** 2 + spread[:, 4] ** 2) > 0.3  # the default's are not on it
+    with pytest.raises(ValueError, match="centres"):
+        cartpole_swingup(centres="start")
+
+
 def test_cart_pole_policies_can_saturate_as_the_originals_gsat():
     """``squash="sat"``: either policy is bounded by 10 (9 sin z + sin 3z) / 8, the original's
     gSat, with the same centres and weights as under the default's ``10 sin z``."""
