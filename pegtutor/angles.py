@@ -292,9 +292,10 @@ class TipCost:
         already (:func:`pegtutor.pilco.rollout`, for a (m, S) it has checked); then it is
         used as it is.
         """
-        if trig is None:
+        tm = trig
+        if tm is None:
             m, S = check.gaussian(m, S, self.state_dim)
-        tm = trig_moments(m, S, self.angle_dims, grad=grad) if trig is None else trig
+            tm = trig_moments(m, S, self.angle_dims, grad=grad)
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
         e = _expected_bump(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
         b = float(e["value"][0])

@@ -46,7 +46,14 @@ import numpy as np
 from scipy.optimize import minimize
 
 from pegtutor import validation as check
-from pegtutor.angles import TipCost, trig_moments
+from pegtutor.angles import (
+    TipCost,
+    TrigMoments,
+    augment,
+    check_angle_dims,
+    input_dims,
+    trig_moments,
+)
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
 from pegtutor.gp import GaussianProcess, JitterWarning, single_threaded_blas
 from pegtutor.policies import GPMeanPolicy, LinearPolicy, Policy, RBFPolicy
@@ -219,7 +226,7 @@ def propagate(
     dS: np.ndarray | None = None,
     angle_dims: tuple[int, ...] = (),
     noise: bool = True,
-    trig=None,
+    trig: TrigMoments | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, tuple]:
     """One step of long-term prediction, ``N(m, S) -> N(m', S')`` (Eq 3-11, 3-13, 3-14).
 
@@ -313,8 +320,6 @@ def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True, trig=Non
 
     The derivatives follow the same chain by the product rule.
     """
-    from pegtutor.angles import input_dims, trig_moments
-
     grad = dm is not None
     D = m.shape[0]
     tm = trig_moments(m, S, angle_dims, grad=grad) if trig is None else trig
@@ -517,8 +522,6 @@ def policy_input(x: np.ndarray, angle_dims: tuple[int, ...] = ()) -> np.ndarray:
     ``(x without its angles, sin x_A, cos x_A)`` (..., D + k)."""
     if not len(angle_dims):
         return np.asarray(x, dtype=float)
-    from pegtutor.angles import augment, input_dims
-
     x = np.asarray(x, dtype=float)
     return augment(x, angle_dims)[..., input_dims(x.shape[-1], angle_dims)]
 
@@ -864,8 +867,6 @@ class PILCO:
 
         if not callable(policy) or not hasattr(policy, "moments"):
             raise ValueError(f"policy must be a pegtutor Policy; got {type(policy).__name__}")
-        from pegtutor.angles import check_angle_dims
-
         if env is not None:
             if not isinstance(env.observation_space, spaces.Box) or not isinstance(
                 env.action_space, spaces.Box
