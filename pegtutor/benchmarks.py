@@ -398,8 +398,11 @@ def cartpole_swingup(
             ell = [1.0, 1.0, 1.0, 0.7, 0.7]
             return GPMeanPolicy(C, t, ell, u_max=10.0, noise=0.01, squash=squash)
         # centres over (x, x_dot, theta_dot, sin, cos) the way the swing-up will use them
-        cols = [rng.normal(0, 1, n_centres), rng.normal(0, 1, n_centres)]
-        cols.append(rng.normal(0, 3, n_centres))
+        cols = [
+            rng.normal(0, 1, n_centres),
+            rng.normal(0, 1, n_centres),
+            rng.normal(0, 3, n_centres),
+        ]
         if centres == "circle":  # (sin, cos) of an angle
             th = rng.uniform(-np.pi, np.pi, n_centres)
             cols += [np.sin(th), np.cos(th)]

@@ -6,7 +6,8 @@ blocked, except most API pages: the 70 module pages are one template filled with
 (no equations, the same two logo images), so two of them, and any that holds math, are opened
 in Chromium, and the others are read with an HTML parser for the same checks (links, ids,
 images on disk, raw TeX, launch buttons), after checking that each loads exactly the scripts
-and style sheets of the pages opened.  That saves about 40 s a run.  The test checks that
+and style sheets of the pages opened (the pages step: 106 s before, 34 s after, on the course's
+2-core machine).  The test checks that
 
 - Sphinx builds the site without a warning (every docstring renders, every link resolves);
 - every page loads with no console error and no request leaving the machine (MathJax, the
@@ -165,7 +166,9 @@ class _Reader(html.parser.HTMLParser):
 
     def __init__(self, url: str):
         super().__init__(convert_charrefs=True)
-        self.url, self.stack, self.skip = url, [], 0
+        self.url = url
+        self.stack: list[tuple[str, bool]] = []  # open elements: (tag, hides its text)
+        self.skip = 0  # how many open elements hide their text
         self.launch_depth = None
         self.info = {
             "math": 0,
@@ -202,10 +205,9 @@ class _Reader(html.parser.HTMLParser):
                 info["assets"].add((a.get("src") or a.get("href")).split("?")[0])
         if tag in VOID:
             return
-        self.stack.append(tag)
-        if tag in SKIP_TEXT or "highlight" in classes:
-            self.skip += 1
-            self.stack[-1] = (tag, "skip")
+        hides = tag in SKIP_TEXT or "highlight" in classes
+        self.stack.append((tag, hides))
+        self.skip += hides
         if "dropdown-launch-buttons" in classes and self.launch_depth is None:
             self.launch_depth = len(self.stack)
 
@@ -213,17 +215,15 @@ class _Reader(html.parser.HTMLParser):
         if tag in VOID:
             return
         while self.stack:  # close up to the matching start tag (tolerates unclosed <p>, <li>)
-            top = self.stack.pop()
-            if isinstance(top, tuple):
-                self.skip -= 1
-                top = top[0]
+            top, hides = self.stack.pop()
+            self.skip -= hides
             if self.launch_depth is not None and len(self.stack) < self.launch_depth:
                 self.launch_depth = None
             if top == tag:
                 break
 
     def handle_data(self, data):
-        if not self.skip and "body" in [t if isinstance(t, str) else t[0] for t in self.stack]:
+        if not self.skip and any(tag == "body" for tag, _ in self.stack):
             self.info["text"].append(data)
 
 
