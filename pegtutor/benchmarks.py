@@ -333,8 +333,9 @@ def cartpole_swingup(
     N(0, diag(0.1^2)); T = 40 steps of 0.1 s; one random trial; a budget of 15 learned trials
     (the original's N).
 
-    One departure, in where the centres start: the original draws them from the start
-    distribution, which suits its policy (the mean of a GP through 10 pseudo-targets, whose
+    Where it departs from the original, the original's choice is an option here, measured
+    against the default.  First, where the centres start: the original draws them from the
+    start distribution, which suits its policy (the mean of a GP through 10 pseudo-targets, whose
     weights ``(K + 0.01^2 I)^-1 t`` can be large and of either sign however close the centres
     are).  Here the weights *are* the parameters, and 10 centres within 0.1 of the start give
     10 nearly equal features: the network can then only say "push" or "pull" until the search
@@ -357,7 +358,9 @@ def cartpole_swingup(
     ``policy="gp-mean"`` gives the original's own policy instead, for comparison: a
     :class:`pegtutor.policies.GPMeanPolicy` (weights through pseudo-targets, noise 0.01) with
     its centres drawn from the start distribution and targets ``0.1 N(0, 1)``, as in
-    ``settings_cp.m``.
+    ``settings_cp.m``.  Seeds 3 and 8, which fail with the default, were still unsolved with
+    it after the 6 learned trials they were run for (real costs 28.4-33.4 and 28.5-38.9;
+    measured on 16 December 2026, stopped there).
 
     Either policy is bounded by the course's ``10 sin z``; ``squash="sat"`` bounds it as the
     original does (``conCat(@congp, @gSat, ...)``), by ``gSat``,
@@ -372,6 +375,15 @@ def cartpole_swingup(
     the default either: seeds 3 and 8, which fail here, stayed on the same plateau with it
     (real costs 32.8, 33.9, 34.1, 32.0, 32.7 and 25.9, 35.7, 37.0, 36.4, 36.9 over the first
     five learned trials).
+
+    Its predictions carry the model's noise (``PILCO``'s default, ``predict_noise=True``):
+    each predicted step adds the learned noise variance, where the original's ``gp0`` and
+    ``gp1`` leave it out.  The original's choice was worse over the ten seeds, each run as
+    the 10-seed table runs it (``run_one(s, "cartpole", predict_noise=False)``): 4 of 10
+    solved within the budget instead of 7.  Seeds 0, 2, 3 and 7 were solved after 7, 8, 8
+    and 8 learned trials (seed 3 fails with the default); seeds 1, 5, 6 and 9, which the
+    default solves, were unsolved after 15 (last real costs 25.5, 28.7, 38.0, 33.8), as were
+    seeds 4 and 8.
     """
     if policy not in ("rbf", "gp-mean"):
         raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")
