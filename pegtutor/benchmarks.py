@@ -333,16 +333,16 @@ def cartpole_swingup(
     N(0, diag(0.1^2)); T = 40 steps of 0.1 s; one random trial; a budget of 15 learned trials
     (the original's N).
 
-    Where it departs from the original, the original's choice is an option here, measured
-    against the default.  First, where the centres start: the original draws them from the
-    start distribution, which suits its policy (the mean of a GP through 10 pseudo-targets, whose
-    weights ``(K + 0.01^2 I)^-1 t`` can be large and of either sign however close the centres
-    are).  Here the weights *are* the parameters, and 10 centres within 0.1 of the start give
-    10 nearly equal features: the network can then only say "push" or "pull" until the search
-    has moved the centres apart.  So, as for the pendulum, the centres start spread over the
-    states a swing-up passes through: ``x, x_dot ~ N(0, 1)``, ``theta_dot ~ N(0, 3^2)``,
-    ``sin, cos ~ U(-1, 1)`` (seed 0: solved after 7 learned trials instead of unsolved after
-    12).
+    Where it departs from the original, the original's choice is an option (of this function or
+    of ``PILCO``), measured against the default.  First, where the centres start: the original
+    draws them from the start distribution, which suits its policy (the mean of a GP through 10
+    pseudo-targets, whose weights ``(K + 0.01^2 I)^-1 t`` can be large and of either sign
+    however close the centres are).  Here the weights *are* the parameters, and 10 centres
+    within 0.1 of the start give 10 nearly equal features: the network can then only say "push"
+    or "pull" until the search has moved the centres apart.  So, as for the pendulum, the
+    centres start spread over the states a swing-up passes through: ``x, x_dot ~ N(0, 1)``,
+    ``theta_dot ~ N(0, 3^2)``, ``sin, cos ~ U(-1, 1)`` (seed 0: solved after 7 learned trials
+    instead of unsolved after 12).
 
     ``centres="circle"`` puts the centres' (sin, cos) on the unit circle instead, at angles
     ``theta ~ U(-pi, pi)`` (the other coordinates drawn as above): every feature then picks
@@ -359,8 +359,9 @@ def cartpole_swingup(
     :class:`pegtutor.policies.GPMeanPolicy` (weights through pseudo-targets, noise 0.01) with
     its centres drawn from the start distribution and targets ``0.1 N(0, 1)``, as in
     ``settings_cp.m``.  Seeds 3 and 8, which fail with the default, were still unsolved with
-    it after the 6 learned trials they were run for (real costs 28.4-33.4 and 28.5-38.9;
-    measured on 16 December 2026, stopped there).
+    it after the 6 learned trials they were run for, as ``run_one`` runs a seed
+    (``run_one(s, "cartpole", benchmark_kwargs={"policy": "gp-mean"})``, stopped there; real
+    costs 28.4-33.4 and 28.5-38.9, measured on 16 December 2026).
 
     Either policy is bounded by the course's ``10 sin z``; ``squash="sat"`` bounds it as the
     original does (``conCat(@congp, @gSat, ...)``), by ``gSat``,

@@ -6,8 +6,8 @@ blocked, except most API pages: the 70 module pages are one template filled with
 (no equations, the same two logo images), so two of them, and any that holds math, are opened
 in Chromium, and the others are read with an HTML parser for the same checks (links, ids,
 images on disk, raw TeX, launch buttons), after checking that each loads exactly the scripts
-and style sheets of the pages opened (the pages step: 106 s before, 34 s after, on the course's
-2-core machine).  The test checks that
+and style sheets of the pages opened (the pages step: 106 s before, 34 s after, on the
+course's 2-core machine).  The test checks that
 
 - Sphinx builds the site without a warning (every docstring renders, every link resolves);
 - every page loads with no console error and no request leaving the machine (MathJax, the
