@@ -173,16 +173,19 @@ class DynamicsGP(GaussianProcess):
     maximisation run the length scales off towards infinity while the signal variance grows
     to match: the predictions stay right, but the moment-matching variance (Eq 3-17) becomes
     the difference of huge numbers and loses its digits -- predicted covariances stop being
-    positive definite.  So, as in Deisenroth's PILCO code:
+    positive definite.  So, as Deisenroth's PILCO code does, two curbs:
 
     - length scales are bounded above by ``max_lengthscale`` times the input's standard
       deviation (a function that varies that slowly is already linear across the data):
       30 here, against :class:`GaussianProcess`'s general-purpose 1000;
     - the signal-to-noise ratio ``sigma_f / sigma_n`` is at most ``max_snr`` (500).
 
-    Both are options of :class:`GaussianProcess` (bounds of its evidence maximisation); this
-    class only sets PILCO's values.  They only matter for fitting; a saved model reloads as a
-    plain ``GaussianProcess``.
+    Here they are hard bounds of the evidence maximisation.  The original adds a steep
+    penalty to the evidence instead (``hypCurb.m``, power 30), which starts to bite near 100
+    standard deviations and a ratio of 1000 (the values its ``train.m`` passes); ``PILCO``
+    takes other values as ``gp_max_lengthscale`` and ``gp_max_snr``.  Both are options of
+    :class:`GaussianProcess`; this class only sets PILCO's values.  They only matter for
+    fitting; a saved model reloads as a plain ``GaussianProcess``.
     """
 
     def __init__(self, *args, max_lengthscale: float = 30.0, max_snr: float = 500.0, **kwargs):
@@ -808,6 +811,11 @@ class PILCO:
         Policy search: extra L-BFGS-B starts and the iteration limit of each.
     gp_restarts
         Extra starts of the GP's evidence maximisation.
+    gp_max_lengthscale, gp_max_snr
+        The curbs of the model's fit (:class:`DynamicsGP`): length scales at most
+        ``gp_max_lengthscale`` times the input's standard deviation (default 30), signal-to-noise
+        ratio at most ``gp_max_snr`` (default 500); both must exceed 1.  Deisenroth's PILCO code
+        curbs the same two with a steep penalty near 100 and 1000 (its ``train.m``).
     gp_warm_start
         False (default): each trial's model fit starts from the data-scaled default.  True:
         from the hyperparameters of the last trial's fit, as Deisenroth's PILCO code does
@@ -854,6 +862,8 @@ class PILCO:
         restarts: int = 1,
         maxiter: int = 100,
         gp_restarts: int = 1,
+        gp_max_lengthscale: float = 30.0,
+        gp_max_snr: float = 500.0,
         gp_warm_start: bool = False,
         predict_noise: bool = True,
         seed: int = 0,
@@ -924,6 +934,10 @@ class PILCO:
         self.restarts = check.integer("restarts", restarts, minimum=0)
         self.maxiter = check.integer("maxiter", maxiter, minimum=1)
         self.gp_restarts = check.integer("gp_restarts", gp_restarts, minimum=0)
+        for name, value in (("gp_max_lengthscale", gp_max_lengthscale), ("gp_max_snr", gp_max_snr)):
+            if not check.finite(name, value) > 1:
+                raise ValueError(f"{name} must be a finite number above 1; got {value!r}")
+        self.gp_max_lengthscale, self.gp_max_snr = float(gp_max_lengthscale), float(gp_max_snr)
         self.gp_warm_start = check.flag("gp_warm_start", gp_warm_start)
         self.predict_noise = check.flag("predict_noise", predict_noise)
         self.seed = check.integer("seed", seed, minimum=0)
@@ -1004,14 +1018,22 @@ class PILCO:
         if self.n_pseudo is not None and len(X) > self.max_data:
             # the curbs of DynamicsGP for the hyperparameters, FITC on all the data
             self.gp = SparseGP(
-                self.n_pseudo, seed=seed, n_restarts=self.gp_restarts, max_lengthscale=30.0
+                self.n_pseudo,
+                seed=seed,
+                n_restarts=self.gp_restarts,
+                max_lengthscale=self.gp_max_lengthscale,
+                max_snr=self.gp_max_snr,
             ).fit(X, Y)
             return self.gp
         if self.gp_warm_start and isinstance(self.gp, GaussianProcess):  # from the last optimum
             self.gp.seed, self.gp.n_restarts, self.gp.warm_start = seed, self.gp_restarts, True
             return self.gp.fit(X, Y)
         self.gp = DynamicsGP(
-            n_restarts=self.gp_restarts, seed=seed, warm_start=self.gp_warm_start
+            n_restarts=self.gp_restarts,
+            seed=seed,
+            warm_start=self.gp_warm_start,
+            max_lengthscale=self.gp_max_lengthscale,
+            max_snr=self.gp_max_snr,
         ).fit(X, Y)
         return self.gp
 
@@ -1157,6 +1179,8 @@ class PILCO:
         "restarts",
         "maxiter",
         "gp_restarts",
+        "gp_max_lengthscale",
+        "gp_max_snr",
         "gp_warm_start",
         "predict_noise",
         "seed",

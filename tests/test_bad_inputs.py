@@ -154,6 +154,8 @@ CASES = [
     ("PILCO", lambda: pilco(max_data=5), "max_data"),
     ("PILCO", lambda: pilco(gp_restarts=0.5), "gp_restarts"),
     ("PILCO", lambda: pilco(gp_warm_start="yes"), "gp_warm_start"),
+    ("PILCO", lambda: pilco(gp_max_lengthscale=1.0), "gp_max_lengthscale"),
+    ("PILCO", lambda: pilco(gp_max_snr=NAN), "gp_max_snr"),
     ("PILCO", lambda: pilco(predict_noise=0), "predict_noise"),
     ("PILCO", lambda: PILCO(PuckEnv(), squashed(), lambda x: 0.0, 10), "cost"),
     ("PILCO", lambda: PILCO(PuckEnv(), squashed(), cost(), 2.5), "horizon"),

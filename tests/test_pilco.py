@@ -197,6 +197,38 @@ def test_save_and_load_give_identical_predictions(tmp_path):
     assert [r.trial for r in again.history] == [0, 1, 2]
 
 
+def test_the_model_fits_curbs_are_settings_that_bind_and_survive_a_checkpoint(tmp_path):
+    """The puck is nearly linear, so evidence maximisation runs its length scales up to the
+    curb: 30 input standard deviations by default, 1000 when asked (Deisenroth's code lets them
+    reach about 100), never beyond; the ratio sigma_f / sigma_n stays within its own curb.  A
+    resumed run fits with the curbs it was started with."""
+    settings = dict(horizon=10, restarts=0, gp_restarts=0, progress=False)
+
+    def ratios(agent):
+        X, _ = agent.training_set()
+        gp = agent.fit_model()
+        snr = np.sqrt(gp.signal_var / gp.noise_var)
+        return (gp.lengthscales / X.std(0)).max(), snr.max()
+
+    for limit, snr_limit in ((None, None), (1000.0, 50.0)):
+        kw = {} if limit is None else {"gp_max_lengthscale": limit, "gp_max_snr": snr_limit}
+        agent = PILCO(
+            PuckEnv(),
+            LinearPolicy.zeros(D, F, u_max=1.0),
+            COSTS["saturating"],
+            save_dir=tmp_path / str(limit),
+            **kw,
+            **settings,
+        )
+        agent.run(0)
+        ell, snr = ratios(agent)
+        expected = 30.0 if limit is None else limit
+        assert ell == pytest.approx(expected, rel=1e-6)
+        assert snr <= (500.0 if snr_limit is None else snr_limit) * (1 + 1e-9)
+        resumed = PILCO.load(tmp_path / str(limit), env=PuckEnv(), progress=False)
+        assert ratios(resumed)[0] == pytest.approx(expected, rel=1e-6)
+
+
 def test_a_warm_started_model_fit_goes_on_from_the_last_one_across_a_checkpoint(
     tmp_path, monkeypatch
 ):
