@@ -377,6 +377,13 @@ def cartpole_swingup(
     (real costs 32.8, 33.9, 34.1, 32.0, 32.7 and 25.9, 35.7, 37.0, 36.4, 36.9 over the first
     five learned trials).
 
+    The model's fit is curbed by hard bounds (length scales at most 30 standard deviations of
+    the input, signal-to-noise ratio at most 500, :class:`pegtutor.pilco.DynamicsGP`), where the
+    original's steep penalty lets them reach about 100 and 1000.  With the original's values
+    (``run_one(s, "cartpole", gp_max_lengthscale=100, gp_max_snr=1000)``) seeds 3 and 8, which
+    fail with the default, were still unsolved after the 8 and 9 learned trials they were run
+    for (real costs 29.9-36.4 and 30.3-37.2, the same plateau), so the default stays.
+
     Its predictions carry the model's noise (``PILCO``'s default, ``predict_noise=True``):
     each predicted step adds the learned noise variance, where the original's ``gp0`` and
     ``gp1`` leave it out.  The original's choice was worse over the ten seeds, each run as
@@ -385,6 +392,23 @@ def cartpole_swingup(
     and 8 learned trials (seed 3 fails with the default); seeds 1, 5, 6 and 9, which the
     default solves, were unsolved after 15 (last real costs 25.5, 28.7, 38.0, 33.8), as were
     seeds 4 and 8.
+
+    The policy search is L-BFGS-B with at most 100 iterations (``maxiter``), where the
+    original's ``minimize`` runs BFGS for up to 150 line searches of at most 30 evaluations.
+
+    The original itself does better on this system.  ``tests/benchmarks/pilco_matlab/`` runs
+    Deisenroth's own functions (policy, moment matching, cost, model fit and policy search, with
+    the settings of ``settings_cp.m``) on this cart-pole under GNU Octave, with its own random
+    draws: its seeds 3 and 4 were solved after 4 learned trials (20 s of experience), seed 1
+    after 5 (24 s); seed 2 was not after the 6 it was run for (real costs falling from 36.9 to
+    25.7).  Here none of ten seeds is solved before its 7th learned trial.  Nor does this code
+    come closer with all of the original's settings at once
+    (``run_one(0, "cartpole", benchmark_kwargs={"policy": "gp-mean", "squash": "sat"},
+    gp_warm_start=True, predict_noise=False, maxiter=150, gp_max_lengthscale=100,
+    gp_max_snr=1000)``): seed 0 never left the bottom in the 5 learned trials it was run for
+    (real cost 40.99 each time, predicted 37.6-38.1), where each seed of the original cost
+    34.5-40.7 on its first learned trial and less on every one after.  So the two codes differ
+    somewhere that matters, and none of the single settings measured above is it.
     """
     if policy not in ("rbf", "gp-mean"):
         raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")
