@@ -20,8 +20,8 @@ function run_cartpole(seed, n_learned, outfile)
 % Success is the course's: the whole last second within 0.25 rad of upright and the cart
 % within 0.2 m of the centre.
 %
-% Prints one line per trial and saves the log, the data and the policy (text format) after
-% each one.  Its random draws are Octave's, so a seed here is not the same run as pegtutor's
+% Prints one line per trial and saves the log, the data, the policy, the model's
+% hyperparameters and the search's progress (text format) after each one.  Its random draws are Octave's, so a seed here is not the same run as pegtutor's
 % seed.  Under Octave 7.3 on the course's 2-core machine one learned iteration took 4-10 min.
 rand('state', seed); randn('state', seed);
 angi = 4; dyni = [1 2 3 5 6]; poli = [1 2 3 5 6]; difi = [1 2 3 4];
@@ -56,7 +56,9 @@ for j = 1:n_learned
   trials.real_cost(end+1) = rc; trials.predicted(end+1) = fX(end);
   trials.solved(end+1) = ok; trials.seconds(end+1) = secs;
   policy_params = policy.p;  % the policy the trial ran (inputs, targets, hyp)
-  save('-text', outfile, 'trials', 'x', 'y', 'policy_params');
+  model_hyp = dynmodel.hyp;  % the model it was planned on (log l, log sigma_f, log sigma_n)
+  search = fX;  % the policy search's objective after each line search
+  save('-text', outfile, 'trials', 'x', 'y', 'policy_params', 'model_hyp', 'search');
   if ok, break; end
 end
 
