@@ -410,8 +410,13 @@ def test_make_demos_regenerates_the_shipped_files(name, tmp_path):
     video, truth = demo.save(tmp_path / f"demo_{name}")
     shipped = load_truth(ASSETS / f"demo_{name}.npz")
     fresh = load_truth(truth)
+    # floats equal to rounding: numpy's float64 sin, cos and exp take SIMD paths on AVX-512
+    # machines and the C library's elsewhere, which can differ in the last bit
     for key in ("world", "pixels", "visible", "distractor", "init_box"):
-        np.testing.assert_array_equal(fresh[key], shipped[key])
+        if np.issubdtype(np.asarray(shipped[key]).dtype, np.floating):
+            np.testing.assert_allclose(fresh[key], shipped[key], rtol=1e-12, atol=1e-12)
+        else:
+            np.testing.assert_array_equal(fresh[key], shipped[key])
     # same frames through the same codec: identical with this OpenCV build, close with any other
     diff = np.abs(read_frames(video).astype(int) - read_frames(ASSETS / f"demo_{name}.mp4"))
     assert diff.mean() < 0.5
