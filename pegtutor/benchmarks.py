@@ -393,8 +393,9 @@ def cartpole_swingup(
     default solves, were unsolved after 15 (last real costs 25.5, 28.7, 38.0, 33.8), as were
     seeds 4 and 8.
 
-    The policy search is L-BFGS-B with at most 100 iterations (``maxiter``), where the
-    original's ``minimize`` runs BFGS for up to 150 line searches of at most 30 evaluations.
+    One departure is not an option here: the policy search is L-BFGS-B with at most 100
+    iterations (``maxiter``), where the original's ``minimize`` runs BFGS for up to 150 line
+    searches of at most 30 evaluations.
 
     The original itself does better on this system.  ``tests/benchmarks/pilco_matlab/`` runs
     Deisenroth's own functions (policy, moment matching, cost, model fit and policy search, with
