@@ -166,6 +166,11 @@ def _td(J: np.ndarray, d: np.ndarray, k: int) -> np.ndarray:
 
 
 # -- the dynamics model ---------------------------------------------------------------------------
+#: PILCO's curbs on the model's fit (see :class:`DynamicsGP`): length scales in input standard
+#: deviations, and the signal-to-noise ratio sigma_f / sigma_n.
+MAX_LENGTHSCALE, MAX_SNR = 30.0, 500.0
+
+
 class DynamicsGP(GaussianProcess):
     """The GP of :mod:`pegtutor.gp` with two curbs on its hyperparameters, as PILCO uses.
 
@@ -188,7 +193,9 @@ class DynamicsGP(GaussianProcess):
     fitting; a saved model reloads as a plain ``GaussianProcess``.
     """
 
-    def __init__(self, *args, max_lengthscale: float = 30.0, max_snr: float = 500.0, **kwargs):
+    def __init__(
+        self, *args, max_lengthscale: float = MAX_LENGTHSCALE, max_snr: float = MAX_SNR, **kwargs
+    ):
         super().__init__(*args, max_lengthscale=max_lengthscale, max_snr=max_snr, **kwargs)
 
 
@@ -862,8 +869,8 @@ class PILCO:
         restarts: int = 1,
         maxiter: int = 100,
         gp_restarts: int = 1,
-        gp_max_lengthscale: float = 30.0,
-        gp_max_snr: float = 500.0,
+        gp_max_lengthscale: float = MAX_LENGTHSCALE,
+        gp_max_snr: float = MAX_SNR,
         gp_warm_start: bool = False,
         predict_noise: bool = True,
         seed: int = 0,
