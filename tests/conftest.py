@@ -4,6 +4,10 @@ Browser tests (marked ``@pytest.mark.browser``) need a Chrome/Chromium executabl
 learner's machine without one they are *skipped* with a reason that says how to install it,
 so the README's ``pytest`` passes there; under CI (``CI=true``, where ``.ci/run`` installs
 Chromium) a missing browser is a *failure*, so nothing is hidden.
+
+Before anything starts, numpy's and OpenBLAS's CPU code paths are pinned in the environment
+that pytest's workers and every notebook kernel inherit (``pinned_numerics.py``, beside this file: the
+stored notebook outputs reproduce on AVX-512 machines and on AVX2-only ones alike).
 """
 
 from __future__ import annotations
@@ -13,6 +17,9 @@ import shutil
 from pathlib import Path
 
 import pytest
+from pinned_numerics import pin_numerics  # tests/ is on sys.path while conftest loads
+
+pin_numerics()
 
 INSTALL_HINT = (
     "On Debian/Ubuntu install it with `sudo apt-get update && sudo apt-get install -y chromium`, "

@@ -6,7 +6,10 @@ Each notebook runs in its own folder (as nbval and JupyterLab run it), is saved 
 and execution counts 1..n, with widget state stripped (GitHub refuses to render
 notebooks whose ``metadata.widgets`` lacks a ``state`` key; the live widgets need a kernel
 anyway), and in exactly the form JupyterLab 4 saves (its kernelspec display name, its JSON
-layout), so opening a notebook in JupyterLab does not change the file.  The wall time of each notebook is printed: the course aims at about a minute.
+layout), so opening a notebook in JupyterLab does not change the file.  The kernels run with
+numpy's and OpenBLAS's CPU code paths pinned as under pytest (``tests/pinned_numerics.py``), so the
+stored outputs are the ones nbval finds on any AVX2 machine.  The wall time of each notebook is
+printed: the course aims at about a minute.
 """
 
 from __future__ import annotations
@@ -17,6 +20,9 @@ from pathlib import Path
 
 import nbformat
 from nbclient import NotebookClient
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from pinned_numerics import pin_numerics  # shared with tests/conftest.py
 
 
 def strip_widget_state(nb: nbformat.NotebookNode) -> None:
@@ -71,6 +77,7 @@ def run(path: Path, timeout: int = 900) -> float:
 
 
 if __name__ == "__main__":
+    pin_numerics()  # before any kernel starts: each inherits this environment
     paths = [Path(p) for p in sys.argv[1:]] or sorted(Path("notebooks").glob("[0-9]*.ipynb"))
     for p in paths:
         print(f"{p}: {run(p):.1f} s", flush=True)

@@ -1,0 +1,62 @@
+"""Pin the CPU code paths of numpy and OpenBLAS, so that stored notebook outputs reproduce.
+
+numpy and OpenBLAS choose their kernels by the CPU they find.  On a machine with AVX-512,
+numpy computes float64 ``exp``, ``sin`` and ``cos`` with its own vectorised code, which
+differs from the C library's in the last bit, and OpenBLAS multiplies matrices with kernels
+that add in another order; on a machine with AVX2 only, both take other paths.  Most of the
+course does not notice, but PILCO's later trials are chaotic in those bits: two CPUs, same
+seed, can give different trials, and a notebook's stored output then fails its nbval check.
+
+So the course's notebooks are executed (``tools/run_notebook.py``) and tested (pytest, through
+``conftest.py``) with the AVX2 code paths on every x86-64 machine that has AVX2, which
+is nearly all of them:
+
+- ``NPY_DISABLE_CPU_FEATURES`` switches off numpy's AVX-512 dispatch targets;
+- ``OPENBLAS_CORETYPE=Haswell`` makes OpenBLAS (numpy's and scipy's) use its AVX2 kernels.
+
+Both are read when a process loads the library, so they are set in the environment of
+processes not yet started: pytest's workers and every notebook kernel.  On other machines
+(ARM, or x86-64 without AVX2) nothing is set, and a chaotic run may differ from the stored
+outputs.  A learner who wants the stored numbers exactly can start JupyterLab with the same
+two variables.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+from collections.abc import MutableMapping
+from pathlib import Path
+
+PINNED = {
+    "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
+    "OPENBLAS_CORETYPE": "Haswell",
+}
+
+
+def has_avx2(cpuinfo: Path = Path("/proc/cpuinfo")) -> bool:
+    """Whether this is an x86-64 Linux machine whose CPU has AVX2 and FMA (read from
+    ``/proc/cpuinfo``, so without loading numpy)."""
+    if platform.machine().lower() not in {"x86_64", "amd64"}:
+        return False
+    try:
+        text = cpuinfo.read_text()
+    except OSError:
+        return False
+    for line in text.splitlines():
+        if line.startswith("flags"):
+            flags = set(line.split(":", 1)[1].split())
+            return {"avx2", "fma"} <= flags
+    return False
+
+
+def pin_numerics(environ: MutableMapping[str, str] = os.environ) -> dict[str, str]:
+    """Set the variables of ``PINNED`` in ``environ`` where the machine has AVX2.
+
+    A variable the user has set already is left alone.  Returns what was set.
+    """
+    if not has_avx2():
+        return {}
+    added = {k: v for k, v in PINNED.items() if k not in environ}
+    environ.update(added)
+    return added
