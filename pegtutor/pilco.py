@@ -21,8 +21,8 @@ The pieces, in the order of ``08_pilco.ipynb``:
    carries ``d mu_t / d psi`` and ``d Sigma_t / d psi`` forward through every step by the chain
    rule and returns ``dJ/dpsi = sum_t dE_t/dmu_t dmu_t/dpsi + dE_t/dSigma_t dSigma_t/dpsi``
    (Eq 3-19, with ``psi`` for the source's theta and ``Sigma_t`` in its second term).
-3. :func:`optimise_policy` -- L-BFGS-B on ``J(psi)`` with the analytic gradient; restarts
-   from perturbed parameters, the best ``J`` is kept.
+3. :func:`optimise_policy` -- L-BFGS-B (or BFGS) on ``J(psi)`` with the analytic gradient;
+   restarts from perturbed parameters, the best ``J`` is kept.
 4. :class:`PILCO` -- the loop: random trial(s), then {fit the GP on the transitions, optimise
    the policy on the model, run it on the real environment}, saving everything after each
    trial.
@@ -537,6 +537,10 @@ def policy_input(x: np.ndarray, angle_dims: tuple[int, ...] = ()) -> np.ndarray:
 
 
 # -- policy search --------------------------------------------------------------------------------
+#: The policy searches :func:`optimise_policy` (and ``PILCO(optimiser=...)``) can run.
+OPTIMISERS = ("L-BFGS-B", "BFGS")
+
+
 def optimise_policy(
     gp: GaussianProcess,
     policy: Policy,
@@ -550,13 +554,25 @@ def optimise_policy(
     seed: int | None = None,
     angle_dims: tuple[int, ...] = (),
     noise: bool = True,
+    method: str = "L-BFGS-B",
 ) -> dict:
-    """Minimise ``J(psi)`` with L-BFGS-B and the analytic gradient; set the best ``psi``.
+    """Minimise ``J(psi)`` with a quasi-Newton method and the analytic gradient; set the best
+    ``psi``.
 
     The first run starts from the current ``policy.params``; each of the ``restarts`` extra
     runs starts from them plus Gaussian noise of standard deviation ``restart_scale``
     (seeded).  The lowest ``J`` found wins and is written into ``policy.params``.
     ``angle_dims`` and ``noise`` are passed on to :func:`rollout`.
+
+    ``method`` is one of :data:`OPTIMISERS`:
+
+    - ``"L-BFGS-B"`` (default): scipy's limited-memory BFGS, at most ``maxiter`` iterations,
+      with its usual stopping rules (a small projected gradient or relative decrease);
+    - ``"BFGS"``: scipy's full-memory BFGS with a Wolfe line search for ``maxiter``
+      iterations and no gradient tolerance, so it stops early only when a line search
+      fails.  That is how Deisenroth's PILCO code searches (its ``minimize``: BFGS, 150 line
+      searches).  With the original's other settings it solved the cart-pole swing-up
+      where L-BFGS-B stalled (:func:`pegtutor.benchmarks.cartpole_swingup` gives the figures).
 
     A trial step whose parameters overflow (an infinite length scale), whose prediction fails
     (a matrix that is not positive definite even with jitter, a covariance that lost its
@@ -578,6 +594,10 @@ def optimise_policy(
     maxiter = check.integer("maxiter", maxiter, minimum=1)
     restart_scale = check.nonnegative("restart_scale", restart_scale)
     rng = np.random.default_rng(check.seed("seed", seed))
+    method = check.one_of("method", method, OPTIMISERS)
+    options = {"maxiter": int(maxiter)}
+    if method == "BFGS":
+        options["gtol"] = 1e-12  # no gradient test: only maxiter or a failed line search stop it
     p0 = policy.params.copy()
     counts = {"evaluations": 0, "rejected": 0, "jitter": 0}
 
@@ -611,13 +631,7 @@ def optimise_policy(
     best_p, best_J, runs = p0, objective(p0)[0], []
     starts = [p0] + [p0 + restart_scale * rng.standard_normal(p0.size) for _ in range(restarts)]
     for start in starts:
-        res = minimize(
-            objective,
-            start,
-            jac=True,
-            method="L-BFGS-B",
-            options={"maxiter": int(maxiter)},
-        )
+        res = minimize(objective, start, jac=True, method=method, options=options)
         runs.append(float(res.fun))
         if res.fun < best_J:
             best_p, best_J = res.x.copy(), float(res.fun)
@@ -815,7 +829,11 @@ class PILCO:
         pseudo-inputs (Deisenroth's PILCO code: 300), whose moment matching costs what a full
         GP on M points costs.
     restarts, maxiter
-        Policy search: extra L-BFGS-B starts and the iteration limit of each.
+        Policy search: extra starts and the iteration limit of each.
+    optimiser
+        The policy search's method (:data:`OPTIMISERS`, see :func:`optimise_policy`):
+        ``"L-BFGS-B"`` (default) or ``"BFGS"``, the search of Deisenroth's PILCO code, which
+        does not stop on a small gradient.
     gp_restarts
         Extra starts of the GP's evidence maximisation.
     gp_max_lengthscale, gp_max_snr
@@ -868,6 +886,7 @@ class PILCO:
         n_pseudo: int | None = None,
         restarts: int = 1,
         maxiter: int = 100,
+        optimiser: str = "L-BFGS-B",
         gp_restarts: int = 1,
         gp_max_lengthscale: float = MAX_LENGTHSCALE,
         gp_max_snr: float = MAX_SNR,
@@ -940,6 +959,7 @@ class PILCO:
                 )
         self.restarts = check.integer("restarts", restarts, minimum=0)
         self.maxiter = check.integer("maxiter", maxiter, minimum=1)
+        self.optimiser = check.one_of("optimiser", optimiser, OPTIMISERS)
         self.gp_restarts = check.integer("gp_restarts", gp_restarts, minimum=0)
         for name, value in (("gp_max_lengthscale", gp_max_lengthscale), ("gp_max_snr", gp_max_snr)):
             if not check.finite(name, value) > 1:
@@ -1076,6 +1096,7 @@ class PILCO:
             seed=seed,
             angle_dims=self.angle_dims,
             noise=self.predict_noise,
+            method=self.optimiser,
         )
 
     def run_trial(self, random: bool = False) -> tuple[np.ndarray, np.ndarray, list[dict]]:
@@ -1185,6 +1206,7 @@ class PILCO:
         "n_pseudo",
         "restarts",
         "maxiter",
+        "optimiser",
         "gp_restarts",
         "gp_max_lengthscale",
         "gp_max_snr",

@@ -130,6 +130,13 @@ def flag(name: str, value: object) -> bool:
     return bool(value)
 
 
+def one_of(name: str, value: object, choices: tuple) -> object:
+    """One of ``choices`` (compared with ``==``), returned unchanged."""
+    if not any(type(value) is type(c) and value == c for c in choices):
+        raise ValueError(f"{name} must be one of {choices}, got {show(value)}")
+    return value
+
+
 def seed(name: str, value: object):
     """A random seed: None, a whole number >= 0, or a numpy ``Generator`` / ``SeedSequence``
     (what ``numpy.random.default_rng`` takes), returned unchanged except ints."""

@@ -157,6 +157,7 @@ CASES = [
     ("PILCO", lambda: pilco(gp_max_lengthscale=1.0), "gp_max_lengthscale"),
     ("PILCO", lambda: pilco(gp_max_snr=NAN), "gp_max_snr"),
     ("PILCO", lambda: pilco(predict_noise=0), "predict_noise"),
+    ("PILCO", lambda: pilco(optimiser="Nelder-Mead"), "optimiser"),
     ("PILCO", lambda: PILCO(PuckEnv(), squashed(), lambda x: 0.0, 10), "cost"),
     ("PILCO", lambda: PILCO(PuckEnv(), squashed(), cost(), 2.5), "horizon"),
     ("PILCO", lambda: pilco(success=3), "success"),

@@ -316,6 +316,60 @@ def test_pilco_learns_the_puck_in_five_trials(seed):
     assert np.linalg.norm(final - env.target) <= env.success_radius
 
 
+def test_the_bfgs_search_goes_on_to_the_minimum_where_l_bfgs_b_stops_short(linear_model):
+    """``optimiser="BFGS"`` (Deisenroth's search) finds the minimum of J on the exact linear
+    model, checked against a search run to machine precision, where L-BFGS-B's usual stopping
+    rules end a little above it."""
+    cost = COSTS["saturating"]
+
+    def J(p):
+        policy = policies()["linear"]
+        policy.params = p
+        pred = rollout(linear_model, policy, cost, M0, S0, 8, grad=True)
+        return pred.J, pred.dJ
+
+    p0 = policies()["linear"].params
+    tight = {"maxiter": 5000, "ftol": 1e-15, "gtol": 1e-12}
+    best = minimize(J, p0, jac=True, method="L-BFGS-B", options=tight).fun
+    found = {}
+    for method in pilco.OPTIMISERS:
+        policy = policies()["linear"]
+        found[method] = pilco.optimise_policy(
+            linear_model, policy, cost, M0, S0, 8, maxiter=200, method=method
+        )["J"]
+    assert J(p0)[0] > best + 0.1  # there is something to find
+    assert found["BFGS"] == pytest.approx(best, abs=1e-8)
+    assert found["L-BFGS-B"] > best + 1e-6  # stopped by its tolerances, not by maxiter
+    with pytest.raises(ValueError, match="method must be one of"):
+        pilco.optimise_policy(linear_model, policies()["linear"], cost, M0, S0, 8, method="CG")
+
+
+def test_pilco_runs_bfgs_for_maxiter_without_a_gradient_tolerance_and_a_checkpoint_keeps_it(
+    tmp_path, monkeypatch
+):
+    pytest.importorskip("pegtutor.moment_matching")
+    calls = []
+    real_minimize = pilco.minimize
+
+    def spy(fun, x0, **kwargs):
+        calls.append((kwargs["method"], kwargs["options"]))
+        return real_minimize(fun, x0, **kwargs)
+
+    monkeypatch.setattr(pilco, "minimize", spy)
+    settings = dict(horizon=10, maxiter=4, restarts=0, gp_restarts=0, progress=False)
+    agent = PILCO(
+        PuckEnv(),
+        LinearPolicy.zeros(D, F, u_max=1.0),
+        COSTS["saturating"],
+        optimiser="BFGS",
+        save_dir=tmp_path,
+        **settings,
+    )
+    agent.run(1)
+    assert calls == [("BFGS", {"maxiter": 4, "gtol": 1e-12})]
+    assert PILCO.load(tmp_path, env=PuckEnv(), progress=False).optimiser == "BFGS"
+
+
 def test_bad_input_raises(linear_model):
     with pytest.raises(ValueError, match="horizon"):
         rollout(linear_model, policies()["linear"], COSTS["saturating"], M0, S0, 0)
