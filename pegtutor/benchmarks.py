@@ -321,95 +321,69 @@ class CartPoleSwingUpEnv(gym.Env):
 def cartpole_swingup(
     n_trials: int = 15,
     n_centres: int = 10,
-    policy: str = "rbf",
-    squash: str = "sin",
+    policy: str = "gp-mean",
+    squash: str = "sat",
     centres: str = "spread",
 ) -> Benchmark:
-    """The cart-pole swing-up of Deisenroth's PILCO code (see :class:`CartPoleSwingUpEnv`).
+    """The cart-pole swing-up of Deisenroth's PILCO code (see :class:`CartPoleSwingUpEnv`), with
+    the settings of its ``settings_cp.m``.
 
     ``angle_dims=[3]``; the policy reads ``(x, x_dot, theta_dot, sin theta, cos theta)``
-    (the original's ``poli``), an RBF network of 10 centres with the original's length scales
-    (1, 1, 1, 0.7, 0.7), squashed to 10 N; cost width 0.25 (theirs) on the tip distance; start
+    (the original's ``poli``).  It is the original's policy: the mean of a GP through 10
+    pseudo-inputs (:class:`pegtutor.policies.GPMeanPolicy`, noise 0.01, length scales
+    (1, 1, 1, 0.7, 0.7)), its centres drawn from the start distribution and its targets from
+    ``0.1 N(0, 1)``, bounded by the original's ``gSat``, ``u = 10 (9 sin z + sin 3z) / 8``
+    (:func:`pegtutor.policies.saturate_moments`).  Cost width 0.25 on the tip distance; start
     N(0, diag(0.1^2)); T = 40 steps of 0.1 s; one random trial; a budget of 15 learned trials
-    (the original's N).
+    (the original's N).  ``pilco_kwargs`` give the original's model and search: each fit
+    starts from the last one's hyperparameters (``gp_warm_start``); the predictions leave out
+    the model's noise (``predict_noise=False``, as its ``gp0`` and ``gp1`` do); the policy
+    search is BFGS for 150 iterations with no gradient tolerance (``optimiser="BFGS"``,
+    ``maxiter=150``; its ``minimize`` runs 150 line searches).
 
-    Where it departs from the original, the original's choice is an option (of this function or
-    of ``PILCO``), measured against the default.  First, where the centres start: the original
-    draws them from the start distribution, which suits its policy (the mean of a GP through 10
-    pseudo-targets, whose weights ``(K + 0.01^2 I)^-1 t`` can be large and of either sign
-    however close the centres are).  Here the weights *are* the parameters, and 10 centres
-    within 0.1 of the start give 10 nearly equal features: the network can then only say "push"
-    or "pull" until the search has moved the centres apart.  So, as for the pendulum, the
-    centres start spread over the states a swing-up passes through: ``x, x_dot ~ N(0, 1)``,
-    ``theta_dot ~ N(0, 3^2)``, ``sin, cos ~ U(-1, 1)`` (seed 0: solved after 7 learned trials
-    instead of unsolved after 12).
+    One departure is left: the model's fit is curbed by hard bounds (length scales at most 30
+    standard deviations of the input, signal-to-noise ratio at most 500,
+    :class:`pegtutor.pilco.DynamicsGP`), where the original's steep penalty (``hypCurb.m``) lets
+    them reach about 100 and 1000.  The original's values are options
+    (``gp_max_lengthscale=100, gp_max_snr=1000``).
 
-    ``centres="circle"`` puts the centres' (sin, cos) on the unit circle instead, at angles
-    ``theta ~ U(-pi, pi)`` (the other coordinates drawn as above): every feature then picks
-    out an angle, as the policy's inputs lie on the circle.  It is not the default because it
-    moved the failures rather than removing them.  Run exactly as ``run_one`` runs a seed
-    (``run_one(s, "cartpole", benchmark_kwargs={"centres": "circle"})``): seed 4, which fails
-    with the default, was solved after 7 learned trials; seed 3 was still unsolved after 15
-    (real cost down to 15.9, against the default's plateau of 31-34); seed 8 never left the
-    bottom in 7 learned trials (real cost 41.0 each time, predicted 36.1-36.5); and seed 0,
-    which the default solves after 7, was unsolved after 8 (real costs 24.9-38.7).  The runs
-    of seeds 8 and 0 were stopped there.
+    Measured over ten seeds, as the report runs them (``python -m pegtutor reproduce --only
+    cartpole-swingup --jobs 2``, 22 December 2026): 9 of 10 solved within the 15 learned
+    trials; to the first success a median of 5 trials, the random one included (at most 12),
+    and 20 s of experience (at most 48 s); 7 of 10 solved after 4 learned trials.  Seed 6 came down to real costs
+    of 14-17 from its 4th learned trial on but never passed the success test.  A learned
+    iteration took a median of 49 s (up to 156 s as the data grow towards ``max_data``).
 
-    ``policy="gp-mean"`` gives the original's own policy instead, for comparison: a
-    :class:`pegtutor.policies.GPMeanPolicy` (weights through pseudo-targets, noise 0.01) with
-    its centres drawn from the start distribution and targets ``0.1 N(0, 1)``, as in
-    ``settings_cp.m``.  Seeds 3 and 8, which fail with the default, were still unsolved with
-    it after the 6 learned trials they were run for, as ``run_one`` runs a seed
-    (``run_one(s, "cartpole", benchmark_kwargs={"policy": "gp-mean"})``, stopped there; real
-    costs 28.4-33.4 and 28.5-38.9, measured on 16 December 2026).
+    **What made the difference: the original's search, together with its other settings.**
+    Until December 2026 this benchmark searched with PILCO's default, L-BFGS-B of at most 100
+    iterations, and used the course's choices elsewhere: an RBF network whose weights are the
+    parameters, its centres spread over the states a swing-up passes through, bounded by
+    ``10 sin z``, each model fitted afresh, noisy predictions.  7 of 10 seeds were solved
+    within the 15 learned trials, none before its 7th; seeds 3, 4 and 8 stayed on a plateau of
+    real costs 30 to 34.  Each of the original's choices tried alone left the failing seeds on
+    the plateau or solved fewer seeds: its policy, ``gSat``, warm fits, predictions without
+    noise, the curbs of 100 and 1000, and its search (a scratch transcription of its
+    ``minimize``: seeds 3 and 8 at 33.2-33.8 and 29.2-34.6 over 3 learned trials).  Together
+    they do it, and the search is the part that cannot be left out: with this benchmark's
+    settings but ``optimiser="L-BFGS-B"`` (``run_one(s, "cartpole", n_trials=8,
+    optimiser="L-BFGS-B")``), seeds 0 and 3, solved after 4 learned trials with BFGS, were
+    unsolved after 8 (real costs 17.3-34.5 and 27.8-33.8).  Both searches ran all 150
+    iterations on seed 0's first model and ended at nearly the same predicted cost (36.30 and
+    36.26) with similar policies (real costs 33.4 and 30.8): the difference builds up over the
+    trials, not in one search.  A scratch copy of the original's model fit (``train.m``, its
+    penalty instead of bounds) solved seed 0 after 3 learned trials with BFGS and not within 5
+    with L-BFGS-B: the same picture.
 
-    Either policy is bounded by the course's ``10 sin z``; ``squash="sat"`` bounds it as the
-    original does (``conCat(@congp, @gSat, ...)``), by ``gSat``,
-    ``u = 10 (9 sin z + sin 3z) / 8`` (:func:`pegtutor.policies.saturate_moments`), flat at
-    +-10 N to fourth order.  It is not the default because it was not clearly better over
-    seeds: seed 0 was solved after 4 learned trials instead of 7, but seeds 5 and 6, which the
-    sine solves within the budget of 15, were still unsolved after 12 and 11 (seed 3 was
-    unsolved after 13 with it, and fails with the sine).
+    The course's earlier choices remain options: ``policy="rbf"`` (its centres spread as
+    above, ``x, x_dot ~ N(0, 1)``, ``theta_dot ~ N(0, 3^2)``, ``sin, cos ~ U(-1, 1)``, or with
+    ``centres="circle"`` at angles uniform on the circle), ``squash="sin"`` and PILCO's own
+    defaults for the model and the search.
 
-    The model is refitted after each trial from the data-scaled default; the original starts
-    each fit from the last one's hyperparameters (``PILCO(gp_warm_start=True)``).  That is not
-    the default either: seeds 3 and 8, which fail here, stayed on the same plateau with it
-    (real costs 32.8, 33.9, 34.1, 32.0, 32.7 and 25.9, 35.7, 37.0, 36.4, 36.9 over the first
-    five learned trials).
-
-    The model's fit is curbed by hard bounds (length scales at most 30 standard deviations of
-    the input, signal-to-noise ratio at most 500, :class:`pegtutor.pilco.DynamicsGP`), where the
-    original's steep penalty lets them reach about 100 and 1000.  With the original's values
-    (``run_one(s, "cartpole", gp_max_lengthscale=100, gp_max_snr=1000)``) seeds 3 and 8, which
-    fail with the default, were still unsolved after the 8 and 9 learned trials they were run
-    for (real costs 29.9-36.4 and 30.3-37.2, the same plateau), so the default stays.
-
-    Its predictions carry the model's noise (``PILCO``'s default, ``predict_noise=True``):
-    each predicted step adds the learned noise variance, where the original's ``gp0`` and
-    ``gp1`` leave it out.  The original's choice was worse over the ten seeds, each run as
-    the 10-seed table runs it (``run_one(s, "cartpole", predict_noise=False)``): 4 of 10
-    solved within the budget instead of 7.  Seeds 0, 2, 3 and 7 were solved after 7, 8, 8
-    and 8 learned trials (seed 3 fails with the default); seeds 1, 5, 6 and 9, which the
-    default solves, were unsolved after 15 (last real costs 25.5, 28.7, 38.0, 33.8), as were
-    seeds 4 and 8.
-
-    One departure is not an option here: the policy search is L-BFGS-B with at most 100
-    iterations (``maxiter``), where the original's ``minimize`` runs BFGS for up to 150 line
-    searches of at most 30 evaluations.
-
-    The original itself does better on this system.  ``tests/benchmarks/pilco_matlab/`` runs
-    Deisenroth's own functions (policy, moment matching, cost, model fit and policy search, with
-    the settings of ``settings_cp.m``) on this cart-pole under GNU Octave, with its own random
-    draws: its seeds 3 and 4 were solved after 4 learned trials (20 s of experience), seed 1
-    after 5 (24 s); seed 2 was not after the 6 it was run for (real costs falling from 36.9 to
-    25.7).  Here none of ten seeds is solved before its 7th learned trial.  Nor does this code
-    come closer with all of the original's settings at once
-    (``run_one(0, "cartpole", benchmark_kwargs={"policy": "gp-mean", "squash": "sat"},
-    gp_warm_start=True, predict_noise=False, maxiter=150, gp_max_lengthscale=100,
-    gp_max_snr=1000)``): seed 0 never left the bottom in the 5 learned trials it was run for
-    (real cost 40.99 each time, predicted 37.6-38.1), where each seed of the original cost
-    34.5-40.7 on its first learned trial and less on every one after.  So the two codes differ
-    somewhere that matters, and none of the single settings measured above is it.
+    ``tests/benchmarks/pilco_matlab/`` runs Deisenroth's own functions (policy, moment
+    matching, cost, model fit and policy search, with the settings of ``settings_cp.m``) on
+    this cart-pole under GNU Octave, with its own random draws: its seeds 3 and 4 were solved
+    after 4 learned trials (20 s of experience), seed 1 after 5 (24 s); seed 2 was not after the
+    6 it was run for (real costs falling from 36.9 to 25.7).
     """
     if policy not in ("rbf", "gp-mean"):
         raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")
@@ -467,6 +441,11 @@ def cartpole_swingup(
             "start_mean": np.zeros(4),
             "start_cov": S0,
             **_SEARCH,
+            # the original's model and search (settings_cp.m, train.m, minimize.m)
+            "gp_warm_start": True,
+            "predict_noise": False,
+            "optimiser": "BFGS",
+            "maxiter": 150,
         },
         n_trials=n_trials,
         solved=solved,

@@ -69,9 +69,10 @@ def test_the_tip_costs_are_zero_upright_and_agree_with_the_environment():
 @pytest.mark.slow
 def test_cart_pole_one_step_model_and_policy_moments_match_the_real_system():
     """One random trial's worth of data near the start, the GP of PILCO (reading sin/cos of the
-    angle), one step of moment matching from N(0, S0) under the initial RBF policy: its mean and
-    standard deviations must match Monte Carlo of the real cart-pole within a few percent.  This
-    breaks if the environment, the angle handling, the policy moments or the GP fit break."""
+    angle), one step of moment matching from N(0, S0) under the benchmark's initial policy (the
+    original's GP-mean policy through gSat): its mean and standard deviations must match Monte
+    Carlo of the real cart-pole within a few percent.  This breaks if the environment, the
+    angle handling, the policy moments or the GP fit break."""
     from pegtutor.pilco import PILCO, policy_input, propagate
 
     b = cartpole_swingup()
@@ -108,17 +109,17 @@ def test_cart_pole_one_step_model_and_policy_moments_match_the_real_system():
 
 
 def test_cart_pole_with_the_originals_policy_starts_its_centres_at_the_start():
-    """``policy="gp-mean"``: Deisenroth's GP-mean policy, its 10 centres drawn from the start
-    N(0, 0.1^2 I) read through (x, x_dot, theta_dot, sin, cos), targets of size 0.1, so its
-    command at the start is small; the default stays the spread RBF network."""
+    """The default, ``policy="gp-mean"``: Deisenroth's GP-mean policy, its 10 centres drawn
+    from the start N(0, 0.1^2 I) read through (x, x_dot, theta_dot, sin, cos), targets of size
+    0.1, so its command at the start is small; ``policy="rbf"`` is the spread RBF network."""
     from pegtutor.policies import GPMeanPolicy
 
-    pol = cartpole_swingup(policy="gp-mean").make_policy(0)
+    pol = cartpole_swingup().make_policy(0)
     assert isinstance(pol, GPMeanPolicy) and pol.centres.shape == (10, 5)
     assert np.all(np.abs(pol.centres[:, :4]) < 0.5) and np.all(pol.centres[:, 4] > 0.95)
     np.testing.assert_allclose(pol.centres[:, 3] ** 2 + pol.centres[:, 4] ** 2, 1.0)
     assert np.all(np.abs(pol.targets) < 0.5)
-    spread = cartpole_swingup().make_policy(0)
+    spread = cartpole_swingup(policy="rbf").make_policy(0)
     assert type(spread).__name__ == "RBFPolicy" and np.ptp(spread.centres[:, 4]) > 1.0
     with pytest.raises(ValueError, match="policy"):
         cartpole_swingup(policy="linear")
@@ -127,8 +128,8 @@ def test_cart_pole_with_the_originals_policy_starts_its_centres_at_the_start():
 def test_cart_pole_centres_can_start_on_the_circle_of_sin_and_cos():
     """``centres="circle"``: the same draws of x, x_dot and theta_dot, and (sin, cos) of an
     angle uniform on the circle instead of two independent uniforms."""
-    circle = cartpole_swingup(centres="circle").make_policy(5).centres
-    spread = cartpole_swingup().make_policy(5).centres
+    circle = cartpole_swingup(policy="rbf", centres="circle").make_policy(5).centres
+    spread = cartpole_swingup(policy="rbf").make_policy(5).centres
     np.testing.assert_allclose(circle[:, 3] ** 2 + circle[:, 4] ** 2, 1.0)
     np.testing.assert_array_equal(circle[:, :3], spread[:, :3])
     assert np.ptp(np.arctan2(circle[:, 3], circle[:, 4])) > np.pi  # spread round the circle
@@ -138,11 +139,11 @@ def test_cart_pole_centres_can_start_on_the_circle_of_sin_and_cos():
 
 
 def test_cart_pole_policies_can_saturate_as_the_originals_gsat():
-    """``squash="sat"``: either policy is bounded by 10 (9 sin z + sin 3z) / 8, the original's
-    gSat, with the same centres and weights as under the default's ``10 sin z``."""
+    """``squash="sat"`` (the default): either policy is bounded by 10 (9 sin z + sin 3z) / 8,
+    the original's gSat, with the same centres and weights as under the course's ``10 sin z``."""
     for kind in ("rbf", "gp-mean"):
-        sat = cartpole_swingup(policy=kind, squash="sat").make_policy(3)
-        sin = cartpole_swingup(policy=kind).make_policy(3)
+        sat = cartpole_swingup(policy=kind).make_policy(3)
+        sin = cartpole_swingup(policy=kind, squash="sin").make_policy(3)
         assert sat.squash == "sat" and sin.squash == "sin"
         np.testing.assert_array_equal(sat.params, sin.params)
         x = np.random.default_rng(0).normal(size=(7, 5))

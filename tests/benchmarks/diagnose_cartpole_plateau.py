@@ -3,9 +3,11 @@
     python tests/benchmarks/diagnose_cartpole_plateau.py [--runs DIR] [--solved 0] [--stuck 3]
         [--n-trials 4]
 
-Runs (or, if ``DIR/seed_<k>`` already holds a checkpoint, loads) two seeds of
-``cartpole_swingup(squash="sat")`` for ``--n-trials`` learned trials each, saving every trial
-(``PILCO(save_dir=...)``).  Then it refits the stuck seed's model on all its data and prints:
+Runs (or, if ``DIR/seed_<k>`` already holds a checkpoint, loads) two seeds of the cart-pole
+as the benchmark was until December 2026 (``cartpole_swingup(policy="rbf", squash="sat")``
+with PILCO's own defaults for the search and the model: L-BFGS-B of at most 100 iterations,
+each fit from the data-scaled default, noisy predictions; see ``OLD_SETTINGS``) for
+``--n-trials`` learned trials each, saving every trial (``PILCO(save_dir=...)``).  Then it refits the stuck seed's model on all its data and prints:
 
 1. the expected cost J its model gives its own policy and the solving seed's policy, next to
    the solving policy's real cost and the solving seed's own prediction of it, and the J of
@@ -15,7 +17,9 @@ Runs (or, if ``DIR/seed_<k>`` already holds a checkpoint, loads) two seeds of
 3. for each trial of both seeds, where the pole came within 0.6 rad of upright: the step, the
    angle and the angular velocity (which side of the top, and how fast).
 
-Notebook 11 quotes these figures for seeds 0 and 3 (J 37.8 against 31.7).
+Notebook 11 quotes these figures for seeds 0 and 3 (J 37.8 against 31.7): why that search
+stayed on a plateau, which the original's search (``optimiser="BFGS"``, now the benchmark's)
+does not.
 """
 
 from __future__ import annotations
@@ -30,13 +34,21 @@ from pegtutor.benchmarks import cartpole_swingup, upright_error
 from pegtutor.pilco import PILCO
 from pegtutor.storage import MANIFEST
 
+#: the search and model settings the diagnosed runs used (PILCO's defaults)
+OLD_SETTINGS = {
+    "optimiser": "L-BFGS-B",
+    "maxiter": 100,
+    "gp_warm_start": False,
+    "predict_noise": True,
+}
+
 
 def run_or_load(seed: int, folder: Path, n_trials: int) -> PILCO:
-    b = cartpole_swingup(squash="sat")
+    b = cartpole_swingup(policy="rbf", squash="sat")
     if (folder / MANIFEST).exists():
         agent = PILCO.load(folder, env=b.make_env(seed), progress=False)
     else:
-        kwargs = {**b.pilco_kwargs, "progress": True, "save_dir": folder}
+        kwargs = {**b.pilco_kwargs, **OLD_SETTINGS, "progress": True, "save_dir": folder}
         agent = PILCO(b.make_env(seed), b.make_policy(seed), b.cost, b.horizon, seed=seed, **kwargs)
         agent.run(0)
     while len(agent.history) - agent.n_random_trials < n_trials and not b.solved(agent):
