@@ -366,8 +366,9 @@ def cartpole_swingup(
     ``minimize``: seeds 3 and 8 at 33.2-33.8 and 29.2-34.6 over 3 learned trials).  Together
     they do it, and the search is the part that cannot be left out: with this benchmark's
     settings but ``optimiser="L-BFGS-B"`` (``run_one(s, "cartpole", n_trials=8,
-    optimiser="L-BFGS-B")``), seeds 0 and 3, solved after 4 learned trials with BFGS, were
-    unsolved after 8 (real costs 17.3-34.5 and 27.8-33.8).  Both searches ran all 150
+    optimiser="L-BFGS-B")``), seeds 0, 2, 3 and 4, solved after 2 to 4 learned trials with
+    BFGS, were all unsolved after 8 (real costs 17.3-34.5, 25.8-35.2, 27.8-33.8 and
+    25.8-37.0).  Both searches ran all 150
     iterations on seed 0's first model and ended at nearly the same predicted cost (36.30 and
     36.26) with similar policies (real costs 33.4 and 30.8): the difference builds up over the
     trials, not in one search.  A scratch copy of the original's model fit (``train.m``, its
