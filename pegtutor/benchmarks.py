@@ -350,8 +350,11 @@ def cartpole_swingup(
     Measured over ten seeds, as the report runs them (``python -m pegtutor reproduce --only
     cartpole-swingup --jobs 2``, 22 December 2026): 9 of 10 solved within the 15 learned
     trials; to the first success a median of 5 trials, the random one included (at most 12),
-    and 20 s of experience (at most 48 s); 7 of 10 solved after 4 learned trials.  Seed 6 came down to real costs
-    of 14-17 from its 4th learned trial on but never passed the success test.  A learned
+    and 20 s of experience (at most 48 s); 7 of 10 solved after 4 learned trials.  Seed 6 cost 13.8-18.1 from its
+    3rd learned trial on, about what a success costs, but never passed the success test: it
+    reaches the top late and is still moving when the 4 s end (in its 4th learned trial the
+    last second stayed within 0.29 rad of upright and 0.30 m of the centre, against the
+    test's 0.25 and 0.2).  A learned
     iteration took a median of 49 s (up to 156 s as the data grow towards ``max_data``).
 
     **What made the difference: the original's search, together with its other settings.**
