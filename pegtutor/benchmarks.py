@@ -371,10 +371,11 @@ def cartpole_swingup(
     settings but ``optimiser="L-BFGS-B"`` (``run_one(s, "cartpole", n_trials=8,
     optimiser="L-BFGS-B")``), seeds 0, 2, 3 and 4, solved after 2 to 4 learned trials with
     BFGS, were all unsolved after 8 (real costs 17.3-34.5, 25.8-35.2, 27.8-33.8 and
-    25.8-37.0).  Both searches ran all 150
-    iterations on seed 0's first model and ended at nearly the same predicted cost (36.30 and
-    36.26) with similar policies (real costs 33.4 and 30.8): the difference builds up over the
-    trials, not in one search.  A scratch copy of the original's model fit (``train.m``, its
+    25.8-37.0).  On seed 0's first model both
+    searches ran all 150 iterations and ended at nearly the same predicted cost (36.30 and
+    36.26: ``agent.run(0)``, ``agent.fit_model()``, ``agent.improve_policy()["J"]`` with either
+    ``optimiser``), and their first learned trials were alike (real costs 33.4 and 30.8, in
+    the runs above): the difference builds up over the trials, not in one search.  A scratch copy of the original's model fit (``train.m``, its
     penalty instead of bounds) solved seed 0 after 3 learned trials with BFGS and not within 5
     with L-BFGS-B: the same picture.
 

@@ -131,7 +131,7 @@ def flag(name: str, value: object) -> bool:
 
 
 def one_of(name: str, value: object, choices: tuple) -> object:
-    """One of ``choices`` (compared with ``==``), returned unchanged."""
+    """One of ``choices`` (of the same type and equal), returned unchanged."""
     if not any(type(value) is type(c) and value == c for c in choices):
         raise ValueError(f"{name} must be one of {choices}, got {show(value)}")
     return value

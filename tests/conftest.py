@@ -6,8 +6,8 @@ so the README's ``pytest`` passes there; under CI (``CI=true``, where ``.ci/run`
 Chromium) a missing browser is a *failure*, so nothing is hidden.
 
 Before anything starts, numpy's and OpenBLAS's CPU code paths are pinned in the environment
-that pytest's workers and every notebook kernel inherit (``pinned_numerics.py``, beside this file: the
-stored notebook outputs reproduce on AVX-512 machines and on AVX2-only ones alike).
+that pytest's workers and every notebook kernel inherit (``pinned_numerics.py``, beside this
+file), so the stored notebook outputs reproduce on AVX-512 machines and AVX2-only ones alike.
 """
 
 from __future__ import annotations
