@@ -17,9 +17,12 @@ each fit from the data-scaled default, noisy predictions; see ``OLD_SETTINGS``) 
 3. for each trial of both seeds, where the pole came within 0.6 rad of upright: the step, the
    angle and the angular velocity (which side of the top, and how fast).
 
-Notebook 11 quotes these figures for seeds 0 and 3 (J 37.8 against 31.7): why that search
-stayed on a plateau, which the original's search (``optimiser="BFGS"``, now the benchmark's)
-does not.
+Notebook 11 quotes these figures for seeds 0 and 3, as this script printed them on 22 December
+2026 with numpy's and OpenBLAS's AVX2 code paths (the course's machine; elsewhere set the
+variables of ``tests/pinned_numerics.py``): seed 0 solved after 3 learned trials, seed 3 at
+28.66 after 4; seed 3's model gives seed 0's solving policy J = 31.3 and its own 33.6.  The
+model preferred a policy that the search had not found.  The original's search
+(``optimiser="BFGS"``, now the benchmark's) does not stall there.
 """
 
 from __future__ import annotations
