@@ -36,6 +36,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
+from pegtutor import validation as check
 from pegtutor.angles import TipCost
 from pegtutor.policies import SQUASHES, GPMeanPolicy, Policy, RBFPolicy
 
@@ -390,12 +391,9 @@ def cartpole_swingup(
     after 4 learned trials (20 s of experience), seed 1 after 5 (24 s); seed 2 was not after the
     6 it was run for (real costs falling from 36.9 to 25.7).
     """
-    if policy not in ("rbf", "gp-mean"):
-        raise ValueError(f"policy must be 'rbf' or 'gp-mean', got {policy!r}")
-    if squash not in SQUASHES:
-        raise ValueError(f"squash must be one of {SQUASHES}, got {squash!r}")
-    if centres not in ("spread", "circle"):
-        raise ValueError(f"centres must be 'spread' or 'circle', got {centres!r}")
+    check.one_of("policy", policy, ("gp-mean", "rbf"))
+    check.one_of("squash", squash, SQUASHES)
+    check.one_of("centres", centres, ("spread", "circle"))
     l = 0.5
     G = np.zeros((2, 6))
     G[0, 0], G[0, 4] = 1.0, l  # x + l sin(theta)

@@ -263,9 +263,7 @@ class Policy:
         return self.params.size
 
     def _set_u_max(self, u_max, squash: str = "sin") -> None:
-        if squash not in SQUASHES:
-            raise ValueError(f"squash must be one of {SQUASHES}, got {squash!r}")
-        self.squash = squash
+        self.squash = check.one_of("squash", squash, SQUASHES)
         if u_max is None:
             self.u_max = None
             return

@@ -50,12 +50,15 @@ def has_avx2(cpuinfo: Path = Path("/proc/cpuinfo")) -> bool:
     return False
 
 
-def pin_numerics(environ: MutableMapping[str, str] = os.environ) -> dict[str, str]:
-    """Set the variables of ``PINNED`` in ``environ`` where the machine has AVX2.
+def pin_numerics(
+    environ: MutableMapping[str, str] = os.environ, cpuinfo: Path = Path("/proc/cpuinfo")
+) -> dict[str, str]:
+    """Set the variables of ``PINNED`` in ``environ`` where the machine has AVX2
+    (:func:`has_avx2` of ``cpuinfo``).
 
     A variable the user has set already is left alone.  Returns what was set.
     """
-    if not has_avx2():
+    if not has_avx2(cpuinfo):
         return {}
     added = {k: v for k, v in PINNED.items() if k not in environ}
     environ.update(added)

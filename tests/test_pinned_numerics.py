@@ -14,16 +14,14 @@ import sys
 import pytest
 from pinned_numerics import PINNED, has_avx2, pin_numerics
 
-PROBE = """
+AVX512 = PINNED["NPY_DISABLE_CPU_FEATURES"].split()
+PROBE = f"""
 import json, numpy, threadpoolctl
 from numpy._core._multiarray_umath import __cpu_features__ as features
-blas = {i["filepath"]: i.get("architecture") for i in threadpoolctl.threadpool_info()
-        if i["internal_api"] == "openblas"}
-import scipy.linalg  # loads scipy's own OpenBLAS
-blas.update({i["filepath"]: i.get("architecture") for i in threadpoolctl.threadpool_info()
-             if i["internal_api"] == "openblas"})
-print(json.dumps({"avx512": [k for k in ("X86_V4", "AVX512_ICL", "AVX512_SPR")
-                             if features.get(k)], "blas": sorted(blas.values())}))
+import scipy.linalg  # loads scipy's own OpenBLAS beside numpy's
+blas = [i.get("architecture") for i in threadpoolctl.threadpool_info()
+        if i["internal_api"] == "openblas"]
+print(json.dumps({{"avx512": [k for k in {AVX512!r} if features.get(k)], "blas": blas}}))
 """
 
 needs_avx2 = pytest.mark.skipif(not has_avx2(), reason="the pins apply to x86-64 with AVX2")
@@ -50,9 +48,8 @@ def test_a_variable_the_user_set_is_kept(tmp_path, monkeypatch):
     cpuinfo = tmp_path / "cpuinfo"
     cpuinfo.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx fma avx2 bmi2\n")
     monkeypatch.setattr("pinned_numerics.platform.machine", lambda: "x86_64")
-    monkeypatch.setattr("pinned_numerics.has_avx2.__defaults__", (cpuinfo,))
     env = {"OPENBLAS_CORETYPE": "SkylakeX"}
-    added = pin_numerics(env)
+    added = pin_numerics(env, cpuinfo)
     assert added == {"NPY_DISABLE_CPU_FEATURES": PINNED["NPY_DISABLE_CPU_FEATURES"]}
     assert env["OPENBLAS_CORETYPE"] == "SkylakeX"
 
@@ -72,6 +69,4 @@ def test_the_pins_apply_only_where_the_avx2_paths_exist(
     cpuinfo.write_text(f"processor\t: 0\nflags\t\t: {flags}\n")
     monkeypatch.setattr("pinned_numerics.platform.machine", lambda: machine)
     assert has_avx2(cpuinfo) is expected
-    env: dict[str, str] = {}
-    monkeypatch.setattr("pinned_numerics.has_avx2.__defaults__", (cpuinfo,))
-    assert bool(pin_numerics(env)) is expected
+    assert bool(pin_numerics({}, cpuinfo)) is expected

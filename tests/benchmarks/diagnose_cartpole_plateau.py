@@ -7,7 +7,8 @@ Runs (or, if ``DIR/seed_<k>`` already holds a checkpoint, loads) two seeds of th
 as the benchmark was until December 2026 (``cartpole_swingup(policy="rbf", squash="sat")``
 with PILCO's own defaults for the search and the model: L-BFGS-B of at most 100 iterations,
 each fit from the data-scaled default, noisy predictions; see ``OLD_SETTINGS``) for
-``--n-trials`` learned trials each, saving every trial (``PILCO(save_dir=...)``).  Then it refits the stuck seed's model on all its data and prints:
+``--n-trials`` learned trials each, saving every trial (``PILCO(save_dir=...)``).  Then it
+refits the stuck seed's model on all its data and prints:
 
 1. the expected cost J its model gives its own policy and the solving seed's policy, next to
    the solving policy's real cost and the solving seed's own prediction of it, and the J of
