@@ -349,13 +349,13 @@ def cartpole_swingup(
     (``gp_max_lengthscale=100, gp_max_snr=1000``).
 
     Measured over ten seeds, as the report runs them (``python -m pegtutor reproduce --only
-    cartpole-swingup --jobs 2``, 22 December 2026): 9 of 10 solved within the 15 learned
-    trials; to the first success a median of 5 trials, the random one included (at most 12),
-    and 20 s of experience (at most 48 s); 7 of 10 solved after 4 learned trials.  Seed 6 cost 13.8-18.1 from its
-    3rd learned trial on, about what a success costs, but never passed the success test: it
-    reaches the top late and is still moving when the 4 s end (in its 4th learned trial the
-    last second stayed within 0.29 rad of upright and 0.30 m of the centre, against the
-    test's 0.25 and 0.2).  A learned
+    cartpole-swingup --jobs 2``, 22 December 2026): 9 of 10 solved within the 15 learned trials;
+    to the first success a median of 5 trials, the random one included (at most 12), and 20 s of
+    experience (at most 48 s); 7 of 10 solved after 4 learned trials. Seed 6 cost 13.8-18.1 from
+    its 3rd learned trial on, about what a success costs, but never passed the success test: it
+    reaches the top late and is still moving when the 4 s end (in its 4th learned trial,
+    ``agent.run(4)`` from seed 6, the last 10 of ``agent.history[-1].states`` stayed within 0.29
+    rad of upright and 0.30 m of the centre, against the test's 0.25 and 0.2). A learned
     iteration took a median of 49 s (up to 156 s as the data grow towards ``max_data``).
 
     **What made the difference: the original's search, together with its other settings.**
@@ -366,8 +366,10 @@ def cartpole_swingup(
     within the 15 learned trials, none before its 7th; seeds 3, 4 and 8 stayed on a plateau of
     real costs 30 to 34.  Each of the original's choices tried alone left the failing seeds on
     the plateau or solved fewer seeds: its policy, ``gSat``, warm fits, predictions without
-    noise, the curbs of 100 and 1000, and its search (a scratch transcription of its
-    ``minimize``: seeds 3 and 8 at 33.2-33.8 and 29.2-34.6 over 3 learned trials).  Together
+    noise, the curbs of 100 and 1000, and its search (``run_one(s, "cartpole", n_trials=3,
+    benchmark_kwargs={"policy": "rbf", "squash": "sin"}, gp_warm_start=False,
+    predict_noise=True, optimiser="BFGS", maxiter=150)``: seeds 3 and 8 at 31.3-33.4 and
+    33.8-40.6 over 3 learned trials).  Together
     they do it, and the search is the part that cannot be left out: with this benchmark's
     settings but ``optimiser="L-BFGS-B"`` (``run_one(s, "cartpole", n_trials=8,
     optimiser="L-BFGS-B")``), seeds 0, 2, 3 and 4, solved after 2 to 4 learned trials with
@@ -376,9 +378,7 @@ def cartpole_swingup(
     searches ran all 150 iterations and ended at nearly the same predicted cost (36.30 and
     36.26: ``agent.run(0)``, ``agent.fit_model()``, ``agent.improve_policy()["J"]`` with either
     ``optimiser``), and their first learned trials were alike (real costs 33.4 and 30.8, in
-    the runs above): the difference builds up over the trials, not in one search.  A scratch copy of the original's model fit (``train.m``, its
-    penalty instead of bounds) solved seed 0 after 3 learned trials with BFGS and not within 5
-    with L-BFGS-B: the same picture.
+    the runs above): the difference builds up over the trials, not in one search.
 
     The course's earlier choices remain options: ``policy="rbf"`` (its centres spread as
     above, ``x, x_dot ~ N(0, 1)``, ``theta_dot ~ N(0, 3^2)``, ``sin, cos ~ U(-1, 1)``, or with
