@@ -43,11 +43,16 @@ dF = sum_ij dF/dS[..., i, j] dS_ij (so an off-diagonal pair S_ij = S_ji moved to
 epsilon changes F by 2 epsilon dF/dS[..., i, j]).  This is the convention the chain rule of
 PILCO's long-term prediction needs.
 
+The E (E + 1) / 2 output pairs of the covariance are independent: for a GP of at least
+``THREADS_FROM_N`` points they are shared among threads (:func:`pegtutor.parallel.thread_map`),
+with the same numbers, bit for bit, as on one.
+
 Taught in ``07_moment_matching.ipynb``.
 """
 
 from __future__ import annotations
 
+import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
@@ -57,6 +62,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 from pegtutor.gp import GaussianProcess, single_threaded_blas
+from pegtutor.parallel import thread_map
 from pegtutor.validation import SYMMETRY_TOL, gaussian
 
 __all__ = [
@@ -186,6 +192,23 @@ def moment_match(
         return _moment_match(gp, X, m, S, noise, grad)
 
 
+# A pair of outputs costs an n x n exp and a few n x n products; from this n on the pairs are
+# shared among threads (below it the hand-over costs more than it saves: on 2 cores 1.05x at
+# n = 100, 1.6x at 400; tests/benchmarks/bench_threads.py).  The numbers do not depend on the
+# number of threads.
+THREADS_FROM_N = 100
+_LOCAL = threading.local()
+
+
+def _work_arrays(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two (n, n) arrays of this thread's own, kept from call to call (a fresh array of a
+    megabyte costs as much in page faults as the products that fill it)."""
+    arrays = getattr(_LOCAL, "arrays", None)
+    if arrays is None or arrays[0].shape != (n, n):
+        arrays = _LOCAL.arrays = (np.empty((n, n)), np.empty((n, n)))
+    return arrays
+
+
 def _moment_match(
     gp: GaussianProcess,
     X: np.ndarray,
@@ -243,22 +266,24 @@ def _moment_match(
         Az = np.empty((len(ia), D))  # sum_ij A_ij z_ij
         Mzz = np.empty((len(ia), D, D))  # sum_ij A_ij z_ij z_ij^T
     sum_A = np.empty(len(ia))  # sum_ij W_ij Q_ij, W = beta_a beta_b^T - delta_ab Kinv_a
-    Q = np.empty((n, n))
-    for p, (a, b) in enumerate(zip(ia, ib, strict=True)):
+
+    def pair(p: int) -> None:  # the sums of output pair p, into row p of sum_A, Az, Mzz
+        a, b = ia[p], ib[p]
+        Q, H = _work_arrays(n)
         np.matmul(left[p], right[p].T, out=Q)
         np.exp(Q, out=Q)
         if not grad:
             sum_A[p] = beta[a] @ (Q @ beta[b])
             if a == b:
                 sum_A[p] -= np.vdot(Kinv[a], Q)
-            continue
+            return
         # A = W o Q is never formed: its row/column sums and A Z_b come from Q and beta.
         QbZ = Q @ beta_Z[b]  # (n, D + 1): Q beta_b and Q (beta_b o Z_b)
         r = beta[a] * QbZ[:, 0]  # A 1
         c = beta[b] * (beta[a] @ Q)  # A^T 1
         ZaAZb = (beta[a][:, None] * Z[a]).T @ QbZ[:, 1:]
         if a == b:
-            H = Kinv[a] * Q  # symmetric
+            np.multiply(Kinv[a], Q, out=H)  # symmetric
             h = H.sum(1)
             r -= h
             c -= h
@@ -266,6 +291,13 @@ def _moment_match(
         sum_A[p] = r.sum()
         Az[p] = Z[a].T @ r + Z[b].T @ c
         Mzz[p] = (Z[a] * r[:, None]).T @ Z[a] + (Z[b] * c[:, None]).T @ Z[b] + ZaAZb + ZaAZb.T
+
+    # the pairs are independent: large ones share the cores (pegtutor.parallel.thread_map)
+    if n >= THREADS_FROM_N:
+        thread_map(pair, range(len(ia)))
+    else:
+        for p in range(len(ia)):
+            pair(p)
     second = sum_A.copy()  # E[f_a f_b] + delta_ab E[var_a]
     second[diag] += sf
     cov = np.empty((E, E))

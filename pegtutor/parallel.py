@@ -14,6 +14,13 @@ seed (and setting).  :func:`map_seeds` runs ``fn(seed, **settings)`` for every s
 
 A run that raises stops the whole map with a :class:`SeedFailed` that names the seed.
 
+Inside one run, the independent pieces of a long loop (moment matching's output pairs) can
+share the cores through threads: :func:`thread_map` runs them on a pool of
+:func:`current_threads` threads, every core this process may use by default, one per run inside
+:func:`map_seeds` when its workers already fill the cores, and what :func:`thread_limit` sets in
+its ``with`` block.  Each piece writes its own results, so the numbers do not depend on the
+number of threads.
+
 ``fn`` must be a module-level function (workers import it by name) and its results must
 pickle; a "seed" may be any picklable, hashable item (a grid size and a seed, say).  Package
 functions that loop over seeds take ``n_jobs=None``, which means "the current setting":
@@ -27,12 +34,27 @@ from __future__ import annotations
 
 import contextlib
 import os
+import threading
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
-__all__ = ["SeedFailed", "check_jobs", "configure", "cpu_count", "current_jobs", "map_seeds"]
+from pegtutor import validation as check
+
+__all__ = [
+    "SeedFailed",
+    "check_jobs",
+    "configure",
+    "cpu_count",
+    "current_jobs",
+    "current_threads",
+    "map_seeds",
+    "thread_limit",
+    "thread_map",
+]
 
 _STATE: dict[str, Any] = {"n_jobs": 1, "scheduler": None}
+_THREADS: dict[str, Any] = {"n": None, "pool": None, "pid": None, "size": 0}  # n None: all cores
+_POOL_NAME = "pegtutor-thread"
 
 
 class SeedFailed(RuntimeError):
@@ -107,14 +129,79 @@ def configure(n_jobs: int = 1, scheduler: str | None = None) -> Iterator[None]:
             client.close()
 
 
+# -- threads inside one run -------------------------------------------------------------------
+def current_threads() -> int:
+    """The number of threads :func:`thread_map` uses now: :func:`cpu_count` unless
+    :func:`thread_limit` (or a worker of :func:`map_seeds`) set another."""
+    return cpu_count() if _THREADS["n"] is None else _THREADS["n"]
+
+
+@contextlib.contextmanager
+def thread_limit(n_threads: int) -> Iterator[None]:
+    """Inside the ``with`` block, :func:`thread_map` uses at most ``n_threads`` threads."""
+    n_threads = check.integer("n_threads", n_threads, minimum=1)
+    saved = _THREADS["n"]
+    _THREADS["n"] = n_threads
+    try:
+        yield
+    finally:
+        _THREADS["n"] = saved
+
+
+def thread_map(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
+    """``[fn(item) for item in items]``, the calls shared among :func:`current_threads` threads.
+
+    Worth it only for calls that spend their time in numpy (which releases the GIL) and write
+    nothing another call reads.  Thread ``k`` of ``n`` makes the calls ``k, k + n, ...`` in
+    turn, this thread taking the first share; with one thread, one item, or from inside a
+    call, they all run in this thread.  The results come back in the order of ``items``; an
+    exception in a call is raised here, once every share has finished.
+    """
+    items = list(items)
+    n = min(current_threads(), len(items))
+    if n <= 1 or threading.current_thread().name.startswith(_POOL_NAME):  # no nesting
+        return [fn(item) for item in items]
+    from concurrent.futures import ThreadPoolExecutor, wait
+
+    pool = _THREADS["pool"]
+    if pool is None or _THREADS["pid"] != os.getpid() or _THREADS["size"] < n - 1:
+        # a pool inherited through fork has no threads; a smaller one is replaced
+        size = max(n - 1, cpu_count() - 1, 1)
+        pool = ThreadPoolExecutor(max_workers=size, thread_name_prefix=_POOL_NAME)
+        _THREADS.update(pool=pool, pid=os.getpid(), size=size)
+
+    def share(k: int) -> list[Any]:
+        return [fn(item) for item in items[k::n]]
+
+    futures = [pool.submit(share, k) for k in range(1, n)]
+    try:
+        shares = [share(0)]  # this thread takes the first share
+    finally:
+        wait(futures)  # none is left running when this returns or raises
+    shares += [f.result() for f in futures]
+    results: list[Any] = [None] * len(items)
+    for k, values in enumerate(shares):
+        results[k::n] = values
+    return results
+
+
 def _run_one(
-    fn: Callable, index: int, seed: Any, settings: dict, limit: bool = True
+    fn: Callable,
+    index: int,
+    seed: Any,
+    settings: dict,
+    limit: bool = True,
+    threads: int | None = None,
 ) -> tuple[int, Any]:
-    """One run, with one BLAS thread (``limit``: set here); its failure named by its seed."""
+    """One run, with one BLAS thread (``limit``: set here) and ``threads`` threads for
+    :func:`thread_map` (None: unchanged); its failure named by its seed."""
     from threadpoolctl import threadpool_limits
 
     try:
-        with threadpool_limits(limits=1) if limit else contextlib.nullcontext():
+        with (
+            threadpool_limits(limits=1) if limit else contextlib.nullcontext(),
+            thread_limit(threads) if threads is not None else contextlib.nullcontext(),
+        ):
             return index, fn(seed, **settings)
     except Exception as err:
         name = getattr(fn, "__qualname__", repr(fn))
@@ -196,9 +283,12 @@ def map_seeds(
         from joblib import Parallel, delayed, parallel_config
 
         backend = {"backend": "dask"} if client is not None else {"backend": "loky", "n_jobs": jobs}
+        # the workers fill the cores: each run's own threads share what is left (none on Dask)
+        threads = 1 if client is not None else max(1, cpu_count() // jobs)
         with parallel_config(**backend):
             runs = Parallel(return_as="generator_unordered")(
-                delayed(_run_one)(fn, i, seed, settings) for i, seed in enumerate(seeds)
+                delayed(_run_one)(fn, i, seed, settings, threads=threads)
+                for i, seed in enumerate(seeds)
             )
             for i, result in runs:
                 results[i] = result

@@ -8,8 +8,10 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
+import pegtutor.moment_matching as mm_module
 from pegtutor.gp import GaussianProcess
 from pegtutor.moment_matching import moment_match, plot_fig_3_2
+from pegtutor.parallel import thread_limit
 
 
 def make_gp(n=30, D=3, E=3, seed=0):
@@ -164,6 +166,37 @@ def test_derivatives_with_respect_to_S_are_symmetric_and_grad_keeps_values():
     for u, v in ((mm.mean, plain.mean), (mm.cov, plain.cov), (mm.cross_cov, plain.cross_cov)):
         np.testing.assert_allclose(u, v, rtol=1e-12, atol=1e-14)
     np.testing.assert_allclose(mm.dcov_dm, np.swapaxes(mm.dcov_dm, 0, 1), atol=0)
+
+
+def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit(monkeypatch):
+    """Above THREADS_FROM_N the pairs are shared among threads; the numbers must not move."""
+    pairs_seen = []
+    real = mm_module.thread_map
+
+    def spy(fn, items):
+        items = list(items)
+        pairs_seen.append(len(items))
+        return real(fn, items)
+
+    monkeypatch.setattr(mm_module, "thread_map", spy)
+    m, S = random_gaussian(3, scale=0.5)
+    small = make_gp(n=20, D=3, E=4)
+    before = moment_match(small, m, S, grad=True)  # on fresh (20, 20) work arrays
+    gp = make_gp(n=mm_module.THREADS_FROM_N + 200, D=3, E=4)
+    results = {}
+    for k in (1, 2):
+        with thread_limit(k):
+            for gain in (False, True):  # a second call reuses the thread's work arrays
+                results[k, gain] = mm_module._moment_match(gp, gp.X_, m, S, True, True, gain)
+    assert pairs_seen == [10] * 4  # 4 outputs: 10 pairs a <= b, each call through thread_map
+    after = moment_match(small, m, S, grad=True)  # the arrays replaced again for n = 20
+    for one, two in [(results[1, g], results[2, g]) for g in (False, True)] + [(before, after)]:
+        for field in one.__dataclass_fields__:
+            u, v = getattr(one, field), getattr(two, field)
+            if u is None:
+                assert v is None
+            else:
+                np.testing.assert_array_equal(u, v, err_msg=field)
 
 
 def test_derivatives_at_a_singular_input_covariance():

@@ -9,12 +9,22 @@ from __future__ import annotations
 
 import json
 import sys
+import threading
 import time
 
 import numpy as np
 import pytest
 
-from pegtutor.parallel import SeedFailed, configure, current_jobs, map_seeds
+from pegtutor.parallel import (
+    SeedFailed,
+    configure,
+    cpu_count,
+    current_jobs,
+    current_threads,
+    map_seeds,
+    thread_limit,
+    thread_map,
+)
 from pegtutor.qlearning import _sweep_run, sweep
 
 
@@ -27,6 +37,11 @@ def blas_run(seed: int, n: int = 60, delay: float = 0.0) -> dict:
     L = np.linalg.cholesky(K)
     x = np.linalg.solve(L.T, np.linalg.solve(L, rng.normal(size=n)))
     return {"seed": seed, "x": x, "logdet": 2 * np.log(np.diag(L)).sum()}
+
+
+def threads_run(seed: int) -> int:
+    """What a run sees as its number of threads for thread_map."""
+    return current_threads()
 
 
 def failing_run(seed: int) -> int:
@@ -171,3 +186,67 @@ def test_a_dask_local_cluster_gives_the_serial_results():
                 map_seeds(failing_run, range(6), progress=False)
             assert info.value.seed == 3
     cloudpickle.unregister_pickle_by_value(sys.modules[__name__])
+
+
+# -- threads inside one run ---------------------------------------------------------------------
+def test_thread_map_gives_the_loop_results_in_order_from_every_thread():
+    """Each call runs once, on one of the threads, and its result lands in its own place."""
+    barrier = threading.Barrier(2, timeout=10)  # only passes if two calls run at the same time
+
+    def call(i: int) -> tuple[int, str]:
+        if i < 2:
+            barrier.wait()
+        time.sleep(0.001 * (7 - i))
+        return i * i, threading.current_thread().name
+
+    with thread_limit(2):
+        out = thread_map(call, range(7))
+    assert [v for v, _ in out] == [i * i for i in range(7)]
+    names = [name for _, name in out]
+    assert names[0::2] == [names[0]] * 4 and names[1::2] == [names[1]] * 3  # shares k, k+2, ...
+    assert names[0] == threading.current_thread().name != names[1]
+
+
+def test_thread_map_with_one_thread_or_inside_a_call_stays_in_the_calling_thread():
+    me = threading.current_thread().name
+    with thread_limit(1):
+        assert thread_map(lambda i: threading.current_thread().name, range(4)) == [me] * 4
+
+    def outer(i: int) -> list[str]:  # a nested map runs in the worker's own thread
+        return thread_map(lambda j: threading.current_thread().name, range(3))
+
+    with thread_limit(2):
+        inner = thread_map(outer, range(2))
+    assert len(set(inner[1])) == 1 and inner[1][0] != me
+
+
+def test_thread_map_raises_a_calls_error_after_every_share_has_finished():
+    finished = []
+
+    def call(i: int) -> int:
+        if i == 1:
+            raise ArithmeticError("call one is cursed")
+        time.sleep(0.05)
+        finished.append(i)
+        return i
+
+    with thread_limit(2), pytest.raises(ArithmeticError, match="call one"):
+        thread_map(call, range(4))
+    assert sorted(finished) == [0, 2]  # the other share was done before the error came out
+
+
+def test_thread_limit_sets_the_default_and_restores_it():
+    assert current_threads() == cpu_count()
+    with thread_limit(1):
+        assert current_threads() == 1
+    assert current_threads() == cpu_count()
+    for bad in (0, 1.5, "2", True):
+        with pytest.raises(ValueError, match="n_threads"), thread_limit(bad):
+            pass
+
+
+def test_worker_runs_share_the_cores_left_over_by_the_workers():
+    assert map_seeds(threads_run, range(2), n_jobs=1, progress=False) == [cpu_count()] * 2
+    assert (
+        map_seeds(threads_run, range(2), n_jobs=2, progress=False) == [max(1, cpu_count() // 2)] * 2
+    )
