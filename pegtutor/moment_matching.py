@@ -52,6 +52,7 @@ Taught in ``07_moment_matching.ipynb``.
 
 from __future__ import annotations
 
+import functools
 import threading
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
@@ -200,6 +201,14 @@ THREADS_FROM_N = 100
 _LOCAL = threading.local()
 
 
+@functools.cache
+def _pairs(E: int) -> tuple[np.ndarray, np.ndarray]:
+    """The output pairs a <= b, ``np.triu_indices(E)`` (read-only, made once per E)."""
+    ia, ib = np.triu_indices(E)
+    ia.flags.writeable = ib.flags.writeable = False
+    return ia, ib
+
+
 def _work_arrays(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Two (n, n) arrays of this thread's own, kept from call to call (a fresh array of a
     megabyte costs as much in page faults as the products that fill it)."""
@@ -242,7 +251,7 @@ def _moment_match(
     cross_cov = S @ Pg.T  # (D, E)
 
     # ---- covariance (Eq 3-17), output pairs a <= b ------------------------------------
-    ia, ib = np.triu_indices(E)
+    ia, ib = _pairs(E)
     diag = ia == ib
     Lab = 1.0 / ell2[ia] + 1.0 / ell2[ib]  # (pairs, D) diagonal of Lambda_a^-1 + Lambda_b^-1
     R = S[None] * Lab[:, None, :] + eye  # S (Lambda_a^-1 + Lambda_b^-1) + I

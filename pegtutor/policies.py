@@ -186,8 +186,8 @@ def _linear_moments(pm: PolicyMoments, L: np.ndarray) -> PolicyMoments:
     if pm.dmean_dm is None:
         return out
     for wrt in ("m", "S", "p"):
-        dmu = getattr(pm, f"dmean_d{wrt}")
-        setattr(out, f"dmean_d{wrt}", np.tensordot(L, dmu, axes=(1, 0)))
+        dmu = getattr(pm, f"dmean_d{wrt}")  # L contracted with its first axis (as tensordot)
+        setattr(out, f"dmean_d{wrt}", (L @ dmu.reshape(len(dmu), -1)).reshape(-1, *dmu.shape[1:]))
         dcov = getattr(pm, f"dcov_d{wrt}")
         setattr(out, f"dcov_d{wrt}", np.einsum("if,fg...,jg->ij...", L, dcov, L))
         dC = getattr(pm, f"dcross_d{wrt}")
@@ -664,7 +664,23 @@ class GPMeanPolicy(RBFPolicy):
         self._update_weights()
 
     def _weight_jacobian(self) -> np.ndarray:
-        """``d (C, beta, log l) / d (C, t, log l)``, shape (P, P)."""
+        """``d (C, beta, log l) / d (C, t, log l)``, shape (P, P), read-only.
+
+        It depends on the parameters alone, so long-term prediction, which asks for it at
+        every step of a horizon, gets it computed once: it is kept with the values it was
+        computed from and recomputed when any of them changes."""
+        key = (self.centres, self.weights, self.lengthscales, self.noise)
+        kept = getattr(self, "_jacobian_kept", None)
+        if kept is not None and all(
+            np.array_equal(u, v) for u, v in zip(kept[0], key, strict=True)
+        ):
+            return kept[1]
+        jac = self._compute_weight_jacobian()
+        jac.flags.writeable = False
+        self._jacobian_kept = (tuple(np.copy(v) for v in key), jac)
+        return jac
+
+    def _compute_weight_jacobian(self) -> np.ndarray:
         C, B, ell = self.centres, self.weights, self.lengthscales
         n, D = C.shape
         F = B.shape[1]

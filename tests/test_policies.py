@@ -235,3 +235,28 @@ def test_gp_mean_policy_is_the_posterior_mean_through_its_pseudo_targets():
     np.testing.assert_allclose(again.params, pol.params)
     with pytest.raises(ValueError, match="noise"):
         GPMeanPolicy(C, t, ell, noise=0.0)
+
+
+def test_gp_mean_policy_keeps_its_weight_jacobian_only_while_its_parameters_stand(gaussian):
+    """The Jacobian through beta is computed once per parameter vector: after new params, or
+    centres changed in place, the derivatives are those of a policy built afresh there."""
+    m, S = gaussian
+    policy = make("gp-mean")
+    first = policy.moments(m, S, grad=True).dmean_dp  # the Jacobian is kept from here on
+    assert policy._weight_jacobian() is policy._weight_jacobian()
+    with pytest.raises(ValueError, match="read-only"):
+        policy._weight_jacobian()[0, 0] = 1.0
+
+    def fresh(p):
+        twin = make("gp-mean")
+        twin.params = p
+        return twin.moments(m, S, grad=True).dmean_dp
+
+    p1 = policy.params + 0.05 * np.random.default_rng(7).standard_normal(policy.n_params)
+    policy.params = p1
+    np.testing.assert_array_equal(policy.moments(m, S, grad=True).dmean_dp, fresh(p1))
+    policy.centres[0, 0] += 0.3  # in place, then the weights brought up to date
+    policy._update_weights()
+    moved = policy.moments(m, S, grad=True).dmean_dp
+    np.testing.assert_array_equal(moved, fresh(policy.params))
+    assert not np.allclose(moved, first)
