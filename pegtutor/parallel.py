@@ -16,9 +16,9 @@ A run that raises stops the whole map with a :class:`SeedFailed` that names the 
 
 Inside one run, the independent pieces of a long loop (moment matching's output pairs) can
 share the cores through threads: :func:`thread_map` runs them on a pool of
-:func:`current_threads` threads, every core this process may use by default, one per run inside
-:func:`map_seeds` when its workers already fill the cores, and what :func:`thread_limit` sets in
-its ``with`` block.  Each piece writes its own results, so the numbers do not depend on the
+:func:`current_threads` threads: one per core this process may use (at most four), or
+``PEGTUTOR_THREADS`` of them, or what :func:`thread_limit` sets in its ``with`` block; inside
+:func:`map_seeds` each run gets its share of the cores its workers leave.  Each piece writes its own results, so the numbers do not depend on the
 number of threads.
 
 ``fn`` must be a module-level function (workers import it by name) and its results must
@@ -41,6 +41,7 @@ from typing import Any
 from pegtutor import validation as check
 
 __all__ = [
+    "DEFAULT_MAX_THREADS",
     "SeedFailed",
     "check_jobs",
     "configure",
@@ -130,10 +131,25 @@ def configure(n_jobs: int = 1, scheduler: str | None = None) -> Iterator[None]:
 
 
 # -- threads inside one run -------------------------------------------------------------------
+#: At most this many threads by default, however many cores: a shared server's learners each
+#: get a few, and moment matching's 10 to 21 output pairs gain little from more.
+DEFAULT_MAX_THREADS = 4
+
+
 def current_threads() -> int:
-    """The number of threads :func:`thread_map` uses now: :func:`cpu_count` unless
-    :func:`thread_limit` (or a worker of :func:`map_seeds`) set another."""
-    return cpu_count() if _THREADS["n"] is None else _THREADS["n"]
+    """The number of threads :func:`thread_map` uses now.
+
+    What :func:`thread_limit` (or a worker of :func:`map_seeds`) set; else the environment
+    variable ``PEGTUTOR_THREADS``; else :func:`cpu_count`, at most ``DEFAULT_MAX_THREADS``.
+    """
+    if _THREADS["n"] is not None:
+        return _THREADS["n"]
+    env = os.environ.get("PEGTUTOR_THREADS", "").strip()
+    if env:
+        if not env.isdigit() or int(env) < 1:
+            raise ValueError(f"PEGTUTOR_THREADS must be a positive whole number; got {env!r}")
+        return int(env)
+    return min(cpu_count(), DEFAULT_MAX_THREADS)
 
 
 @contextlib.contextmanager
@@ -166,9 +182,10 @@ def thread_map(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
     pool = _THREADS["pool"]
     if pool is None or _THREADS["pid"] != os.getpid() or _THREADS["size"] < n - 1:
         # a pool inherited through fork has no threads; a smaller one is replaced
-        size = max(n - 1, cpu_count() - 1, 1)
-        pool = ThreadPoolExecutor(max_workers=size, thread_name_prefix=_POOL_NAME)
-        _THREADS.update(pool=pool, pid=os.getpid(), size=size)
+        if pool is not None and _THREADS["pid"] == os.getpid():
+            pool.shutdown(wait=False)
+        pool = ThreadPoolExecutor(max_workers=n - 1, thread_name_prefix=_POOL_NAME)
+        _THREADS.update(pool=pool, pid=os.getpid(), size=n - 1)
 
     def share(k: int) -> list[Any]:
         return [fn(item) for item in items[k::n]]
@@ -284,7 +301,7 @@ def map_seeds(
 
         backend = {"backend": "dask"} if client is not None else {"backend": "loky", "n_jobs": jobs}
         # the workers fill the cores: each run's own threads share what is left (none on Dask)
-        threads = 1 if client is not None else max(1, cpu_count() // jobs)
+        threads = 1 if client is not None else max(1, min(current_threads(), cpu_count() // jobs))
         with parallel_config(**backend):
             runs = Parallel(return_as="generator_unordered")(
                 delayed(_run_one)(fn, i, seed, settings, threads=threads)

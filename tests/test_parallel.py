@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from pegtutor.parallel import (
+    DEFAULT_MAX_THREADS,
     SeedFailed,
     configure,
     cpu_count,
@@ -235,11 +236,21 @@ def test_thread_map_raises_a_calls_error_after_every_share_has_finished():
     assert sorted(finished) == [0, 2]  # the other share was done before the error came out
 
 
-def test_thread_limit_sets_the_default_and_restores_it():
-    assert current_threads() == cpu_count()
+def test_thread_limit_and_pegtutor_threads_set_the_number_and_are_checked(monkeypatch):
+    monkeypatch.delenv("PEGTUTOR_THREADS", raising=False)
+    default = min(cpu_count(), DEFAULT_MAX_THREADS)
+    assert current_threads() == default
     with thread_limit(1):
         assert current_threads() == 1
-    assert current_threads() == cpu_count()
+    assert current_threads() == default
+    monkeypatch.setenv("PEGTUTOR_THREADS", "3")
+    assert current_threads() == 3
+    with thread_limit(2):  # the block wins over the environment
+        assert current_threads() == 2
+    for bad in ("0", "two", "-1", "1.5"):
+        monkeypatch.setenv("PEGTUTOR_THREADS", bad)
+        with pytest.raises(ValueError, match="PEGTUTOR_THREADS"):
+            current_threads()
     for bad in (0, 1.5, "2", True):
         with pytest.raises(ValueError, match="n_threads"), thread_limit(bad):
             pass

@@ -15,7 +15,13 @@ Cases:
 2. ``cartpole-40``, ``cartpole-400``: one J + dJ on the cart-pole (T = 40, the angle read
    through sin/cos) with the GP fitted on 1 and on 10 random trials (n = 40 and 400);
 3. ``iteration-pendulum``, ``iteration-cartpole``: one PILCO iteration (fit the GP, search the
-   policy with the benchmark's settings, run the trial) after five random trials (n = 200).
+   policy with the benchmark's settings, run the trial) after five random trials (n = 200);
+4. ``iteration-arm``: one iteration of the ``pilco-arm`` experiment's configuration (the RBF
+   policy of 20 centres, the two-width cost, its iteration limit, its FITC model) on the 300
+   arm transitions of ``bench_pilco.py``, as that script's last figure.
+
+Both processes get as many threads as this machine has cores (moment matching shares its
+output pairs among them since ``a4ab594``; BLAS stays at one thread in both).
 
 The working tree's profile of the arm evaluation (the share in moment matching) comes last.
 """
@@ -37,7 +43,14 @@ import numpy as np
 
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
-CASES = ("arm", "cartpole-40", "cartpole-400", "iteration-pendulum", "iteration-cartpole")
+CASES = (
+    "arm",
+    "cartpole-40",
+    "cartpole-400",
+    "iteration-pendulum",
+    "iteration-cartpole",
+    "iteration-arm",
+)
 
 
 # -- what one process measures (on whichever pegtutor is first on its path) --------------------
@@ -96,6 +109,43 @@ def measure(case: str, repeats: int) -> dict:
                 gp, agent.policy, b.cost, m0, S0, b.horizon, grad=True, angle_dims=(3,)
             )
 
+    elif case == "iteration-arm":  # bench_pilco.py's last figure
+        from bench_pilco import HORIZON, N_DATA, arm_data
+
+        from pegtutor.arm import PegArmEnv
+        from pegtutor.costs import SaturatingCost
+        from pegtutor.experiments.pilco_arm import (
+            COST_WIDTHS,
+            MAX_DATA,
+            N_PSEUDO,
+            POLICY_MAXITER,
+            arm_rbf_policy,
+        )
+
+        env = PegArmEnv(horizon=HORIZON)
+        X, Y = arm_data(N_DATA)
+        cost = SaturatingCost(env.target, width=COST_WIDTHS)
+        agent = pilco.PILCO(
+            env,
+            arm_rbf_policy(0),
+            cost,
+            HORIZON,
+            restarts=0,
+            maxiter=POLICY_MAXITER,
+            gp_restarts=0,
+            progress=False,
+            max_data=MAX_DATA,
+            n_pseudo=N_PSEUDO,
+        )
+        agent.m0 = np.asarray(env.reset(seed=0)[0], float)
+        agent.X, agent.Y = X, Y
+        agent.trial_of = np.zeros(len(X), dtype=int)
+        t0 = time.perf_counter()
+        agent.fit_model()
+        info = agent.improve_policy()
+        agent.run_trial()
+        out.update(seconds=time.perf_counter() - t0, J=info["J"], n=N_DATA)
+        return out
     else:  # one iteration after five random trials
         from pegtutor.benchmarks import cartpole_swingup, pendulum_swingup
 
