@@ -356,7 +356,10 @@ def cartpole_swingup(
     reaches the top late and is still moving when the 4 s end (in its 4th learned trial,
     ``agent.run(4)`` from seed 6, the last 10 of ``agent.history[-1].states`` stayed within 0.29
     rad of upright and 0.30 m of the centre, against the test's 0.25 and 0.2). A learned
-    iteration took a median of 49 s (up to 156 s as the data grow towards ``max_data``).
+    iteration took a median of 49 s (up to 156 s as the data grow towards ``max_data``), one
+    core per seed; at ``--jobs 1``, where each seed's moment matching shares both cores
+    (:func:`pegtutor.parallel.thread_map`), 43 s (up to 122 s), with the same results bit for
+    bit (``--jobs 1``, 22 December 2026, 46 min).
 
     **What made the difference: the original's search, together with its other settings.**
     Until December 2026 this benchmark searched with PILCO's default, L-BFGS-B of at most 100

@@ -1,6 +1,7 @@
 """Speed of PILCO's objective (J and dJ/dpsi) and of one iteration: now against a baseline commit.
 
     python tests/benchmarks/bench_swing_up.py [--baseline REF] [--repeats 3] [--skip-iterations]
+                                              [--only CASE ...] [--rounds 1]
 
 Every figure is measured twice in the same run: in a fresh Python process on the working tree
 and in one on a checkout of ``REF`` (``git archive``; default ``4bb9fe4``, the code before the
@@ -218,12 +219,17 @@ def main() -> None:
     ap.add_argument("--baseline", default="4bb9fe4", help="git commit to compare with")
     ap.add_argument("--repeats", type=int, default=3)
     ap.add_argument("--skip-iterations", action="store_true")
+    ap.add_argument("--only", nargs="+", choices=CASES, help="measure only these cases")
+    ap.add_argument(
+        "--rounds", type=int, default=1, help="alternate the two trees this many times (best kept)"
+    )
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
         print(json.dumps(measure(a.worker, a.repeats)))
         return
     cases = [c for c in CASES if not (a.skip_iterations and c.startswith("iteration"))]
+    cases = [c for c in cases if a.only is None or c in a.only]
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"
         base.mkdir()
@@ -231,12 +237,17 @@ def main() -> None:
             ["git", "-C", str(REPO), "archive", a.baseline], capture_output=True, check=True
         ).stdout
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
-        print(f"baseline {a.baseline} against the working tree {REPO} (best of {a.repeats})")
+        print(
+            f"baseline {a.baseline} against the working tree {REPO} (best of {a.repeats}, "
+            f"{a.rounds} alternating round(s))"
+        )
         print("| case | baseline s | now s | speed-up | J baseline | J now |")
         print("|---|---|---|---|---|---|")
         for case in cases:
-            old = in_process(base, case, a.repeats)
-            new = in_process(REPO, case, a.repeats)
+            old, new = {"seconds": np.inf}, {"seconds": np.inf}
+            for _ in range(a.rounds):  # the best of each tree (this machine's speed varies)
+                old = min(old, in_process(base, case, a.repeats), key=lambda r: r["seconds"])
+                new = min(new, in_process(REPO, case, a.repeats), key=lambda r: r["seconds"])
             same = np.isclose(old["J"], new["J"], rtol=1e-9, atol=1e-12)
             if not case.startswith("iteration") and not same:
                 raise SystemExit(f"{case}: J differs: {old['J']!r} vs {new['J']!r}")
