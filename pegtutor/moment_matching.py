@@ -209,12 +209,17 @@ def _pairs(E: int) -> tuple[np.ndarray, np.ndarray]:
     return ia, ib
 
 
+KEEP_WORK_ARRAYS_UP_TO_N = 1000  # 16 MB a thread at most stays allocated between calls
+
+
 def _work_arrays(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Two (n, n) arrays of this thread's own, kept from call to call (a fresh array of a
-    megabyte costs as much in page faults as the products that fill it)."""
+    """Two (n, n) arrays of this thread's own, kept from call to call up to
+    ``KEEP_WORK_ARRAYS_UP_TO_N`` (a fresh array of a megabyte costs as much in page faults as
+    the products that fill it); larger ones are made afresh and let go."""
     arrays = getattr(_LOCAL, "arrays", None)
     if arrays is None or arrays[0].shape != (n, n):
-        arrays = _LOCAL.arrays = (np.empty((n, n)), np.empty((n, n)))
+        arrays = (np.empty((n, n)), np.empty((n, n)))
+        _LOCAL.arrays = arrays if n <= KEEP_WORK_ARRAYS_UP_TO_N else None
     return arrays
 
 

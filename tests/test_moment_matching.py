@@ -190,6 +190,11 @@ def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit
                 results[k, gain] = mm_module._moment_match(gp, gp.X_, m, S, True, True, gain)
     assert pairs_seen == [10] * 4  # 4 outputs: 10 pairs a <= b, each call through thread_map
     after = moment_match(small, m, S, grad=True)  # the arrays replaced again for n = 20
+    monkeypatch.setattr(mm_module, "KEEP_WORK_ARRAYS_UP_TO_N", 50)  # too large to keep
+    with thread_limit(2):
+        unkept = mm_module._moment_match(gp, gp.X_, m, S, True, True, True)
+    assert mm_module._LOCAL.arrays is None  # let go, not held between calls
+    np.testing.assert_array_equal(unkept.dcov_dS, results[1, True].dcov_dS)
     for one, two in [(results[1, g], results[2, g]) for g in (False, True)] + [(before, after)]:
         for field in one.__dataclass_fields__:
             u, v = getattr(one, field), getattr(two, field)
