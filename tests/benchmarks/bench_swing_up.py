@@ -14,7 +14,10 @@ Cases:
 1. ``arm``: one J + dJ on the arm model of ``bench_pilco.py`` (n = 300, T = 40, the
    ``pilco-arm`` RBF policy of 20 centres);
 2. ``cartpole-40``, ``cartpole-400``: one J + dJ on the cart-pole (T = 40, the angle read
-   through sin/cos) with the GP fitted on 1 and on 10 random trials (n = 40 and 400);
+   through sin/cos) with the GP fitted on 1 and on 10 random trials (n = 40 and 400), for a
+   fixed RBF policy; ``cartpole-gpmean-40`` the same at n = 40 for the benchmark's own policy
+   (the GP mean through 10 pseudo-inputs, bounded by ``gSat``), where the policy's moments
+   are most of the time (a baseline older than ``GPMeanPolicy`` reports it as n/a);
 3. ``iteration-pendulum``, ``iteration-cartpole``: one PILCO iteration (fit the GP, search the
    policy with the benchmark's settings, run the trial) after five random trials (n = 200);
 4. ``iteration-arm``: one iteration of the ``pilco-arm`` experiment's configuration (the RBF
@@ -48,6 +51,7 @@ CASES = (
     "arm",
     "cartpole-40",
     "cartpole-400",
+    "cartpole-gpmean-40",
     "iteration-pendulum",
     "iteration-cartpole",
     "iteration-arm",
@@ -65,6 +69,18 @@ def _cartpole_policy(seed: int = 0):
     cols += [rng.uniform(-1, 1, 10), rng.uniform(-1, 1, 10)]
     C = np.column_stack(cols)
     return RBFPolicy(C, 0.1 * rng.standard_normal((10, 1)), [1.0, 1.0, 1.0, 0.7, 0.7], 10.0)
+
+
+def _gp_mean_policy(seed: int = 0):
+    """The benchmark's policy as ``cartpole_swingup().make_policy(seed)`` builds it, spelled
+    out here so that both trees build the same one."""
+    from pegtutor.policies import GPMeanPolicy
+
+    rng = np.random.default_rng(seed)
+    x0 = 0.1 * rng.standard_normal((10, 4))
+    C = np.column_stack([x0[:, :3], np.sin(x0[:, 3]), np.cos(x0[:, 3])])
+    t = 0.1 * rng.standard_normal((10, 1))
+    return GPMeanPolicy(C, t, [1.0, 1.0, 1.0, 0.7, 0.7], u_max=10.0, noise=0.01, squash="sat")
 
 
 def _best(fn, repeats: int) -> float:
@@ -98,9 +114,10 @@ def measure(case: str, repeats: int) -> dict:
         from pegtutor.benchmarks import cartpole_swingup
 
         b = cartpole_swingup()
-        n_trials = int(case.split("-")[1]) // b.horizon
+        n_trials = int(case.split("-")[-1]) // b.horizon
         kw = {**b.pilco_kwargs, "n_random_trials": n_trials, "progress": False}
-        agent = pilco.PILCO(b.make_env(0), _cartpole_policy(), b.cost, b.horizon, seed=0, **kw)
+        policy = _gp_mean_policy() if "gpmean" in case else _cartpole_policy()
+        agent = pilco.PILCO(b.make_env(0), policy, b.cost, b.horizon, seed=0, **kw)
         agent.run(0)
         gp = agent.fit_model()
         m0, S0 = agent.start_distribution()
@@ -169,13 +186,15 @@ def measure(case: str, repeats: int) -> dict:
 
 
 # -- the comparison -----------------------------------------------------------------------------
-def in_process(tree: Path, case: str, repeats: int) -> dict:
+def in_process(tree: Path, case: str, repeats: int) -> dict | None:
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
     env["OPENBLAS_NUM_THREADS"] = env["MKL_NUM_THREADS"] = "1"
     cmd = [sys.executable, str(HERE / "bench_swing_up.py"), "--worker", case]
     cmd += ["--repeats", str(repeats)]
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
     if res.returncode:
+        if "gpmean" in case and "GPMeanPolicy" in res.stderr:
+            return None  # a baseline from before the GP-mean policy
         raise SystemExit(f"{case} on {tree} failed:\n{res.stderr[-2000:]}")
     r = json.loads(res.stdout.strip().splitlines()[-1])
     if Path(r["pegtutor"]).resolve() != tree.resolve():
@@ -246,8 +265,14 @@ def main() -> None:
         for case in cases:
             old, new = {"seconds": np.inf}, {"seconds": np.inf}
             for _ in range(a.rounds):  # the best of each tree (this machine's speed varies)
-                old = min(old, in_process(base, case, a.repeats), key=lambda r: r["seconds"])
+                got = in_process(base, case, a.repeats)
+                if got is None:
+                    break
+                old = min(old, got, key=lambda r: r["seconds"])
                 new = min(new, in_process(REPO, case, a.repeats), key=lambda r: r["seconds"])
+            if got is None:
+                print(f"| {case} | n/a: {a.baseline} has no GPMeanPolicy | | | | |", flush=True)
+                continue
             same = np.isclose(old["J"], new["J"], rtol=1e-9, atol=1e-12)
             if not case.startswith("iteration") and not same:
                 raise SystemExit(f"{case}: J differs: {old['J']!r} vs {new['J']!r}")
