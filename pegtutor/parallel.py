@@ -15,11 +15,11 @@ seed (and setting).  :func:`map_seeds` runs ``fn(seed, **settings)`` for every s
 A run that raises stops the whole map with a :class:`SeedFailed` that names the seed.
 
 Inside one run, the independent pieces of a long loop (moment matching's output pairs) can
-share the cores through threads: :func:`thread_map` runs them on a pool of
-:func:`current_threads` threads: one per core this process may use (at most four), or
-``PEGTUTOR_THREADS`` of them, or what :func:`thread_limit` sets in its ``with`` block; inside
-:func:`map_seeds` each run gets its share of the cores its workers leave.  Each piece writes its own results, so the numbers do not depend on the
-number of threads.
+share the cores through threads: :func:`thread_map` runs them on :func:`current_threads`
+threads, one per core this process may use (at most four), or ``PEGTUTOR_THREADS`` of them,
+or what :func:`thread_limit` sets in its ``with`` block; inside :func:`map_seeds` each run
+gets its share of the cores its workers leave.  Each piece writes its own results, so the
+numbers do not depend on the number of threads.
 
 ``fn`` must be a module-level function (workers import it by name) and its results must
 pickle; a "seed" may be any picklable, hashable item (a grid size and a seed, say).  Package
@@ -54,7 +54,8 @@ __all__ = [
 ]
 
 _STATE: dict[str, Any] = {"n_jobs": 1, "scheduler": None}
-_THREADS: dict[str, Any] = {"n": None, "pool": None, "pid": None, "size": 0}  # n None: all cores
+# n: thread_limit's value (None: see current_threads); the pool, the process that made it, its size
+_THREADS: dict[str, Any] = {"n": None, "pool": None, "pid": None, "size": 0}
 _POOL_NAME = "pegtutor-thread"
 
 

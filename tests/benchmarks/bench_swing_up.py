@@ -163,6 +163,7 @@ def measure(case: str, repeats: int) -> dict:
         info = agent.improve_policy()
         agent.run_trial()
         out.update(seconds=time.perf_counter() - t0, J=info["J"], n=N_DATA)
+        out.update(evaluations=info["evaluations"])
         return out
     else:  # one iteration after five random trials
         from pegtutor.benchmarks import cartpole_swingup, pendulum_swingup
@@ -170,15 +171,25 @@ def measure(case: str, repeats: int) -> dict:
         b = pendulum_swingup() if case.endswith("pendulum") else cartpole_swingup()
         kw = {**b.pilco_kwargs, "n_random_trials": 5, "progress": False}
 
+        search = {}
+
         def run():
             policy = b.make_policy(0) if b.name == "pendulum" else _cartpole_policy()
             agent = pilco.PILCO(b.make_env(0), policy, b.cost, b.horizon, seed=0, **kw)
+            improve = agent.improve_policy
+
+            def counted(*args, **kwargs):  # keeps the search's summary (its evaluations)
+                search.update(improve(*args, **kwargs))
+                return search
+
+            agent.improve_policy = counted
             agent.run(1)
             return agent.history[-1]
 
         t0 = time.perf_counter()
         rec = run()  # an iteration is long: timed once, no warm-up
         out.update(seconds=time.perf_counter() - t0, J=rec.predicted_cost, n=rec.n_data)
+        out.update(evaluations=search.get("evaluations"))
         return out
     pred = run()
     out.update(seconds=_best(run, repeats), J=pred.J, dJ_norm=float(np.linalg.norm(pred.dJ)))
@@ -262,6 +273,7 @@ def main() -> None:
         )
         print("| case | baseline s | now s | speed-up | J baseline | J now |")
         print("|---|---|---|---|---|---|")
+        searches = []  # the iterations' numbers of evaluations, printed under the table
         for case in cases:
             old, new = {"seconds": np.inf}, {"seconds": np.inf}
             for _ in range(a.rounds):  # the best of each tree (this machine's speed varies)
@@ -281,6 +293,12 @@ def main() -> None:
                 f"{old['seconds'] / new['seconds']:.2f}x | {old['J']:.6f} | {new['J']:.6f} |",
                 flush=True,
             )
+            if new.get("evaluations") is not None:
+                searches.append(
+                    f"{case}: the policy search evaluated J + dJ {new['evaluations']} times "
+                    f"({old.get('evaluations')} in the baseline)"
+                )
+    print("\n".join(searches))
     profile_share()
 
 
