@@ -43,9 +43,10 @@ dF = sum_ij dF/dS[..., i, j] dS_ij (so an off-diagonal pair S_ij = S_ji moved to
 epsilon changes F by 2 epsilon dF/dS[..., i, j]).  This is the convention the chain rule of
 PILCO's long-term prediction needs.
 
-The E (E + 1) / 2 output pairs of the covariance are independent: for a GP of at least
-``THREADS_FROM_N`` points they are shared among threads (:func:`pegtutor.parallel.thread_map`),
-with the same numbers, bit for bit, as on one.
+The E (E + 1) / 2 output pairs of the covariance are independent.  They are computed in
+batches, each a few stacked (k, n, n) numpy calls; for a GP of at least ``THREADS_FROM_N``
+points each thread takes a batch (:func:`pegtutor.parallel.thread_map`), with the same
+numbers, bit for bit, as one batch of all of them.
 
 Taught in ``07_moment_matching.ipynb``.
 """
@@ -63,7 +64,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 from pegtutor.gp import GaussianProcess, single_threaded_blas
-from pegtutor.parallel import thread_map
+from pegtutor.parallel import current_threads, thread_map
 from pegtutor.validation import SYMMETRY_TOL, gaussian
 
 __all__ = [
@@ -209,17 +210,17 @@ def _pairs(E: int) -> tuple[np.ndarray, np.ndarray]:
     return ia, ib
 
 
-KEEP_WORK_ARRAYS_UP_TO_N = 1000  # 16 MB a thread at most stays allocated between calls
+KEEP_WORK_ARRAYS_UP_TO = 1_000_000  # entries: 16 MB a thread at most stays allocated
 
 
-def _work_arrays(n: int) -> tuple[np.ndarray, np.ndarray]:
-    """Two (n, n) arrays of this thread's own, kept from call to call up to
-    ``KEEP_WORK_ARRAYS_UP_TO_N`` (a fresh array of a megabyte costs as much in page faults as
-    the products that fill it); larger ones are made afresh and let go."""
+def _work_arrays(k: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Two (k, n, n) arrays of this thread's own, kept from call to call up to
+    ``KEEP_WORK_ARRAYS_UP_TO`` entries each (a fresh array of a megabyte costs as much in page
+    faults as the products that fill it); larger ones are made afresh and let go."""
     arrays = getattr(_LOCAL, "arrays", None)
-    if arrays is None or arrays[0].shape != (n, n):
-        arrays = (np.empty((n, n)), np.empty((n, n)))
-        _LOCAL.arrays = arrays if n <= KEEP_WORK_ARRAYS_UP_TO_N else None
+    if arrays is None or arrays[0].shape != (k, n, n):
+        arrays = (np.empty((k, n, n)), np.empty((k, n, n)))
+        _LOCAL.arrays = arrays if k * n * n <= KEEP_WORK_ARRAYS_UP_TO else None
     return arrays
 
 
@@ -231,10 +232,13 @@ def _moment_match(
     noise: bool,
     grad: bool,
     gain: bool = False,
+    cross: bool = True,
 ) -> MomentMatch:
     """The computation of :func:`moment_match` on checked arguments (``X`` the GP's inputs,
     or a sparse GP's pseudo-inputs).  ``gain`` with ``grad``: also the derivatives of the
-    gain ``K`` (they share every intermediate with those of the cross-covariance)."""
+    gain ``K`` (they share every intermediate with those of the cross-covariance); ``cross``
+    False: not those of the cross-covariance (``dcross_*`` None: long-term prediction with
+    angles carries the gain's instead, :func:`pegtutor.pilco.propagate`)."""
     n, D = X.shape
     beta = gp.beta_  # (E, n)
     E = beta.shape[0]
@@ -281,37 +285,45 @@ def _moment_match(
         Mzz = np.empty((len(ia), D, D))  # sum_ij A_ij z_ij z_ij^T
     sum_A = np.empty(len(ia))  # sum_ij W_ij Q_ij, W = beta_a beta_b^T - delta_ab Kinv_a
 
-    def pair(p: int) -> None:  # the sums of output pair p, into row p of sum_A, Az, Mzz
-        a, b = ia[p], ib[p]
-        Q, H = _work_arrays(n)
-        np.matmul(left[p], right[p].T, out=Q)
+    def pairs(ps: np.ndarray) -> None:  # the sums of the output pairs ps, into their rows
+        a, b = ia[ps], ib[ps]
+        Q, H = _work_arrays(len(a), n)  # (k, n, n) each
+        np.matmul(left[ps], right[ps].transpose(0, 2, 1), out=Q)
         np.exp(Q, out=Q)
+        own = np.flatnonzero(diag[ps])  # pairs (a, a): W has the -Kinv_a term
         if not grad:
-            sum_A[p] = beta[a] @ (Q @ beta[b])
-            if a == b:
-                sum_A[p] -= np.vdot(Kinv[a], Q)
+            Qb = (Q @ beta[b][:, :, None])[:, :, 0]
+            for k, u in enumerate(a):
+                sum_A[ps[k]] = beta[u] @ Qb[k]
+            for k in own:
+                sum_A[ps[k]] -= np.vdot(Kinv[a[k]], Q[k])
             return
         # A = W o Q is never formed: its row/column sums and A Z_b come from Q and beta.
-        QbZ = Q @ beta_Z[b]  # (n, D + 1): Q beta_b and Q (beta_b o Z_b)
-        r = beta[a] * QbZ[:, 0]  # A 1
-        c = beta[b] * (beta[a] @ Q)  # A^T 1
-        ZaAZb = (beta[a][:, None] * Z[a]).T @ QbZ[:, 1:]
-        if a == b:
-            np.multiply(Kinv[a], Q, out=H)  # symmetric
-            h = H.sum(1)
-            r -= h
-            c -= h
-            ZaAZb -= Z[a].T @ (H @ Z[a])
-        sum_A[p] = r.sum()
-        Az[p] = Z[a].T @ r + Z[b].T @ c
-        Mzz[p] = (Z[a] * r[:, None]).T @ Z[a] + (Z[b] * c[:, None]).T @ Z[b] + ZaAZb + ZaAZb.T
+        QbZ = Q @ beta_Z[b]  # (k, n, D + 1): Q beta_b and Q (beta_b o Z_b)
+        r = beta[a] * QbZ[:, :, 0]  # A 1
+        c = beta[b] * (beta[a][:, None, :] @ Q)[:, 0]  # A^T 1
+        za, zb = Za[ps], Zb[ps]  # (k, n, D)
+        ZaAZb = (beta[a][:, :, None] * za).transpose(0, 2, 1) @ QbZ[:, :, 1:]
+        for k in own:
+            np.multiply(Kinv[a[k]], Q[k], out=H[k])  # symmetric
+            h = H[k].sum(1)
+            r[k] -= h
+            c[k] -= h
+            ZaAZb[k] -= za[k].T @ (H[k] @ za[k])
+        sum_A[ps] = r.sum(1)
+        zaT, zbT = za.transpose(0, 2, 1), zb.transpose(0, 2, 1)
+        Az[ps] = (zaT @ r[:, :, None])[:, :, 0] + (zbT @ c[:, :, None])[:, :, 0]
+        Mzz[ps] = (
+            (zaT * r[:, None, :]) @ za
+            + (zbT * c[:, None, :]) @ zb
+            + ZaAZb
+            + ZaAZb.transpose(0, 2, 1)
+        )
 
-    # the pairs are independent: large ones share the cores (pegtutor.parallel.thread_map)
-    if n >= THREADS_FROM_N:
-        thread_map(pair, range(len(ia)))
-    else:
-        for p in range(len(ia)):
-            pair(p)
+    # the pairs are independent: each thread takes a batch of them (every t-th), or one batch
+    # takes all when they are too small to share (pegtutor.parallel.thread_map)
+    t = min(current_threads(), len(ia)) if n >= THREADS_FROM_N else 1
+    thread_map(pairs, [np.arange(k, len(ia), t) for k in range(t)])
     second = sum_A.copy()  # E[f_a f_b] + delta_ab E[var_a]
     second[diag] += sf
     cov = np.empty((E, E))
@@ -324,23 +336,28 @@ def _moment_match(
         return MomentMatch(mean=mean, cov=cov, cross_cov=cross_cov, gain=Pg.T)
 
     # ---- derivatives -------------------------------------------------------------------
+    def sym(F: np.ndarray) -> np.ndarray:
+        return 0.5 * (F + np.swapaxes(F, -1, -2))
+
     # mean: d mu/dm = P g;  d mu/dS = 1/2 (P G P - mu P),  G = sum_i w_i nu_i nu_i^T
     G = (nu.T[None] * w[:, None, :]) @ nu  # (E, D, D)
     dmean_dm = Pg
     dmean_dS = 0.5 * (P @ G @ P - mean[:, None, None] * P)
 
     # cross-covariance C_a = S P_a g_a
-    SP = S[None] @ P  # (E, D, D)
-    dcross_dm = (SP @ (G @ P - mean[:, None, None] * eye)).transpose(1, 0, 2)  # (D, E, D)
-    LP = ell2[:, :, None] * P  # Lambda_a P_a
-    term1 = 0.5 * (
-        LP[:, :, :, None] * Pg[:, None, None, :] + LP[:, :, None, :] * Pg[:, None, :, None]
-    )
     outer = (nuP[:, :, :, None] * nuP[:, :, None, :]).reshape(E, n, D * D)
     third = 0.5 * ((nuP * w[:, :, None]).transpose(0, 2, 1) @ outer)  # 1/2 sum_i w_i (P nu_i)^3
-    term2 = (S @ third).reshape(E, D, D, D)
-    term3 = -0.5 * cross_cov.T[:, :, None, None] * P[:, None, :, :]
-    dcross_dS = (term1 + term2 + term3).transpose(1, 0, 2, 3)  # (D, E, D, D)
+    dcross_dm = dcross_dS = None
+    if cross:
+        SP = S[None] @ P  # (E, D, D)
+        dcross_dm = (SP @ (G @ P - mean[:, None, None] * eye)).transpose(1, 0, 2)  # (D, E, D)
+        LP = ell2[:, :, None] * P  # Lambda_a P_a
+        term1 = 0.5 * (
+            LP[:, :, :, None] * Pg[:, None, None, :] + LP[:, :, None, :] * Pg[:, None, :, None]
+        )
+        term2 = (S @ third).reshape(E, D, D, D)
+        term3 = -0.5 * cross_cov.T[:, :, None, None] * P[:, None, :, :]
+        dcross_dS = sym((term1 + term2 + term3).transpose(1, 0, 2, 3))  # (D, E, D, D)
 
     # covariance: d E_ab/dm = R^-T sum_ij A_ij z_ij;
     # d E_ab/dS = 1/2 R^-T (sum_ij A_ij z_ij z_ij^T) R^-1 - 1/2 sum(A) Lab R^-1
@@ -358,9 +375,6 @@ def _moment_match(
     dcov_dS -= (
         mean[:, None, None, None] * dmean_dS[None] + mean[None, :, None, None] * dmean_dS[:, None]
     )
-
-    def sym(F: np.ndarray) -> np.ndarray:
-        return 0.5 * (F + np.swapaxes(F, -1, -2))
 
     dgain_dm = dgain_dS = None
     if gain:  # K_a = P_a g_a: dK/dm = P G P - mu P; dK/dS = the three terms of gp_gain
@@ -383,7 +397,7 @@ def _moment_match(
         dcov_dm=dcov_dm,
         dcov_dS=sym(dcov_dS),
         dcross_dm=dcross_dm,
-        dcross_dS=sym(dcross_dS),
+        dcross_dS=dcross_dS,
     )
 
 

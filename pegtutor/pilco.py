@@ -105,7 +105,8 @@ def _moment_match(gp, m, S, grad, gain=False, noise=True):
             f"the GP reads {gp.X_.shape[1]} inputs but the joint Gaussian of (x, u) has "
             f"{m.size}: the policy's and the GP's dimensions disagree"
         )
-    return core(gp, gp.Xu_ if sparse else gp.X_, m, S, noise, grad, gain)
+    # with the gain's derivatives (angles) the cross-covariance's are not needed
+    return core(gp, gp.Xu_ if sparse else gp.X_, m, S, noise, grad, gain, cross=not gain)
 
 
 # A covariance built from exact moments is positive semi-definite in exact arithmetic; rounding
@@ -203,8 +204,9 @@ def _gp_step(
     gp, m_in, S_in, pm, D: int, grad: bool, name: str, gain: bool = False, noise: bool = True
 ):
     """The GP's moment-matched change Delta at the joint Gaussian of (input, u), built from the
-    input's moments and the policy's ``pm`` (with the gain's derivatives if ``gain``; with the
-    GP's noise variance if ``noise``); checks that the GP predicts D outputs."""
+    input's moments and the policy's ``pm`` (with the gain's derivatives instead of the
+    cross-covariance's if ``gain``; with the GP's noise variance if ``noise``); checks that
+    the GP predicts D outputs."""
     mt = np.concatenate([m_in, pm.mean])
     St = _lift_rounding(
         np.block([[S_in, pm.cross_cov], [pm.cross_cov.T, pm.cov]]),

@@ -169,33 +169,43 @@ def test_derivatives_with_respect_to_S_are_symmetric_and_grad_keeps_values():
 
 
 def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit(monkeypatch):
-    """Above THREADS_FROM_N the pairs are shared among threads; the numbers must not move."""
+    """Above THREADS_FROM_N the pairs are shared among threads, below it they go in one batch;
+    the numbers must not move."""
     pairs_seen = []
     real = mm_module.thread_map
 
-    def spy(fn, items):
+    def spy(fn, items):  # the batches of pairs handed to the threads
         items = list(items)
-        pairs_seen.append(len(items))
+        pairs_seen.append([list(batch) for batch in items])
         return real(fn, items)
 
     monkeypatch.setattr(mm_module, "thread_map", spy)
+    real_from_n = mm_module.THREADS_FROM_N
     m, S = random_gaussian(3, scale=0.5)
     small = make_gp(n=20, D=3, E=4)
-    before = moment_match(small, m, S, grad=True)  # on fresh (20, 20) work arrays
+    before = moment_match(small, m, S, grad=True)  # on fresh (10, 20, 20) work arrays
+    assert pairs_seen.pop() == [list(range(10))]  # 4 outputs: 10 pairs a <= b in one batch
     gp = make_gp(n=mm_module.THREADS_FROM_N + 200, D=3, E=4)
     results = {}
     for k in (1, 2):
         with thread_limit(k):
             for gain in (False, True):  # a second call reuses the thread's work arrays
                 results[k, gain] = mm_module._moment_match(gp, gp.X_, m, S, True, True, gain)
-    assert pairs_seen == [10] * 4  # 4 outputs: 10 pairs a <= b, each call through thread_map
+    one, two = [list(range(10))], [[0, 2, 4, 6, 8], [1, 3, 5, 7, 9]]  # every other pair
+    assert pairs_seen == [one, one, two, two]
+    monkeypatch.setattr(mm_module, "THREADS_FROM_N", gp.X_.shape[0] + 1)  # not shared
+    with thread_limit(2):
+        results["batch"] = mm_module._moment_match(gp, gp.X_, m, S, True, True, True)
+    assert pairs_seen[-1] == one
+    monkeypatch.setattr(mm_module, "THREADS_FROM_N", real_from_n)
     after = moment_match(small, m, S, grad=True)  # the arrays replaced again for n = 20
-    monkeypatch.setattr(mm_module, "KEEP_WORK_ARRAYS_UP_TO_N", 50)  # too large to keep
+    monkeypatch.setattr(mm_module, "KEEP_WORK_ARRAYS_UP_TO", 50**2)  # too large to keep
     with thread_limit(2):
         unkept = mm_module._moment_match(gp, gp.X_, m, S, True, True, True)
     assert mm_module._LOCAL.arrays is None  # let go, not held between calls
     np.testing.assert_array_equal(unkept.dcov_dS, results[1, True].dcov_dS)
-    for one, two in [(results[1, g], results[2, g]) for g in (False, True)] + [(before, after)]:
+    pairs = [(results[1, g], results[2, g]) for g in (False, True)] + [(before, after)]
+    for one, two in [*pairs, (results[1, True], results["batch"])]:
         for field in one.__dataclass_fields__:
             u, v = getattr(one, field), getattr(two, field)
             if u is None:
