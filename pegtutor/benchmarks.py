@@ -346,7 +346,14 @@ def cartpole_swingup(
     standard deviations of the input, signal-to-noise ratio at most 500,
     :class:`pegtutor.pilco.DynamicsGP`), where the original's steep penalty (``hypCurb.m``) lets
     them reach about 100 and 1000.  The original's values are options
-    (``gp_max_lengthscale=100, gp_max_snr=1000``).
+    (``gp_max_lengthscale=100, gp_max_snr=1000``).  Run with them over the ten seeds
+    (``run_one(s, "cartpole", gp_max_lengthscale=100, gp_max_snr=1000)``, 22 December 2026),
+    the seeds that succeeded did so sooner: 8 of 10 after 3 or 4 learned trials (16-20 s of
+    experience), seed 6 among them (after 3) and seed 9 (after 3, against 11). But seeds 3 and
+    5, solved after 4 and 2 learned trials with the bounds of 30 and 500, then stayed on
+    plateaus through all 15 (real costs 31.6-33.0 and 26.8-33.7): 8 of 10 in all, against 9.
+    Every seed is solved under one setting or the other; which seeds fail moves with small
+    changes of the settings, so the bounds stay.
 
     Measured over ten seeds, as the report runs them (``python -m pegtutor reproduce --only
     cartpole-swingup --jobs 2``, 22 December 2026): 9 of 10 solved within the 15 learned trials;

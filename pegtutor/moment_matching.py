@@ -195,9 +195,9 @@ def moment_match(
 
 
 # A pair of outputs costs an n x n exp and a few n x n products; from this n on the pairs are
-# shared among threads (below it the hand-over costs more than it saves: on 2 cores 1.05x at
-# n = 100, 1.6x at 400; tests/benchmarks/bench_threads.py).  The numbers do not depend on the
-# number of threads.
+# shared among threads (below it the hand-over costs more than it saves: on 2 cores 0.85x at
+# n = 80, 1.06x at 100, 2.0x at 400; tests/benchmarks/bench_threads.py).  The numbers do not
+# depend on the number of threads.
 THREADS_FROM_N = 100
 _LOCAL = threading.local()
 
