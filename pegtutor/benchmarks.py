@@ -337,36 +337,46 @@ def cartpole_swingup(
     (:func:`pegtutor.policies.saturate_moments`).  Cost width 0.25 on the tip distance; start
     N(0, diag(0.1^2)); T = 40 steps of 0.1 s; one random trial; a budget of 15 learned trials
     (the original's N).  ``pilco_kwargs`` give the original's model and search: each fit
-    starts from the last one's hyperparameters (``gp_warm_start``); the predictions leave out
+    starts from the last one's hyperparameters (``gp_warm_start``); past 300 transitions the
+    model is a sparse GP on 300 pseudo-inputs that keeps every transition (``max_data=300,
+    n_pseudo=300``, the original's ``dynmodel.induce``); the predictions leave out
     the model's noise (``predict_noise=False``, as its ``gp0`` and ``gp1`` do); the policy
     search is BFGS for 150 iterations with no gradient tolerance (``optimiser="BFGS"``,
     ``maxiter=150``; its ``minimize`` runs 150 line searches).
 
-    One departure is left: the model's fit is curbed by hard bounds (length scales at most 30
+    Two departures are left.  The model's fit is curbed by hard bounds (length scales at most 30
     standard deviations of the input, signal-to-noise ratio at most 500,
     :class:`pegtutor.pilco.DynamicsGP`), where the original's steep penalty (``hypCurb.m``) lets
     them reach about 100 and 1000.  The original's values are options
     (``gp_max_lengthscale=100, gp_max_snr=1000``).  Run with them over the ten seeds
-    (``run_one(s, "cartpole", gp_max_lengthscale=100, gp_max_snr=1000)``, 22 December 2026),
+    (``run_one(s, "cartpole", gp_max_lengthscale=100, gp_max_snr=1000)``, 22 December 2026,
+    with the window of the newest 400 transitions this benchmark kept until that day),
     the seeds that succeeded did so sooner: 8 of 10 after 3 or 4 learned trials (16-20 s of
     experience), seed 6 among them (after 3) and seed 9 (after 3, against 11). But seeds 3 and
     5, solved after 4 and 2 learned trials with the bounds of 30 and 500, then stayed on
     plateaus through all 15 (real costs 31.6-33.0 and 26.8-33.7): 8 of 10 in all, against 9.
     Every seed is solved under one setting or the other; which seeds fail moves with small
-    changes of the settings, so the bounds stay.
+    changes of the settings, so the bounds stay.  And the sparse GP is fitted more simply
+    (:class:`pegtutor.sparse_gp.SparseGP`): its hyperparameters come from a full GP on a random
+    subset of 300 transitions and its pseudo-inputs are k-means centres of all of them, where
+    the original's ``train.m`` fits the hyperparameters on all the data and then moves the
+    pseudo-inputs to maximise FITC's evidence.
 
     Measured over ten seeds, as the report runs them (``python -m pegtutor reproduce --only
     cartpole-swingup --jobs 2``, 22 December 2026): 9 of 10 solved within the 15 learned trials;
-    to the first success a median of 5 trials, the random one included (at most 12), and 20 s of
-    experience (at most 48 s); 7 of 10 solved after 4 learned trials. Seed 6 cost 13.8-18.1 from
+    to the first success a median of 5 trials, the random one included (at most 11), and 20 s of
+    experience (at most 44 s); 7 of 10 solved after 4 learned trials.  The eight seeds solved
+    within 7 learned trials never fit a model on more than 280 transitions, so they ran float
+    for float as with the window of 400; seed 9 was solved after 10 learned trials (after 11 with the
+    window), and seed 6 with neither model.  Seed 6 cost 13.8-18.1 from
     its 3rd learned trial on, about what a success costs, but never passed the success test: it
     reaches the top late and is still moving when the 4 s end (in its 4th learned trial,
     ``agent.run(4)`` from seed 6, the last 10 of ``agent.history[-1].states`` stayed within 0.29
     rad of upright and 0.30 m of the centre, against the test's 0.25 and 0.2). A learned
-    iteration took a median of 49 s (up to 156 s as the data grow towards ``max_data``), one
-    core per seed; at ``--jobs 1``, where each seed's moment matching shares both cores
-    (:func:`pegtutor.parallel.thread_map`), 43 s (up to 122 s), with the same results bit for
-    bit (``--jobs 1``, 22 December 2026, 46 min).
+    iteration took a median of 46 s (up to 126 s as the data grow), one core per seed; the
+    ten seeds took 27 min.  With the window, at ``--jobs 1``, where each seed's moment matching
+    shares both cores (:func:`pegtutor.parallel.thread_map`), an iteration took 43 s (up to
+    122 s), with the same results bit for bit as at ``--jobs 2`` (22 December 2026, 46 min).
 
     **What made the difference: the original's search, together with its other settings.**
     Until December 2026 this benchmark searched with PILCO's default, L-BFGS-B of at most 100
@@ -454,7 +464,10 @@ def cartpole_swingup(
             "start_mean": np.zeros(4),
             "start_cov": S0,
             **_SEARCH,
-            # the original's model and search (settings_cp.m, train.m, minimize.m)
+            # the original's model and search (settings_cp.m, train.m, minimize.m): past 300
+            # transitions a sparse GP on 300 pseudo-inputs keeps them all (dynmodel.induce)
+            "max_data": 300,
+            "n_pseudo": 300,
             "gp_warm_start": True,
             "predict_noise": False,
             "optimiser": "BFGS",

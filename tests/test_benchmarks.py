@@ -153,6 +153,26 @@ def test_cart_pole_policies_can_saturate_as_the_originals_gsat():
         cartpole_swingup(squash="tanh")
 
 
+@pytest.mark.slow
+def test_the_cart_pole_keeps_every_transition_past_300_in_a_sparse_gp_as_the_original():
+    """Past 300 transitions the original's model is FITC on 300 pseudo-inputs (its
+    ``dynmodel.induce``): the benchmark's model must then be a sparse GP fitted on all the
+    data, not the newest 300 of a window, and long-term prediction must run on it."""
+    from pegtutor.pilco import PILCO
+    from pegtutor.sparse_gp import SparseGP
+
+    b = cartpole_swingup()
+    kw = {**b.pilco_kwargs, "n_random_trials": 8, "progress": False}
+    agent = PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **kw)
+    agent.run(0)
+    X, _ = agent.training_set()
+    assert len(agent.X) == len(X) == 320  # nothing forgotten
+    gp = agent.fit_model()
+    assert isinstance(gp, SparseGP) and gp.Xu_.shape == (300, 6)
+    pred = agent.predict()
+    assert np.all(np.isfinite(pred.means)) and 0 < pred.J <= b.horizon + 1
+
+
 @pytest.mark.parametrize("policy", ["rbf", "gp-mean"])
 def test_a_benchmark_run_checkpoints_and_resumes(tmp_path, policy):
     """The swing-ups' tip cost, angles, start distribution and (saturated) policies all go into
