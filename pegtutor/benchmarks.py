@@ -367,9 +367,9 @@ def cartpole_swingup(
     to the first success a median of 5 trials, the random one included (at most 11), and 20 s of
     experience (at most 44 s); 7 of 10 solved after 4 learned trials.  The eight seeds solved
     within 7 learned trials never fit a model on more than 280 transitions, so they ran float
-    for float as with the window of 400; seed 9 was solved after 10 learned trials (after 11 with the
-    window), and seed 6 with neither model.  Seed 6 cost 13.8-18.1 from
-    its 3rd learned trial on, about what a success costs, but never passed the success test: it
+    for float as with the window of 400; seed 9 was solved after 10 learned trials (after 11
+    with the window), and seed 6 with neither model.  Seed 6 cost 13.8-18.1 from its 3rd
+    learned trial on, about what a success costs, but never passed the success test: it
     reaches the top late and is still moving when the 4 s end (in its 4th learned trial,
     ``agent.run(4)`` from seed 6, the last 10 of ``agent.history[-1].states`` stayed within 0.29
     rad of upright and 0.30 m of the centre, against the test's 0.25 and 0.2). A learned
