@@ -1,4 +1,4 @@
-"""PILCO checkpoints (pegtutor.storage): killed at random instants, they still load and resume.
+"""PILCO checkpoints (pegtutor.pilco.checkpoint): killed at random instants, they still load and resume.
 
 The kill test forks a child that resumes (or starts) a small PILCO run on the puck, saving
 after every trial, and SIGKILLs it by PID after a random delay; the parent then loads the
@@ -19,9 +19,10 @@ import pytest
 
 from pegtutor.costs import SaturatingCost
 from pegtutor.pilco import PILCO
+from pegtutor.pilco.checkpoint import MANIFEST
 from pegtutor.policies import LinearPolicy
 from pegtutor.puck import PuckEnv
-from pegtutor.storage import MANIFEST, DamagedFileError
+from pegtutor.storage import DamagedFileError
 
 pytestmark = pytest.mark.skipif(not hasattr(os, "fork"), reason="the kill test forks")
 

@@ -51,7 +51,7 @@ def linear_moment_match(model, m, S, grad, gain=False, noise=True):
 
 @pytest.fixture
 def linear_model(monkeypatch):
-    monkeypatch.setattr(pilco, "_moment_match", linear_moment_match)
+    monkeypatch.setattr(pilco.propagation, "_moment_match", linear_moment_match)
     return LinearModel()
 
 
@@ -349,13 +349,13 @@ def test_pilco_runs_bfgs_for_maxiter_without_a_gradient_tolerance_and_a_checkpoi
 ):
     pytest.importorskip("pegtutor.moment_matching")
     calls = []
-    real_minimize = pilco.minimize
+    real_minimize = pilco.search.minimize
 
     def spy(fun, x0, **kwargs):
         calls.append((kwargs["method"], kwargs["options"]))
         return real_minimize(fun, x0, **kwargs)
 
-    monkeypatch.setattr(pilco, "minimize", spy)
+    monkeypatch.setattr(pilco.search, "minimize", spy)
     settings = dict(horizon=10, maxiter=4, restarts=0, gp_restarts=0, progress=False)
     agent = PILCO(
         PuckEnv(),
@@ -535,13 +535,13 @@ def test_policy_search_rejects_overflowing_steps_and_reports_jitter(linear_model
         out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, maxiter=3)
     assert out["rejected"] >= 1 and out["J"] == 1e10
     # jitter inside the search is counted and summarised in one warning
-    real_rollout = pilco.rollout
+    real_rollout = pilco.search.rollout
 
     def rollout_with_jitter(*args, **kwargs):
         warnings.warn("added jitter 1e-12", pilco.RoundingJitterWarning, stacklevel=2)
         return real_rollout(*args, **kwargs)
 
-    monkeypatch.setattr(pilco, "rollout", rollout_with_jitter)
+    monkeypatch.setattr(pilco.search, "rollout", rollout_with_jitter)
     policy = policies()["rbf"]
     with pytest.warns(JitterWarning, match="evaluations needed jitter") as record:
         out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, maxiter=3)

@@ -1,4 +1,4 @@
-"""Cost of a PILCO checkpoint as the run grows (pegtutor.storage).
+"""Cost of a PILCO checkpoint as the run grows (pegtutor.pilco.checkpoint).
 
     python tests/benchmarks/bench_checkpoint.py            # about 20 s
     python tests/benchmarks/bench_checkpoint.py --quick    # up to 50 trials

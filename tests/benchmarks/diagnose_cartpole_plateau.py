@@ -36,7 +36,7 @@ import numpy as np
 
 from pegtutor.benchmarks import cartpole_swingup, upright_error
 from pegtutor.pilco import PILCO
-from pegtutor.storage import MANIFEST
+from pegtutor.pilco.checkpoint import MANIFEST
 
 #: the search and model settings the diagnosed runs used (PILCO's defaults)
 OLD_SETTINGS = {
