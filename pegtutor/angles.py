@@ -37,7 +37,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from pegtutor import validation as check
-from pegtutor.costs import ExpectedCost, _expected_bump, expected_bump_product
+from pegtutor.costs import ExpectedCost, expected_bump_product, expected_bump_unchecked
+from pegtutor.moment_matching import moment_match_unchecked
 
 __all__ = [
     "TipCost",
@@ -212,11 +213,9 @@ def gp_gain(gp, m: np.ndarray, S: np.ndarray, grad: bool = False):
     convention): ``dK_a/dm = P G P - mu_a P`` with ``G = sum_i w_i nu_i nu_i^T``, and
     ``dK_a/dS = -sym(P (x) P g) + 1/2 sum_i w_i (P nu_i)^(x)3 - 1/2 (P g) (x) P``.
     """
-    from pegtutor.moment_matching import _moment_match  # the same intermediates
-
-    X = gp.Xu_ if hasattr(gp, "Xu_") else gp.X_  # a sparse GP's weights sit on its pseudo-inputs
+    X = gp.weight_inputs_  # a sparse GP's weights sit on its pseudo-inputs
     m, S = check.gaussian(m, S, X.shape[1])
-    mm = _moment_match(gp, X, m, S, True, grad, gain=grad)
+    mm = moment_match_unchecked(gp, X, m, S, True, grad, gain=grad)  # the same intermediates
     return mm.gain, mm.dgain_dm, mm.dgain_dS
 
 
@@ -297,7 +296,7 @@ class TipCost:
             m, S = check.gaussian(m, S, self.state_dim)
             tm = trig_moments(m, S, self.angle_dims, grad=grad)
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
-        e = _expected_bump(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
+        e = expected_bump_unchecked(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
         b = float(e["value"][0])
         variance = float("nan")
         if var:
@@ -309,6 +308,21 @@ class TipCost:
         dm = gz @ tm.dmean_dm + np.einsum("ij,ijd->d", gS, tm.dcov_dm)
         dS = np.einsum("i,ikl->kl", gz, tm.dmean_dS) + np.einsum("ij,ijkl->kl", gS, tm.dcov_dS)
         return ExpectedCost(mean=1.0 - b, var=variance, dm=dm, dS=0.5 * (dS + dS.T))
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (:meth:`from_dict` rebuilds the cost)."""
+        return {
+            "kind": "tip",
+            "G": self.G.tolist(),
+            "target": self.target.tolist(),
+            "width": self.width,
+            "angle_dims": list(self.angle_dims),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> TipCost:
+        """The cost :meth:`to_dict` described."""
+        return cls(d["G"], d["target"], d["width"], d["angle_dims"])
 
 
 def plot_trig_gaussian(mean: float, sd: float, ax=None, n: int = 2000, seed: int = 0):

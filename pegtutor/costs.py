@@ -91,10 +91,10 @@ def expected_bump(
     D = m.shape[0]
     Z = check.array("centres", np.atleast_2d(np.asarray(centres, dtype=float)), (None, D))
     W = check.covariance("W", W, D, tol=W_TOL)
-    return _expected_bump(m, S, Z, W, grad)
+    return expected_bump_unchecked(m, S, Z, W, grad)
 
 
-def _expected_bump(
+def expected_bump_unchecked(
     m: np.ndarray, S: np.ndarray, Z: np.ndarray, W: np.ndarray, grad: bool, dW: str | None = "full"
 ) -> dict[str, np.ndarray]:
     """:func:`expected_bump` on arguments already checked: ``Z`` (n, D), ``W`` symmetric PSD.
@@ -256,6 +256,20 @@ class Bump:
             cache[D] = (z, W)
         return cache[D]
 
+    def to_dict(self) -> dict:
+        """JSON-ready description (:meth:`from_dict` rebuilds the bump)."""
+        return {
+            "centre": list(self.centre),
+            "width": np.asarray(self.width, dtype=float).tolist(),
+            "weight": self.weight,
+            "dims": list(self.dims),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> Bump:
+        """The bump :meth:`to_dict` described."""
+        return cls(tuple(d["centre"]), d["width"], d["weight"], tuple(d["dims"]))
+
     def __call__(self, x: np.ndarray) -> np.ndarray:
         """b(x) for states ``x`` of shape (..., D)."""
         x = np.asarray(x, dtype=float)
@@ -306,7 +320,7 @@ class _BumpSum:
         dS = np.zeros((D, D)) if grad else None
         values = []
         for a, z, W in terms:  # z, W were checked when the bump was made
-            e = _expected_bump(m, S, z[None], W, grad, dW=None)
+            e = expected_bump_unchecked(m, S, z[None], W, grad, dW=None)
             values.append(float(e["value"][0]))
             mean += a * values[-1]
             if grad:
@@ -378,6 +392,20 @@ class SaturatingCost(_BumpSum):
     def _terms(self) -> list[tuple[float, Bump]]:
         a = -1.0 / len(self.bumps)
         return [(a, b) for b in self.bumps]
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (:meth:`from_dict` rebuilds the cost)."""
+        return {
+            "kind": "saturating",
+            "target": self.target.tolist(),
+            "width": list(self.widths) if len(self.widths) > 1 else self.width,
+            "dims": list(self.dims),
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> SaturatingCost:
+        """The cost :meth:`to_dict` described."""
+        return cls(d["target"], d["width"], d["dims"])
 
     def __repr__(self) -> str:
         return (
@@ -465,6 +493,21 @@ class ConstrainedCost(_BumpSum):
             sd = (softness * half[0], softness * half[1])
             penalties += [Bump(c, sd, weight=weight, dims=dims) for c in centres]
         return cls([goal], penalties)
+
+    def to_dict(self) -> dict:
+        """JSON-ready description (:meth:`from_dict` rebuilds the cost)."""
+        return {
+            "kind": "constrained",
+            "goals": [b.to_dict() for b in self.goals],
+            "obstacles": [b.to_dict() for b in self.obstacles],
+        }
+
+    @classmethod
+    def from_dict(cls, d: dict) -> ConstrainedCost:
+        """The cost :meth:`to_dict` described."""
+        return cls(
+            [Bump.from_dict(b) for b in d["goals"]], [Bump.from_dict(b) for b in d["obstacles"]]
+        )
 
     def __repr__(self) -> str:
         return f"ConstrainedCost({len(self.goals)} goals, {len(self.obstacles)} penalties)"

@@ -40,7 +40,10 @@ if TYPE_CHECKING:
 from scipy.linalg import cho_solve, lapack, solve_triangular
 from scipy.optimize import minimize
 
+from pegtutor.storage import DamagedFileError, read_npz, write_npz
+
 __all__ = [
+    "GPModel",
     "GaussianProcess",
     "JitterWarning",
     "cholesky_with_jitter",
@@ -238,7 +241,10 @@ def log_evidence(
 
 
 # --------------------------------------------------------------------------- validation
-def _as_finite_2d(name: str, A: object, n_cols: int | None = None) -> np.ndarray:
+def as_finite_2d(name: str, A: object, n_cols: int | None = None) -> np.ndarray:
+    """``A`` as a finite float array (n, n_cols) -- a 1-D ``Y...`` as one column -- or a
+    ValueError naming ``name``: the check both GPs make of their data (also used by
+    :mod:`pegtutor.sparse_gp`)."""
     arr = np.asarray(A, dtype=float)
     if arr.ndim == 1 and name.startswith("Y"):
         arr = arr[:, None]
@@ -276,8 +282,76 @@ def _positive(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
     return arr
 
 
+# --------------------------------------------------------------------------- the interface
+class GPModel:
+    """What both GPs of the package offer, full (:class:`GaussianProcess`) and sparse
+    (:class:`pegtutor.sparse_gp.SparseGP`): the interface moment matching
+    (:mod:`pegtutor.moment_matching`), :func:`pegtutor.angles.gp_gain` and PILCO read.
+
+    A subclass sets the training data ``X_`` (n, D), ``Y_`` (n, E) when it is fitted and
+    provides ``weight_inputs_``, ``beta_`` (E, n_w), ``Kinv_`` (E, n_w, n_w), the
+    hyperparameters ``lengthscales`` (E, D), ``signal_var`` (E,), ``noise_var`` (E,),
+    ``predict`` and the pair :meth:`to_arrays` / :meth:`from_arrays`; saving and loading
+    go through them.
+    """
+
+    #: Said by :meth:`_require_data` before the model is fitted.
+    _NO_DATA = "the GP has no data yet: call fit(X, Y) first"
+    #: What a file of this model is called in the error of :meth:`load`.
+    _SAVED = "saved GP"
+
+    X_: np.ndarray | None = None
+    Y_: np.ndarray | None = None
+
+    @property
+    def weight_inputs_(self) -> np.ndarray:
+        """(n_w, D) the inputs the weights ``beta_`` and ``Kinv_`` sit on: the training inputs
+        of a full GP, the pseudo-inputs of a sparse one (what moment matching sums over)."""
+        raise NotImplementedError
+
+    @property
+    def n_inputs(self) -> int:
+        """D, the input dimension."""
+        self._require_data()
+        return self.X_.shape[1]
+
+    @property
+    def n_outputs(self) -> int:
+        """E, the number of outputs (independent GPs)."""
+        self._require_data()
+        return self.Y_.shape[1]
+
+    def _require_data(self) -> None:
+        if self.X_ is None:
+            raise ValueError(self._NO_DATA)
+
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """The arrays that describe the fitted model (what :meth:`save` writes)."""
+        raise NotImplementedError
+
+    @classmethod
+    def from_arrays(cls, f: dict[str, np.ndarray]) -> GPModel:
+        """The model :meth:`to_arrays` described."""
+        raise NotImplementedError
+
+    def save(self, path: str | Path) -> None:
+        """Write the model's :meth:`to_arrays` to an ``.npz`` file (no pickle; atomic, through
+        :mod:`pegtutor.storage`)."""
+        write_npz(path, **self.to_arrays())
+
+    @classmethod
+    def load(cls, path: str | Path) -> GPModel:
+        """Read a model written by :meth:`save` (a damaged file raises
+        :class:`pegtutor.storage.DamagedFileError`, naming it)."""
+        f = read_npz(path)
+        try:
+            return cls.from_arrays(f)
+        except (KeyError, ValueError) as err:
+            raise DamagedFileError(path, f"not a {cls._SAVED} ({err})") from None
+
+
 # --------------------------------------------------------------------------- the model
-class GaussianProcess:
+class GaussianProcess(GPModel):
     """E independent zero-mean GPs with SE-ARD kernels on shared inputs (Eq 3-8 to 3-10).
 
     Parameters
@@ -360,22 +434,14 @@ class GaussianProcess:
         self._noise_var: np.ndarray | None = None
         self._cache: dict[str, np.ndarray] = {}
 
+    _NO_DATA = "the GP has no data yet: call fit(X, Y) or set_data(X, Y) first"
+
     # ------------------------------------------------------------- data and hyperparameters
     @property
-    def n_inputs(self) -> int:
-        """D, the input dimension."""
+    def weight_inputs_(self) -> np.ndarray:
+        """The training inputs ``X_``: a full GP's weights sit on every data point."""
         self._require_data()
-        return self.X_.shape[1]
-
-    @property
-    def n_outputs(self) -> int:
-        """E, the number of outputs (independent GPs)."""
-        self._require_data()
-        return self.Y_.shape[1]
-
-    def _require_data(self) -> None:
-        if self.X_ is None:
-            raise ValueError("the GP has no data yet: call fit(X, Y) or set_data(X, Y) first")
+        return self.X_
 
     def set_data(self, X: np.ndarray, Y: np.ndarray) -> GaussianProcess:
         """Store training data without optimising; hyperparameters get data-scaled defaults.
@@ -384,8 +450,8 @@ class GaussianProcess:
         square of the targets, noise variance = 1/100 of that) are what ``fit`` starts from.
         Existing hyperparameters of matching shape are kept.  Returns self.
         """
-        X = _as_finite_2d("X", X)
-        Y = _as_finite_2d("Y", Y)
+        X = as_finite_2d("X", X)
+        Y = as_finite_2d("Y", Y)
         if X.shape[0] != Y.shape[0]:
             raise ValueError(
                 f"X and Y must have the same number of rows; got {X.shape[0]} and {Y.shape[0]}"
@@ -547,8 +613,8 @@ class GaussianProcess:
         (like ``set_data``).
         Returns self.
         """
-        X = _as_finite_2d("X", X)
-        Y = _as_finite_2d("Y", Y)
+        X = as_finite_2d("X", X)
+        Y = as_finite_2d("Y", Y)
         if optimize and X.shape[0] < 2:
             raise ValueError(
                 f"need at least 2 training points to fit hyperparameters; got {X.shape[0]}"
@@ -649,7 +715,7 @@ class GaussianProcess:
         Xs = np.asarray(Xs, dtype=float)
         if Xs.ndim == 1 and Xs.size == self.n_inputs:
             Xs = Xs[None, :]
-        Xs = _as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
+        Xs = as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
         L, beta = self.L_, self.beta_
         m, E = Xs.shape[0], self.n_outputs
         mean = np.empty((m, E))
@@ -668,7 +734,7 @@ class GaussianProcess:
     ) -> np.ndarray:
         """Draw latent functions f_output at ``Xs`` (m, D) from the posterior: (n_samples, m)."""
         self._require_data()
-        Xs = _as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
+        Xs = as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
         a = int(output)
         ell, sf = self._lengthscales[a], self._signal_var[a]
         Ks = se_ard_kernel(self.X_, Xs, ell, sf)
@@ -678,7 +744,8 @@ class GaussianProcess:
         return _sample_gaussian(mean, cov, n_samples, seed)
 
     # ------------------------------------------------------------- persistence
-    def _to_arrays(self) -> dict[str, np.ndarray]:
+    def to_arrays(self) -> dict[str, np.ndarray]:
+        """Data, hyperparameters and settings (what :meth:`save` writes)."""
         self._require_data()
         return {
             "limits": np.array([self.max_snr, self.max_lengthscale]),
@@ -698,7 +765,8 @@ class GaussianProcess:
         }
 
     @classmethod
-    def _from_arrays(cls, f: dict[str, np.ndarray]) -> GaussianProcess:
+    def from_arrays(cls, f: dict[str, np.ndarray]) -> GaussianProcess:
+        """The GP :meth:`to_arrays` described (its factors recomputed)."""
         n_restarts, max_iter, seed, *warm = (int(v) for v in f["settings"])  # warm: newer
         limits = f["limits"] if "limits" in f else (500.0, 1000.0)
         gp = cls(
@@ -714,25 +782,6 @@ class GaussianProcess:
         gp.signal_var = f["signal_var"]
         gp.noise_var = f["noise_var"]
         return gp
-
-    def save(self, path: str | Path) -> None:
-        """Write data and hyperparameters to an ``.npz`` file (no pickle; atomic, through
-        :mod:`pegtutor.storage`)."""
-        from pegtutor.storage import write_npz
-
-        write_npz(path, **self._to_arrays())
-
-    @classmethod
-    def load(cls, path: str | Path) -> GaussianProcess:
-        """Read a GP written by :meth:`save` (a damaged file raises
-        :class:`pegtutor.storage.DamagedFileError`, naming it)."""
-        from pegtutor.storage import DamagedFileError, read_npz
-
-        f = read_npz(path)
-        try:
-            return cls._from_arrays(f)
-        except (KeyError, ValueError) as err:
-            raise DamagedFileError(path, f"not a saved GP ({err})") from None
 
     def __repr__(self) -> str:
         if self.X_ is None:
@@ -767,7 +816,7 @@ def sample_prior(
 
     Taught in ``06_gaussian_processes.ipynb``.
     """
-    Xs = _as_finite_2d("Xs", Xs)
+    Xs = as_finite_2d("Xs", Xs)
     K = se_ard_kernel(Xs, Xs, lengthscales, signal_var)
     return _sample_gaussian(np.zeros(Xs.shape[0]), K, n_samples, seed)
 
@@ -860,7 +909,7 @@ def plot_held_out(
     """
     import matplotlib.pyplot as plt
 
-    Y_test = _as_finite_2d("Y_test", Y_test)
+    Y_test = as_finite_2d("Y_test", Y_test)
     mean, var = gp.predict(X_test)
     E = mean.shape[1]
     names = names or [f"output {a}" for a in range(E)]

@@ -63,7 +63,7 @@ import numpy as np
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-from pegtutor.gp import GaussianProcess, single_threaded_blas
+from pegtutor.gp import GaussianProcess, GPModel, single_threaded_blas
 from pegtutor.parallel import current_threads, thread_map
 from pegtutor.validation import SYMMETRY_TOL, gaussian
 
@@ -179,19 +179,17 @@ def moment_match(
 
     Taught in ``07_moment_matching.ipynb``.
     """
-    from pegtutor.sparse_gp import SparseGP
-
-    if not isinstance(gp, GaussianProcess | SparseGP):
+    if not isinstance(gp, GPModel):
         raise TypeError(
             f"gp must be a pegtutor.gp.GaussianProcess or a pegtutor.sparse_gp.SparseGP; "
             f"got {type(gp).__name__}"
         )
     gp._require_data()
     # a sparse GP's weights sit on its pseudo-inputs (same formulas, module pegtutor.sparse_gp)
-    X = gp.Xu_ if isinstance(gp, SparseGP) else gp.X_
+    X = gp.weight_inputs_
     m, S = validate_gaussian(m, S, X.shape[1])
     with single_threaded_blas():
-        return _moment_match(gp, X, m, S, noise, grad)
+        return moment_match_unchecked(gp, X, m, S, noise, grad)
 
 
 # A pair of outputs costs an n x n exp and a few n x n products; from this n on the pairs are
@@ -224,7 +222,7 @@ def _work_arrays(k: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     return arrays
 
 
-def _moment_match(
+def moment_match_unchecked(
     gp: GaussianProcess,
     X: np.ndarray,
     m: np.ndarray,

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pegtutor import validation as check
-from pegtutor.costs import _expected_bump
+from pegtutor.costs import expected_bump_unchecked
 
 __all__ = [
     "GPMeanPolicy",
@@ -246,9 +246,9 @@ class Policy:
         (symmetric convention) and ``params`` (see :class:`PolicyMoments`).
         """
         m, S = check.gaussian(m, S, self.state_dim)
-        return self._moments(m, S, grad)
+        return self.moments_unchecked(m, S, grad)
 
-    def _moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
+    def moments_unchecked(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
         """:meth:`moments` on a Gaussian already checked (long-term prediction calls it at
         every step of every objective evaluation, on covariances it has checked itself)."""
         inner = self._raw_moments(m, S, grad)
@@ -261,6 +261,20 @@ class Policy:
     def n_params(self) -> int:
         """Length of the flat parameter vector."""
         return self.params.size
+
+    @staticmethod
+    def from_dict(d: dict) -> Policy:
+        """Rebuild a policy from its ``to_dict()`` (the ``kind`` picks the class)."""
+        squash = d.get("squash", "sin")  # files saved before the choice existed are "sin"
+        if d.get("kind") == "linear":
+            return LinearPolicy(d["A"], d["b"], d["u_max"], squash)
+        if d.get("kind") == "rbf":
+            return RBFPolicy(d["centres"], d["weights"], d["lengthscales"], d["u_max"], squash)
+        if d.get("kind") == "gp-mean":
+            return GPMeanPolicy(
+                d["centres"], d["targets"], d["lengthscales"], d["u_max"], d["noise"], squash
+            )
+        raise ValueError(f"unknown policy kind {d.get('kind')!r}")
 
     def _set_u_max(self, u_max, squash: str = "sin") -> None:
         self.squash = check.one_of("squash", squash, SQUASHES)
@@ -360,7 +374,7 @@ class LinearPolicy(Policy):
         return out
 
     def to_dict(self) -> dict:
-        """JSON-ready description (see :func:`pegtutor.pilco.policy_from_dict`)."""
+        """JSON-ready description (:meth:`Policy.from_dict` rebuilds the policy)."""
         return {
             "kind": "linear",
             "A": self.A.tolist(),
@@ -482,14 +496,14 @@ class RBFPolicy(Policy):
         iL = 1.0 / ell**2
         Wl = np.diag(iL)
         # first moments: q_i = E[k_i(x)]
-        eq = _expected_bump(m, S, C, Wl, grad, dW="diag")
+        eq = expected_bump_unchecked(m, S, C, Wl, grad, dW="diag")
         q = eq["value"]
         mu = Y.T @ q
         # second moments: Q_ij = a_ij E[bump at (c_i + c_j)/2 with matrix 2 Lambda^{-1}]
         delta = C[:, None, :] - C[None, :, :]  # (n, n, D)
         a = np.exp(-0.25 * np.sum(delta**2 * iL, axis=2))
         cbar = 0.5 * (C[:, None, :] + C[None, :, :]).reshape(n * n, D)
-        eg = _expected_bump(m, S, cbar, 2 * Wl, grad, dW="diag")
+        eg = expected_bump_unchecked(m, S, cbar, 2 * Wl, grad, dW="diag")
         g = eg["value"].reshape(n, n)
         Q = a * g
         Sig = Y.T @ Q @ Y - np.outer(mu, mu)
@@ -580,7 +594,7 @@ class RBFPolicy(Policy):
         return out
 
     def to_dict(self) -> dict:
-        """JSON-ready description (see :func:`pegtutor.pilco.policy_from_dict`)."""
+        """JSON-ready description (:meth:`Policy.from_dict` rebuilds the policy)."""
         return {
             "kind": "rbf",
             "centres": self.centres.tolist(),
@@ -710,7 +724,7 @@ class GPMeanPolicy(RBFPolicy):
         return out
 
     def to_dict(self) -> dict:
-        """JSON-ready description (see :func:`pegtutor.pilco.policy_from_dict`)."""
+        """JSON-ready description (:meth:`Policy.from_dict` rebuilds the policy)."""
         return {
             "kind": "gp-mean",
             "centres": self.centres.tolist(),

@@ -54,15 +54,15 @@ Used by :class:`pegtutor.pilco.PILCO` with ``n_pseudo=...`` (``11_swing_up.ipynb
 from __future__ import annotations
 
 import warnings
-from pathlib import Path
 
 import numpy as np
 from scipy.linalg import cho_solve, solve_triangular
 
 from pegtutor.gp import (
     GaussianProcess,
-    _as_finite_2d,
+    GPModel,
     _positive,
+    as_finite_2d,
     cholesky_with_jitter,
     se_ard_kernel,
     single_threaded_blas,
@@ -214,11 +214,11 @@ def optimise_pseudo_inputs(
     (E,), (E,).  Taught in ``11_swing_up.ipynb``."""
     from scipy.optimize import minimize
 
-    X = _as_finite_2d("X", X)
-    Y = _as_finite_2d("Y", Y)
+    X = as_finite_2d("X", X)
+    Y = as_finite_2d("Y", Y)
     if X.shape[0] != Y.shape[0]:
         raise ValueError(f"X and Y must have the same rows; got {X.shape[0]} and {Y.shape[0]}")
-    Xu = _as_finite_2d("Xu", Xu, n_cols=X.shape[1])
+    Xu = as_finite_2d("Xu", Xu, n_cols=X.shape[1])
     M, D = Xu.shape
     E = Y.shape[1]
     lengthscales = _positive("lengthscales", lengthscales, (E, D))
@@ -251,7 +251,7 @@ def optimise_pseudo_inputs(
     return res.x.reshape(M, D)
 
 
-class SparseGP:
+class SparseGP(GPModel):
     """E independent FITC GPs with SE-ARD kernels on shared pseudo-inputs (module docstring).
 
     Parameters
@@ -338,8 +338,8 @@ class SparseGP:
         model: its hyperparameters start the full GP's fit, and with ``"evidence"`` a sparse
         model's M pseudo-inputs start their search (for ``pseudo_maxiter`` iterations).
         """
-        X = _as_finite_2d("X", X)
-        Y = _as_finite_2d("Y", Y)
+        X = as_finite_2d("X", X)
+        Y = as_finite_2d("Y", Y)
         if X.shape[0] != Y.shape[0]:
             raise ValueError(
                 f"X and Y must have the same number of rows; got {X.shape[0]} and {Y.shape[0]}"
@@ -397,15 +397,15 @@ class SparseGP:
         """Set data, pseudo-inputs and hyperparameters (no optimisation); compute the FITC
         weights.  ``X`` (n, D), ``Y`` (n, E), ``Xu`` (M, D); hyperparameters of shapes
         (E, D), (E,), (E,) (or broadcasting to them).  Returns self."""
-        X = _as_finite_2d("X", X)
-        Y = _as_finite_2d("Y", Y)
+        X = as_finite_2d("X", X)
+        Y = as_finite_2d("Y", Y)
         if X.shape[0] != Y.shape[0] or X.shape[0] < 1:
             raise ValueError(
                 f"X and Y must have the same, positive number of rows; got {X.shape[0]} "
                 f"and {Y.shape[0]}"
             )
         D, E = X.shape[1], Y.shape[1]
-        Xu = _as_finite_2d("Xu", Xu, n_cols=D)
+        Xu = as_finite_2d("Xu", Xu, n_cols=D)
         ell = _positive("lengthscales", lengthscales, (E, D))
         sf = _positive("signal_var", signal_var, (E,))
         sn = _positive("noise_var", noise_var, (E,))
@@ -423,21 +423,14 @@ class SparseGP:
         return self
 
     # ------------------------------------------------------------------ the model
-    def _require_data(self) -> None:
-        if self.Xu_ is None:
-            raise ValueError("the sparse GP has no data yet: call fit(X, Y) or condition(...)")
+    _NO_DATA = "the sparse GP has no data yet: call fit(X, Y) or condition(...)"
+    _SAVED = "saved sparse GP"
 
     @property
-    def n_inputs(self) -> int:
-        """D, the input dimension."""
+    def weight_inputs_(self) -> np.ndarray:
+        """The pseudo-inputs ``Xu_``: FITC's weights sit on them."""
         self._require_data()
-        return self.X_.shape[1]
-
-    @property
-    def n_outputs(self) -> int:
-        """E, the number of outputs."""
-        self._require_data()
-        return self.Y_.shape[1]
+        return self.Xu_
 
     def predict(self, Xs: np.ndarray, noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """FITC predictive mean and variance at ``Xs`` (m, D): each (m, E).
@@ -449,7 +442,7 @@ class SparseGP:
         Xs = np.asarray(Xs, dtype=float)
         if Xs.ndim == 1 and Xs.size == self.n_inputs:
             Xs = Xs[None, :]
-        Xs = _as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
+        Xs = as_finite_2d("Xs", Xs, n_cols=self.n_inputs)
         m, E = Xs.shape[0], self.n_outputs
         mean, var = np.empty((m, E)), np.empty((m, E))
         with single_threaded_blas():
@@ -463,7 +456,7 @@ class SparseGP:
         return mean, var
 
     # ------------------------------------------------------------------ persistence
-    def _to_arrays(self) -> dict[str, np.ndarray]:
+    def to_arrays(self) -> dict[str, np.ndarray]:
         """The arrays that describe the model (data, pseudo-inputs, hyperparameters); the
         key ``"Xu"`` tells a sparse model's file from a full GP's."""
         self._require_data()
@@ -479,31 +472,13 @@ class SparseGP:
         }
 
     @classmethod
-    def _from_arrays(cls, f) -> SparseGP:
+    def from_arrays(cls, f) -> SparseGP:
+        """The sparse GP :meth:`to_arrays` described (the FITC weights recomputed)."""
         n_pseudo, seed = (int(v) for v in f["settings"])
         sgp = cls(n_pseudo=n_pseudo, seed=None if seed < 0 else seed, ridge=float(f["ridge"]))
         return sgp.condition(
             f["X"], f["Y"], f["Xu"], f["lengthscales"], f["signal_var"], f["noise_var"]
         )
-
-    def save(self, path: str | Path) -> None:
-        """Write data, pseudo-inputs and hyperparameters to an ``.npz`` file (no pickle;
-        atomic, through :mod:`pegtutor.storage`)."""
-        from pegtutor.storage import write_npz
-
-        write_npz(path, **self._to_arrays())
-
-    @classmethod
-    def load(cls, path: str | Path) -> SparseGP:
-        """Read a sparse GP written by :meth:`save` (the FITC weights are recomputed; a damaged
-        file raises :class:`pegtutor.storage.DamagedFileError`, naming it)."""
-        from pegtutor.storage import DamagedFileError, read_npz
-
-        f = read_npz(path)
-        try:
-            return cls._from_arrays(f)
-        except (KeyError, ValueError) as err:
-            raise DamagedFileError(path, f"not a saved sparse GP ({err})") from None
 
     def __repr__(self) -> str:
         if self.Xu_ is None:

@@ -31,6 +31,7 @@ __all__ = [
     "DamagedFileError",
     "atomic_path",
     "atomic_write",
+    "npz_bytes",
     "read_json",
     "read_npz",
     "save_figure",
@@ -137,7 +138,8 @@ def read_json(path: str | Path) -> object:
         raise DamagedFileError(path, f"not valid JSON ({err})") from None
 
 
-def _npz_bytes(arrays: dict[str, np.ndarray], compressed: bool) -> bytes:
+def npz_bytes(arrays: dict[str, np.ndarray], compressed: bool) -> bytes:
+    """The bytes of an ``.npz`` file holding ``arrays`` (to hash them before writing)."""
     buf = io.BytesIO()
     (np.savez_compressed if compressed else np.savez)(buf, **arrays)
     return buf.getvalue()
@@ -153,7 +155,7 @@ def write_npz(path: str | Path, compressed: bool = False, **arrays) -> Path:
             raise ValueError(
                 f"array {name!r} holds Python objects; they cannot be saved without pickle"
             )
-    return atomic_write(path, _npz_bytes(arrays, compressed))
+    return atomic_write(path, npz_bytes(arrays, compressed))
 
 
 def read_npz(path: str | Path, data: bytes | None = None) -> dict[str, np.ndarray]:

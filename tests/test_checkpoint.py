@@ -279,3 +279,47 @@ def test_an_old_style_folder_is_refused_with_a_reason(tmp_path):
         PILCO.load(tmp_path)
     with pytest.raises(FileNotFoundError, match="no PILCO checkpoint"):
         PILCO.load(tmp_path / "nothing")
+
+
+LOOP_SETTINGS = {"maxiter": 5, "restarts": 0, "gp_restarts": 0}
+
+
+def test_a_checkpoint_written_before_the_package_split_still_loads(tmp_path):
+    """tests/fixtures/pilco_checkpoint_v2 was written by pegtutor before PILCO became a package
+    (format version 2): it loads, and matches a fresh run of the settings it was made with."""
+    import shutil
+    from pathlib import Path
+
+    from pegtutor.costs import SaturatingCost
+    from pegtutor.policies import RBFPolicy
+
+    folder = tmp_path / "old"
+    shutil.copytree(Path(__file__).parent / "fixtures" / "pilco_checkpoint_v2", folder)
+    old = PILCO.load(folder, PuckEnv(noise_std=0.002), progress=False)
+    m0 = np.array([0.2, 0.75, 0.0, 0.0])
+    policy = RBFPolicy.random(m0, 0.2, 2, n_basis=3, u_max=1.0, weight_scale=0.3, seed=1)
+    fresh = PILCO(
+        PuckEnv(noise_std=0.002),
+        policy,
+        SaturatingCost([0.7, 0.2], width=0.3),
+        8,
+        seed=1,
+        progress=False,
+        **LOOP_SETTINGS,
+    )
+    fresh.run(1)
+    assert [r.kind for r in old.history] == ["random", "policy"]
+    for a, b in zip(old.history, fresh.history, strict=True):
+        assert (a.trial, a.kind, a.success, a.collisions, a.n_data) == (
+            b.trial,
+            b.kind,
+            b.success,
+            b.collisions,
+            b.n_data,
+        )
+        np.testing.assert_allclose(a.states, b.states, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(old.policy.params, fresh.policy.params, rtol=1e-7, atol=1e-10)
+    np.testing.assert_allclose(old.gp.lengthscales, fresh.gp.lengthscales, rtol=1e-7)
+    np.testing.assert_array_equal(old.X.shape, fresh.X.shape)
+    old.run(1)  # and it resumes: the new trial is saved beside the old ones
+    assert len(PILCO.load(folder, progress=False).history) == 3

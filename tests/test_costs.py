@@ -131,11 +131,11 @@ def test_bump_derivatives_match_finite_differences(gaussian):
 
     # the policy's length scales need only the diagonal: the same numbers, and nothing of W
     # is computed for a cost (a fixed W)
-    from pegtutor.costs import _expected_bump
+    from pegtutor.costs import expected_bump_unchecked
 
-    diag = _expected_bump(m, S, z, W, grad=True, dW="diag")
+    diag = expected_bump_unchecked(m, S, z, W, grad=True, dW="diag")
     np.testing.assert_allclose(diag["dW_diag"], np.einsum("kdd->kd", e["dW"]), rtol=1e-12)
-    assert "dW" not in diag and "dW" not in _expected_bump(m, S, z, W, grad=True, dW=None)
+    assert "dW" not in diag and "dW" not in expected_bump_unchecked(m, S, z, W, grad=True, dW=None)
 
 
 def test_from_scene_penalises_the_wall():
@@ -165,10 +165,10 @@ def test_bad_input_raises():
 
 
 def test_several_widths_survive_saving():
-    from pegtutor.pilco import cost_from_dict, cost_to_dict
+    from pegtutor.pilco import cost_from_dict
 
     cost = SaturatingCost([0.35, 0.45], width=(0.05, 0.25))
-    again = cost_from_dict(json.loads(json.dumps(cost_to_dict(cost))))
+    again = cost_from_dict(json.loads(json.dumps(cost.to_dict())))
     x = samples(np.array([0.3, 0.5, 0.0, 0.0]), 0.01 * np.eye(D), n=50)
     np.testing.assert_array_equal(again(x), cost(x))
     assert again.widths == (0.05, 0.25)

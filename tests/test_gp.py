@@ -244,9 +244,9 @@ def test_a_saved_gp_keeps_its_warm_start(tmp_path):
     for warm in (False, True):
         GaussianProcess(warm_start=warm).set_data(X, Y).save(tmp_path / "gp.npz")
         assert GaussianProcess.load(tmp_path / "gp.npz").warm_start is warm
-    old = GaussianProcess().set_data(X, Y)._to_arrays()
+    old = GaussianProcess().set_data(X, Y).to_arrays()
     old["settings"] = old["settings"][:3]  # a file from before warm_start
-    assert GaussianProcess._from_arrays(old).warm_start is False
+    assert GaussianProcess.from_arrays(old).warm_start is False
 
 
 def test_samples_have_the_predicted_moments():

@@ -190,18 +190,20 @@ def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit
     for k in (1, 2):
         with thread_limit(k):
             for gain in (False, True):  # a second call reuses the thread's work arrays
-                results[k, gain] = mm_module._moment_match(gp, gp.X_, m, S, True, True, gain)
+                results[k, gain] = mm_module.moment_match_unchecked(
+                    gp, gp.X_, m, S, True, True, gain
+                )
     whole, halves = [list(range(10))], [[0, 2, 4, 6, 8], [1, 3, 5, 7, 9]]  # every other pair
     assert pairs_seen == [whole, whole, halves, halves]
     monkeypatch.setattr(mm_module, "THREADS_FROM_N", gp.X_.shape[0] + 1)  # not shared
     with thread_limit(2):
-        results["batch"] = mm_module._moment_match(gp, gp.X_, m, S, True, True, True)
+        results["batch"] = mm_module.moment_match_unchecked(gp, gp.X_, m, S, True, True, True)
     assert pairs_seen[-1] == whole
     monkeypatch.setattr(mm_module, "THREADS_FROM_N", real_from_n)
     after = moment_match(small, m, S, grad=True)  # the arrays replaced again for n = 20
     monkeypatch.setattr(mm_module, "KEEP_WORK_ARRAYS_UP_TO", 50**2)  # too large to keep
     with thread_limit(2):
-        unkept = mm_module._moment_match(gp, gp.X_, m, S, True, True, True)
+        unkept = mm_module.moment_match_unchecked(gp, gp.X_, m, S, True, True, True)
     assert mm_module._LOCAL.arrays is None  # let go, not held between calls
     np.testing.assert_array_equal(unkept.dcov_dS, results[1, True].dcov_dS)
     pairs = [(results[1, g], results[2, g]) for g in (False, True)] + [(before, after)]

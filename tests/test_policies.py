@@ -8,6 +8,7 @@ import pytest
 from pegtutor.policies import (
     GPMeanPolicy,
     LinearPolicy,
+    Policy,
     PolicyMoments,
     RBFPolicy,
     saturate_moments,
@@ -142,17 +143,16 @@ def test_saturation_is_bounded_flat_at_the_bound_and_steeper_at_zero():
 
 
 def test_saturation_survives_a_json_round_trip_and_rejects_unknown_squashes():
-    from pegtutor.pilco import policy_from_dict
 
     for name in ("linear-sat", "rbf-sat", "gp-mean-sat"):
         pol = make(name)
-        back = policy_from_dict(json.loads(json.dumps(pol.to_dict())))
+        back = Policy.from_dict(json.loads(json.dumps(pol.to_dict())))
         assert back.squash == "sat"
         x = np.random.default_rng(0).normal(size=(5, D))
         np.testing.assert_allclose(back(x), pol(x))
     old = make("rbf").to_dict()
     del old["squash"]  # a file saved before the choice existed
-    assert policy_from_dict(old).squash == "sin"
+    assert Policy.from_dict(old).squash == "sin"
     with pytest.raises(ValueError, match="squash"):
         RBFPolicy(np.zeros((2, D)), np.zeros((2, F)), np.ones(D), 1.0, squash="tanh")
 
@@ -220,7 +220,6 @@ def test_gp_mean_policy_is_the_posterior_mean_through_its_pseudo_targets():
     """Independent check: at its centres the network returns the GP posterior mean
     K (K + s^2 I)^-1 t, computed here from scratch, which is near the targets for a small
     noise; a checkpoint's dict rebuilds the same function; bad noise is named."""
-    from pegtutor.pilco import policy_from_dict
 
     rng = np.random.default_rng(3)
     C, t, ell = rng.normal(size=(6, 3)), rng.normal(size=(6, 1)), np.array([1.5, 1.0, 2.0])
@@ -229,7 +228,7 @@ def test_gp_mean_policy_is_the_posterior_mean_through_its_pseudo_targets():
     K = np.exp(-0.5 * d2)
     np.testing.assert_allclose(pol(C), K @ np.linalg.solve(K + 1e-4 * np.eye(6), t), atol=1e-10)
     np.testing.assert_allclose(pol(C), t, atol=1e-3)
-    again = policy_from_dict(pol.to_dict())
+    again = Policy.from_dict(pol.to_dict())
     x = rng.normal(size=(20, 3))
     np.testing.assert_allclose(again(x), pol(x))
     np.testing.assert_allclose(again.params, pol.params)

@@ -370,3 +370,27 @@ def test_the_policy_gradient_through_a_sparse_model_with_angles_matches_finite_d
             12 * h
         )
         assert abs(dJ @ v - fd) <= 1e-5 * max(abs(fd), np.linalg.norm(dJ)), (dJ @ v, fd)
+
+
+def test_both_gps_answer_the_one_interface(tmp_path):
+    """GaussianProcess and SparseGP are GPModels: the weights sit on X_ / Xu_, the shared
+    save/load round-trips each to the same predictions and names a damaged file."""
+    from pegtutor.gp import GPModel
+    from pegtutor.storage import DamagedFileError, write_npz
+
+    rng = np.random.default_rng(0)
+    X = rng.uniform(-1, 1, (30, 2))
+    Y = np.sin(X[:, :1]) + 0.01 * rng.normal(size=(30, 1))
+    full = GaussianProcess(n_restarts=0, seed=0).fit(X, Y)
+    sparse = SparseGP(8, seed=0).fit(X, Y)
+    assert full.weight_inputs_ is full.X_ and sparse.weight_inputs_ is sparse.Xu_
+    for gp in (full, sparse):
+        assert isinstance(gp, GPModel) and (gp.n_inputs, gp.n_outputs) == (2, 1)
+        gp.save(tmp_path / "gp.npz")
+        back = type(gp).load(tmp_path / "gp.npz")
+        np.testing.assert_array_equal(back.predict(X[:5])[0], gp.predict(X[:5])[0])
+    write_npz(tmp_path / "bad.npz", X=X)
+    with pytest.raises(DamagedFileError, match=r"bad\.npz.*not a saved sparse GP"):
+        SparseGP.load(tmp_path / "bad.npz")
+    with pytest.raises(ValueError, match="sparse GP has no data yet"):
+        _ = SparseGP(8).n_inputs

@@ -34,7 +34,7 @@ from pegtutor.pilco.agent import (
     DynamicsGP,
     StartOutsideWarning,
 )
-from pegtutor.pilco.checkpoint import cost_from_dict, cost_to_dict, policy_from_dict
+from pegtutor.pilco.checkpoint import cost_from_dict
 from pegtutor.pilco.plots import draw_trial, plot_history, plot_prediction, replay
 from pegtutor.pilco.propagation import (
     ROUNDING_TOL,
@@ -63,12 +63,10 @@ __all__ = [
     "TrialRecord",
     "collision_probability",
     "cost_from_dict",
-    "cost_to_dict",
     "draw_trial",
     "optimise_policy",
     "plot_history",
     "plot_prediction",
-    "policy_from_dict",
     "policy_input",
     "propagate",
     "replay",

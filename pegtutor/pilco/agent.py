@@ -21,12 +21,13 @@ import numpy as np
 from pegtutor import validation as check
 from pegtutor.angles import check_angle_dims
 from pegtutor.gp import GaussianProcess
-from pegtutor.pilco.checkpoint import load_pilco, save_pilco
+from pegtutor.pilco.checkpoint import MANIFEST, Checkpoint
 from pegtutor.pilco.propagation import Prediction, policy_input, rollout
 from pegtutor.pilco.search import OPTIMISERS, optimise_policy
 from pegtutor.pilco.trial import TrialRecord
 from pegtutor.policies import Policy
 from pegtutor.sparse_gp import PSEUDO_INPUTS, SparseGP
+from pegtutor.storage import DamagedFileError
 
 # -- the dynamics model ---------------------------------------------------------------------------
 #: PILCO's curbs on the model's fit (see :class:`DynamicsGP`): length scales in input standard
@@ -294,6 +295,7 @@ class PILCO:
         self.history: list[TrialRecord] = []
         self.gp: GaussianProcess | None = None
         self.prediction: Prediction | None = None
+        self._checkpoint = Checkpoint()  # what was saved where (a save writes only new trials)
 
     def run(self, n_trials: int) -> list[TrialRecord]:
         """Random trials first (if no data yet), then ``n_trials`` learned-policy trials.
@@ -543,13 +545,55 @@ class PILCO:
         values["start_mean"], values["start_cov"] = self._given_mean, self._given_cov
         return {k: None if v is None else np.asarray(v).tolist() for k, v in values.items()}
 
+    def state(self) -> dict:
+        """The run as a checkpoint saves it (:mod:`pegtutor.pilco.checkpoint`).
+
+        Keys: ``settings`` (JSON-ready, the start distribution as it was given), ``custom``
+        (whether ``success`` / ``collisions`` are custom functions, which cannot be saved),
+        ``state_dim``, ``policy``, ``cost``, the data ``X``, ``Y`` and ``trial_of`` (the trial
+        of each transition), the ``history``, the model ``gp`` and the start mean ``m0``
+        (estimated from the trials run so far if it is not set yet).  The arrays and objects
+        are the agent's own, not copies.
+        """
+        m0 = self.m0
+        if m0 is None and self.history:  # trials run one by one: the start estimated from them
+            m0 = self.start_distribution()[0]
+        return {
+            "settings": self._settings(),
+            "custom": {"success": self._custom_success, "collisions": self._custom_collisions},
+            "state_dim": self.state_dim,
+            "policy": self.policy,
+            "cost": self.cost,
+            "X": self.X,
+            "Y": self.Y,
+            "trial_of": self.trial_of,
+            "history": self.history,
+            "gp": self.gp,
+            "m0": m0,
+        }
+
+    def restore(self, state: dict) -> PILCO:
+        """Put back the data, history, model and start mean of a :meth:`state` (``m0`` None
+        leaves the start as the settings give it).  Returns self.
+
+        The policy, cost and settings are the agent's own (:meth:`load` builds the agent from
+        the saved ones first).
+        """
+        self.X, self.Y, self.trial_of = state["X"], state["Y"], state["trial_of"]
+        self.history = list(state["history"])
+        self.gp = state["gp"]
+        if state["m0"] is not None:
+            self.m0 = np.array(state["m0"], dtype=float)
+        return self
+
     def save(self, path: str | Path) -> Path:
-        """Checkpoint the run into the folder ``path`` (crash-safe; see :mod:`pegtutor.pilco.checkpoint`).
+        """Checkpoint the run into the folder ``path`` (crash-safe; see
+        :mod:`pegtutor.pilco.checkpoint`).
 
         Only the trials added since the last save are written, then a manifest that commits
         them: a kill at any instant leaves the previous save or this one, never a mix.
         """
-        return save_pilco(self, path)
+        return self._checkpoint.save(self.state(), path)
 
     @classmethod
     def load(
@@ -569,4 +613,32 @@ class PILCO:
         is checked; a damaged or inconsistent folder raises
         :class:`pegtutor.storage.DamagedFileError` naming the file.
         """
-        return load_pilco(cls, path, env, success=success, collisions=collisions, **overrides)
+        checkpoint, state = Checkpoint.read(path, cls._SETTINGS)
+        for name, given in (("success", success), ("collisions", collisions)):
+            if state["custom"].get(name) and given is None:
+                warnings.warn(
+                    f"the saved run counted {name} with a custom function, which cannot be "
+                    f"saved; pass {name}=... to PILCO.load, or later trials use the default",
+                    UserWarning,
+                    stacklevel=2,
+                )
+        settings = {**state["settings"], **overrides}
+        settings.setdefault("save_dir", checkpoint.folder)
+        horizon = settings.pop("horizon")
+        try:
+            agent = cls(
+                env,
+                state["policy"],
+                state["cost"],
+                horizon,
+                success=success,
+                collisions=collisions,
+                **settings,
+            )
+        except (TypeError, ValueError) as err:
+            raise DamagedFileError(
+                checkpoint.folder / MANIFEST, f"the saved settings are not valid ({err})"
+            ) from None
+        agent.restore(state)
+        agent._checkpoint = checkpoint  # the next save writes only the trials after these
+        return agent

@@ -37,9 +37,9 @@ import numpy as np
 
 from pegtutor import validation as check
 from pegtutor.angles import TipCost, TrigMoments, augment, input_dims, trig_moments
-from pegtutor.gp import GaussianProcess, JitterWarning, single_threaded_blas
+from pegtutor.gp import GaussianProcess, GPModel, JitterWarning, single_threaded_blas
+from pegtutor.moment_matching import SYMMETRY_TOL, moment_match, moment_match_unchecked
 from pegtutor.policies import Policy
-from pegtutor.sparse_gp import SparseGP
 
 
 # -- one step -------------------------------------------------------------------------------------
@@ -377,7 +377,7 @@ def _gp_step(
 def _policy_moments(policy, m, S, grad):
     """The policy's moments at a Gaussian that long-term prediction has checked itself
     (its unchecked path; a stand-in policy without one is asked through ``moments``)."""
-    inner = getattr(policy, "_moments", None)
+    inner = getattr(policy, "moments_unchecked", None)
     return policy.moments(m, S, grad=grad) if inner is None else inner(m, S, grad)
 
 
@@ -391,11 +391,7 @@ def _moment_match(gp, m, S, grad, gain=False, noise=True):
     (an eigen-decomposition) and the per-call thread-pool switch (:func:`rollout` switches
     once for the whole horizon); see ``tests/benchmarks/bench_swing_up.py`` for the saving.
     """
-    from pegtutor.moment_matching import _moment_match as core  # imported late on purpose
-    from pegtutor.moment_matching import moment_match
-
-    sparse = isinstance(gp, SparseGP)  # FITC: the same core on its pseudo-inputs
-    if not (sparse or isinstance(gp, GaussianProcess)):  # a stand-in model (tests)
+    if not isinstance(gp, GPModel):  # not a GP: moment_match says what is wrong
         return moment_match(gp, m, S, noise=noise, grad=grad)
     gp._require_data()
     if m.shape != (gp.X_.shape[1],) or S.shape != (m.size, m.size):
@@ -404,7 +400,8 @@ def _moment_match(gp, m, S, grad, gain=False, noise=True):
             f"{m.size}: the policy's and the GP's dimensions disagree"
         )
     # with the gain's derivatives (angles) the cross-covariance's are not needed
-    return core(gp, gp.Xu_ if sparse else gp.X_, m, S, noise, grad, gain, cross=not gain)
+    X = gp.weight_inputs_  # a sparse GP (FITC): the same core on its pseudo-inputs
+    return moment_match_unchecked(gp, X, m, S, noise, grad, gain, cross=not gain)
 
 
 # A covariance built from exact moments is positive semi-definite in exact arithmetic; rounding
@@ -427,8 +424,6 @@ def _lift_rounding(S: np.ndarray, what: str) -> np.ndarray:
     :class:`RoundingJitterWarning`) if rounding left it outside the tolerance of
     :func:`pegtutor.moment_matching.validate_gaussian`; :class:`IndefiniteCovarianceError` if
     it is far from PSD."""
-    from pegtutor.moment_matching import SYMMETRY_TOL
-
     S = (S + S.T) / 2
     scale = float(np.abs(S).max())
     lam = float(np.linalg.eigvalsh(S)[0])

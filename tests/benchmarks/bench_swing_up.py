@@ -234,7 +234,9 @@ def profile_share() -> None:
     st = pstats.Stats(prof)
     total = st.total_tt
     mm = sum(
-        v[3] for k, v in st.stats.items() if k[2] == "_moment_match" and "moment_match" in k[0]
+        v[3]
+        for k, v in st.stats.items()
+        if k[2] == "moment_match_unchecked" and "moment_match" in k[0]
     )
     pol = sum(v[3] for k, v in st.stats.items() if k[2] == "_raw_moments" and "policies" in k[0])
     print(

@@ -2,7 +2,7 @@
 
     python tests/benchmarks/bench_threads.py [--rounds 25] [--sizes 50 100 150 200 250 300 400]
 
-One call of moment matching with derivatives (:func:`pegtutor.moment_matching._moment_match`,
+One call of moment matching with derivatives (:func:`pegtutor.moment_matching.moment_match_unchecked`,
 as PILCO's long-term prediction calls it) on a GP of n training points, D = 6 inputs
 (the cart-pole's (x, x_dot, theta_dot, sin, cos, u)) and E = 4 outputs (10 output pairs),
 for each n: the pairs in this thread, then shared among :func:`pegtutor.parallel.thread_map`'s
@@ -58,7 +58,7 @@ def main() -> None:
                         mm.THREADS_FROM_N = from_n
                         t0 = time.perf_counter()
                         for _ in range(5):
-                            out[how] = mm._moment_match(gp, gp.X_, m, S, False, True)
+                            out[how] = mm.moment_match_unchecked(gp, gp.X_, m, S, False, True)
                         best[how] = min(best[how], (time.perf_counter() - t0) / 5)
             for field in ("mean", "cov", "dcov_dm", "dcov_dS"):
                 if not np.array_equal(getattr(out["one"], field), getattr(out["threads"], field)):
