@@ -1,13 +1,22 @@
-"""The peg-in-hole task's rules for PILCO: collisions predicted against the scene, a trial's outcome.
+"""The peg-in-hole task's rules: success, collisions, their prediction, a trial's outcome.
 
-PILCO itself is generic (:mod:`pegtutor.pilco`); what "a collision" and "success" mean on the
-arm's table lives here, beside the scene (:mod:`pegtutor.scene`).
+PILCO itself is generic (:mod:`pegtutor.pilco`, any Gymnasium environment); what "success"
+and "a collision" mean on the arm's table lives here, beside the scene
+(:mod:`pegtutor.scene`), and is passed to PILCO like any other environment's rules::
+
+    PILCO(env, policy, cost, horizon, success=success, collisions=wall_contacts(scene))
+
+- :func:`success` -- the block came to rest on the target, in the hole;
+- :func:`wall_contacts` -- steps in which the block or hand touched a wall or obstacle;
+- :func:`collision_probability` -- the probability of such a contact under a predicted state;
+- :func:`trial_outcome` -- how a trial ended, in words.
 
 Taught in ``08_pilco.ipynb`` and ``09_constrained_costs.ipynb``.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -16,6 +25,30 @@ from pegtutor import validation as check
 
 if TYPE_CHECKING:  # a type only: the task does not depend on the algorithm
     from pegtutor.pilco.trial import TrialRecord
+    from pegtutor.scene import Scene
+
+__all__ = ["collision_probability", "success", "trial_outcome", "wall_contacts"]
+
+
+def success(infos: list[dict]) -> bool:
+    """Success of a trial on the arm (:class:`pegtutor.arm.PegArmEnv`): at its last step the
+    block is at rest on the target, in the hole (``info["at_target"]``: inside the hole,
+    within ``target_tol`` of the target and slower than ``rest_speed``)."""
+    return bool(infos) and bool(infos[-1].get("at_target", False))
+
+
+def wall_contacts(scene: Scene) -> Callable[[list[dict]], int]:
+    """``fn(infos) -> int``: steps in which the block or hand touches a wall or obstacle of
+    ``scene`` (contacts with the table and the hole are part of the task, not collisions)."""
+    names = {r.name for r in (*scene.walls, *scene.obstacles)}
+
+    def count(infos: list[dict]) -> int:
+        return sum(
+            bool(names & set(i.get("block_contacts", []) + i.get("hand_contacts", [])))
+            for i in infos
+        )
+
+    return count
 
 
 def collision_probability(

@@ -396,7 +396,7 @@ def test_collision_probability_matches_the_normal_cdf():
 
 
 def test_wall_contacts_count_only_walls_and_obstacles():
-    from pegtutor.experiments.pilco_arm import wall_contacts
+    from pegtutor.peg_task import wall_contacts
     from pegtutor.scene import obstacle_scene
 
     scene = obstacle_scene()

@@ -68,20 +68,6 @@ MAX_DATA = 150
 N_PSEUDO = 150
 
 
-def wall_contacts(scene):
-    """``fn(infos) -> int``: steps in which the block or hand touches a wall or obstacle of
-    ``scene`` (contacts with the table and the hole are part of the task, not collisions)."""
-    names = {r.name for r in (*scene.walls, *scene.obstacles)}
-
-    def count(infos: list[dict]) -> int:
-        return sum(
-            bool(names & set(i.get("block_contacts", []) + i.get("hand_contacts", [])))
-            for i in infos
-        )
-
-    return count
-
-
 def run_pilco_on_arm(
     scene,
     cost,
@@ -107,7 +93,8 @@ def run_pilco_on_arm(
     predicted probability of touching a wall along the horizon, wall time.
     """
     from pegtutor.arm import PegArmEnv
-    from pegtutor.pilco import PILCO, collision_probability
+    from pegtutor.peg_task import collision_probability, success, wall_contacts
+    from pegtutor.pilco import PILCO
     from pegtutor.policies import LinearPolicy
 
     env = PegArmEnv(scene=scene, horizon=horizon)
@@ -122,6 +109,7 @@ def run_pilco_on_arm(
         gp_restarts=0,
         max_data=max_data,
         n_pseudo=n_pseudo,
+        success=success,
         collisions=wall_contacts(scene),
         progress=progress,
     )

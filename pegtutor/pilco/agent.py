@@ -80,12 +80,8 @@ def _count_collisions(infos: list[dict]) -> int:
 
 
 def _success(infos: list[dict]) -> bool:
-    if not infos:
-        return False
-    last = infos[-1]
-    if "success" in last:
-        return bool(last["success"])
-    return bool(last.get("at_target", False) or last.get("in_hole", False))
+    """The default success rule: the environment's own ``info["success"]`` at the last step."""
+    return bool(infos) and bool(infos[-1].get("success", False))
 
 
 class PILCO:
@@ -170,8 +166,9 @@ class PILCO:
         :meth:`load`).
     success, collisions
         ``fn(infos) -> bool / int`` from the list of ``info`` dicts of a trial; by default
-        ``info["success"]`` (or else ``"at_target"`` or ``"in_hole"``) of the last step, and the number of steps
-        whose ``info["collisions"]`` (or ``"collision"``) is non-empty / true.
+        ``info["success"]`` of the last step (False if the environment does not say), and the
+        number of steps whose ``info["collisions"]`` (or ``"collision"``) is non-empty / true.
+        A task's own rules are passed here (the peg task's: :mod:`pegtutor.peg_task`).
     progress
         Print one line per trial.
     angle_dims
