@@ -99,7 +99,13 @@ class Benchmark:
 
 #: The PILCO settings both benchmarks share: one random trial, a window of 400 transitions,
 #: one L-BFGS-B run of at most 100 iterations per policy search, one start of the GP's fit.
-_SEARCH = {"n_random_trials": 1, "max_data": 400, "restarts": 0, "maxiter": 100, "gp_restarts": 0}
+_SEARCH = {
+    "n_random_trials": 1,
+    "max_data": 400,
+    "n_restarts": 0,
+    "max_iter": 100,
+    "gp_n_restarts": 0,
+}
 
 
 def upright_error(theta: np.ndarray, upright: float) -> np.ndarray:
@@ -361,7 +367,7 @@ def cartpole_swingup(
     n_pseudo=300``, the original's ``dynmodel.induce``); the predictions leave out
     the model's noise (``predict_noise=False``, as its ``gp0`` and ``gp1`` do); the policy
     search is BFGS for 150 iterations with no gradient tolerance (``optimiser="BFGS"``,
-    ``maxiter=150``; its ``minimize`` runs 150 line searches).
+    ``max_iter=150``; its ``minimize`` runs 150 line searches).
 
     Two departures are left.  The model's fit is curbed by hard bounds (length scales at most 30
     standard deviations of the input, signal-to-noise ratio at most 500,
@@ -445,7 +451,7 @@ def cartpole_swingup(
     hold, an early hold that drifts and such a loop cost about the same, and the search keeps
     what it has.  A learned iteration took a median of 16 s (up to 41 s), one core per seed.
 
-    **One restart of the search** (``run_one(s, "cartpole", restarts=1)``: each iteration a
+    **One restart of the search** (``run_one(s, "cartpole", n_restarts=1)``: each iteration a
     second BFGS run from the policy's parameters plus noise of standard deviation 0.1, the lower
     J kept; the same twenty seeds, 24 December 2026, 25 min).  19 of 20 succeeded by this
     benchmark's test, a median of 4 trials (at most 7) and 16 s of experience (at most 28 s), 17
@@ -454,7 +460,7 @@ def cartpole_swingup(
     after 4), three later (seed 5 after 5, against 2) and nine as before.  Seed 6 ran float for
     float as without the restart: in none of its 15 searches did the restarted run end lower.  A
     learned iteration took twice as long, a median of 30 s (up to 85 s), so the benchmark keeps
-    the original's single search; ``restarts=1`` is the setting to try where trials are dear and
+    the original's single search; ``n_restarts=1`` is the setting to try where trials are dear and
     computing is not.
 
     **What made the difference: the original's search, together with its other settings.**
@@ -467,7 +473,7 @@ def cartpole_swingup(
     the plateau or solved fewer seeds: its policy, ``gSat``, warm fits, predictions without
     noise, the curbs of 100 and 1000, and its search (``run_one(s, "cartpole", n_trials=3,
     benchmark_kwargs={"policy": "rbf", "squash": "sin"}, gp_warm_start=False,
-    predict_noise=True, optimiser="BFGS", maxiter=150)``: seeds 3 and 8 at 31.3-33.4 and
+    predict_noise=True, optimiser="BFGS", max_iter=150)``: seeds 3 and 8 at 31.3-33.4 and
     33.8-40.6 over 3 learned trials).  Together
     they do it, and the search is the part that cannot be left out: with this benchmark's
     settings but ``optimiser="L-BFGS-B"`` (``run_one(s, "cartpole", n_trials=8,
@@ -557,7 +563,7 @@ def cartpole_swingup(
             "gp_warm_start": True,
             "predict_noise": False,
             "optimiser": "BFGS",
-            "maxiter": 150,
+            "max_iter": 150,
         },
         n_trials=n_trials,
         solved=solved,

@@ -360,7 +360,7 @@ class GaussianProcess(GPModel):
         Extra optimiser starts in ``fit`` (random perturbations of the data-scaled start);
         the best evidence is kept.
     seed
-        Seed of the restarts (``random_state`` is accepted as an alias).
+        Seed of the restarts.
     max_iter
         Iteration limit of each L-BFGS-B run.
     max_snr
@@ -406,7 +406,6 @@ class GaussianProcess(GPModel):
         n_restarts: int = 2,
         seed: int | None = None,
         max_iter: int = 200,
-        random_state: int | None = None,
         max_snr: float = 500.0,
         max_lengthscale: float = 1000.0,
         warm_start: bool = False,
@@ -414,7 +413,6 @@ class GaussianProcess(GPModel):
         n_restarts = check.integer("n_restarts", n_restarts, minimum=0)
         max_iter = check.integer("max_iter", max_iter, minimum=1)
         seed = check.seed("seed", seed)
-        random_state = check.seed("random_state", random_state)
         max_snr = check.finite("max_snr", max_snr)
         max_lengthscale = check.finite("max_lengthscale", max_lengthscale)
         if not (max_snr > 1 and max_lengthscale > 1):
@@ -425,7 +423,7 @@ class GaussianProcess(GPModel):
         self.max_lengthscale = float(max_lengthscale)
         self.n_restarts = int(n_restarts)
         self.warm_start = check.flag("warm_start", warm_start)
-        self.seed = seed if seed is not None else random_state
+        self.seed = seed
         self.max_iter = int(max_iter)
         self.X_: np.ndarray | None = None
         self.Y_: np.ndarray | None = None

@@ -56,7 +56,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from pegtutor.grid import PegGridEnv, greedy_path, plot_greedy_arrows, plot_path, plot_values
-from pegtutor.qlearning import q_learning, write_rows_csv
+from pegtutor.qlearning import q_learning
+from pegtutor.storage import write_rows_csv
 
 __all__ = [
     "INITS",
@@ -603,7 +604,7 @@ class GuidanceComparison:
 
     def to_csv(self, path) -> None:
         """Write one line per run to a CSV file."""
-        write_rows_csv(self.rows, path)
+        write_rows_csv(path, self.rows)
 
 
 def compare(

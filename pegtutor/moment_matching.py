@@ -72,7 +72,7 @@ __all__ = [
     "MomentMatch",
     "moment_match",
     "monte_carlo_moments",
-    "plot_fig_3_2",
+    "plot_figure_3_2",
     "plot_z_scores",
     "sample_outputs",
     "time_moment_match",
@@ -439,7 +439,7 @@ def sample_outputs(
     return x, mean + np.sqrt(var) * rng.standard_normal(mean.shape)
 
 
-def plot_fig_3_2(
+def plot_figure_3_2(
     gp: GaussianProcess,
     m: float,
     s2: float,
@@ -463,7 +463,7 @@ def plot_fig_3_2(
     import matplotlib.pyplot as plt
 
     if gp.n_inputs != 1 or gp.n_outputs != 1:
-        raise ValueError("plot_fig_3_2 needs a GP with one input and one output")
+        raise ValueError("plot_figure_3_2 needs a GP with one input and one output")
     if not (np.isfinite(s2) and s2 > 0):
         raise ValueError(f"the input variance must be positive; got {s2}")
     if fig is None:

@@ -67,6 +67,7 @@ if TYPE_CHECKING:
 
 from pegtutor.mdp import TIE_TOL
 from pegtutor.scene import Scene
+from pegtutor.storage import write_rows_csv
 
 __all__ = [
     "QLearningResult",
@@ -79,7 +80,6 @@ __all__ = [
     "q_learning",
     "q_update",
     "sweep",
-    "write_rows_csv",
 ]
 
 
@@ -893,18 +893,7 @@ class SweepResult:
 
     def to_csv(self, path: str | Path) -> None:
         """Write one line per run to a CSV file."""
-        write_rows_csv(self.rows, path)
-
-
-def write_rows_csv(rows: Sequence[dict], path: str | Path) -> None:
-    """Write ``rows`` (dicts with the same keys) to a CSV file, one line per dict.
-
-    The results of :func:`sweep` and of :func:`pegtutor.guidance.compare` are saved this way
-    (atomically, through :mod:`pegtutor.storage`).
-    """
-    from pegtutor.storage import write_rows_csv as write
-
-    write(path, rows)
+        write_rows_csv(path, self.rows)
 
 
 def sweep(

@@ -205,10 +205,10 @@ def optimise_pseudo_inputs(
     signal_var: np.ndarray,
     noise_var: np.ndarray,
     ridge: float = 1e-6,
-    maxiter: int = 500,
+    max_iter: int = 500,
 ) -> np.ndarray:
     """Pseudo-inputs (M, D) that minimise FITC's negative log evidence summed over the E
-    outputs (:func:`fitc_evidence`), found by L-BFGS-B from ``Xu`` within ``maxiter``
+    outputs (:func:`fitc_evidence`), found by L-BFGS-B from ``Xu`` within ``max_iter``
     iterations, the hyperparameters held fixed (Deisenroth's ``train.m`` and ``fitc.m``: all
     outputs share the pseudo-inputs).  ``X`` (n, D), ``Y`` (n, E); hyperparameters (E, D),
     (E,), (E,).  Taught in ``11_swing_up.ipynb``."""
@@ -224,8 +224,8 @@ def optimise_pseudo_inputs(
     lengthscales = _positive("lengthscales", lengthscales, (E, D))
     signal_var = _positive("signal_var", signal_var, (E,))
     noise_var = _positive("noise_var", noise_var, (E,))
-    if int(maxiter) != maxiter or maxiter < 1:
-        raise ValueError(f"maxiter must be a whole number >= 1; got {maxiter!r}")
+    if int(max_iter) != max_iter or max_iter < 1:
+        raise ValueError(f"max_iter must be a whole number >= 1; got {max_iter!r}")
 
     def objective(flat: np.ndarray) -> tuple[float, np.ndarray]:
         U = flat.reshape(M, D)
@@ -246,7 +246,7 @@ def optimise_pseudo_inputs(
 
     with single_threaded_blas():
         res = minimize(
-            objective, Xu.ravel(), jac=True, method="L-BFGS-B", options={"maxiter": maxiter}
+            objective, Xu.ravel(), jac=True, method="L-BFGS-B", options={"maxiter": max_iter}
         )
     return res.x.reshape(M, D)
 
@@ -264,7 +264,7 @@ class SparseGP(GPModel):
     pseudo_inputs
         ``"kmeans"`` (default), ``"subset"`` or ``"evidence"``: how ``fit`` chooses them and
         on which data it fits the hyperparameters (module docstring, :meth:`fit`).
-    pseudo_maxiter
+    pseudo_max_iter
         With ``"evidence"``: the L-BFGS-B iterations of a refit (three times as many when it
         does not start from a sparse model's pseudo-inputs); the original's 500.
     ridge
@@ -298,7 +298,7 @@ class SparseGP(GPModel):
         seed: int | None = None,
         ridge: float = 1e-6,
         pseudo_inputs: str = "kmeans",
-        pseudo_maxiter: int = 500,
+        pseudo_max_iter: int = 500,
         **gp_kwargs,
     ):
         if int(n_pseudo) != n_pseudo or n_pseudo < 1:
@@ -310,10 +310,12 @@ class SparseGP(GPModel):
                 f"pseudo_inputs must be one of {', '.join(map(repr, PSEUDO_INPUTS))}; "
                 f"got {pseudo_inputs!r}"
             )
-        if int(pseudo_maxiter) != pseudo_maxiter or pseudo_maxiter < 1:
-            raise ValueError(f"pseudo_maxiter must be a whole number >= 1; got {pseudo_maxiter!r}")
+        if int(pseudo_max_iter) != pseudo_max_iter or pseudo_max_iter < 1:
+            raise ValueError(
+                f"pseudo_max_iter must be a whole number >= 1; got {pseudo_max_iter!r}"
+            )
         self.n_pseudo, self.seed, self.ridge = int(n_pseudo), seed, float(ridge)
-        self.pseudo_inputs, self.pseudo_maxiter = pseudo_inputs, int(pseudo_maxiter)
+        self.pseudo_inputs, self.pseudo_max_iter = pseudo_inputs, int(pseudo_max_iter)
         self.gp_kwargs = dict(gp_kwargs)
         GaussianProcess(**self.gp_kwargs)  # checks the keyword arguments now
         self.X_: np.ndarray | None = None
@@ -332,11 +334,11 @@ class SparseGP(GPModel):
         the subset itself.  ``"evidence"``, as Deisenroth's ``train.m``: the hyperparameters of
         a full GP on *all* n points, then the pseudo-inputs moved from the random subset to
         minimise FITC's negative log evidence (:func:`optimise_pseudo_inputs`, ``3 *
-        pseudo_maxiter`` iterations the first time, as there).
+        pseudo_max_iter`` iterations the first time, as there).
 
         ``init``: a fitted model (the last trial's) to start from, as ``train.m`` retrains its
         model: its hyperparameters start the full GP's fit, and with ``"evidence"`` a sparse
-        model's M pseudo-inputs start their search (for ``pseudo_maxiter`` iterations).
+        model's M pseudo-inputs start their search (for ``pseudo_max_iter`` iterations).
         """
         X = as_finite_2d("X", X)
         Y = as_finite_2d("Y", Y)
@@ -381,7 +383,7 @@ class SparseGP(GPModel):
                 gp.signal_var,
                 gp.noise_var,
                 self.ridge,
-                self.pseudo_maxiter if warm else 3 * self.pseudo_maxiter,
+                self.pseudo_max_iter if warm else 3 * self.pseudo_max_iter,
             )
         return self.condition(X, Y, Xu, gp.lengthscales, gp.signal_var, gp.noise_var)
 

@@ -54,7 +54,7 @@ __all__ = [
     "Detection",
     "Tracker",
     "TruncatedVideoWarning",
-    "fig31_indices",
+    "figure_3_1_indices",
     "fill_gaps",
     "iter_frames",
     "lost_runs",
@@ -978,7 +978,7 @@ def plot_track_vs_time(
     return ax
 
 
-def fig31_indices(world_xy: np.ndarray, scene: Scene) -> dict[str, int]:
+def figure_3_1_indices(world_xy: np.ndarray, scene: Scene) -> dict[str, int]:
     """The four moments of the source's Fig 3-1, as frame indices of a world track (T, 2).
 
     ``start``: the first frame the block is seen; ``edge``: the block passes the hole's edge

@@ -148,11 +148,11 @@ CASES = [
     ("PILCO", lambda: pilco(start_cov=NAN), "start_cov"),
     ("PILCO", lambda: pilco(start_cov=INDEFINITE), "start_cov"),
     ("PILCO", lambda: pilco(n_random_trials=0), "n_random_trials"),
-    ("PILCO", lambda: pilco(restarts=-1), "restarts"),
-    ("PILCO", lambda: pilco(maxiter=0), "maxiter"),
+    ("PILCO", lambda: pilco(n_restarts=-1), "n_restarts"),
+    ("PILCO", lambda: pilco(max_iter=0), "max_iter"),
     ("PILCO", lambda: pilco(seed=-1), "seed"),
     ("PILCO", lambda: pilco(max_data=5), "max_data"),
-    ("PILCO", lambda: pilco(gp_restarts=0.5), "gp_restarts"),
+    ("PILCO", lambda: pilco(gp_n_restarts=0.5), "gp_n_restarts"),
     ("PILCO", lambda: pilco(gp_warm_start="yes"), "gp_warm_start"),
     ("PILCO", lambda: pilco(gp_max_lengthscale=1.0), "gp_max_lengthscale"),
     ("PILCO", lambda: pilco(gp_max_snr=NAN), "gp_max_snr"),
@@ -169,8 +169,8 @@ CASES = [
     ("simulate_gp", lambda: simulate_gp(gp(), squashed(), M4, I4, 5, n_particles=0), "n_particles"),
     (
         "optimise_policy",
-        lambda: optimise_policy(gp(), squashed(), cost(), M4, I4, 5, maxiter=0),
-        "maxiter",
+        lambda: optimise_policy(gp(), squashed(), cost(), M4, I4, 5, max_iter=0),
+        "max_iter",
     ),
     # environments
     ("PuckEnv", lambda: PuckEnv(noise_std=NAN), "noise_std"),
@@ -305,10 +305,10 @@ def test_integer_settings_take_only_whole_numbers(value):
     ok = isinstance(value, int) or (np.isfinite(value) and float(value).is_integer())
     ok = ok and value >= 1
     if ok:
-        assert validation.integer("maxiter", value, minimum=1) == value
+        assert validation.integer("max_iter", value, minimum=1) == value
     else:
-        with pytest.raises(ValueError, match="maxiter"):
-            validation.integer("maxiter", value, minimum=1)
+        with pytest.raises(ValueError, match="max_iter"):
+            validation.integer("max_iter", value, minimum=1)
 
 
 # -- the command line: usage errors are messages, not tracebacks ----------------------------------

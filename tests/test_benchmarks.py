@@ -269,9 +269,9 @@ def test_a_seed_runs_on_until_it_has_passed_both_tests(monkeypatch):
         return b
 
     monkeypatch.setattr(benchmarks, "pendulum_swingup", scripted)
-    row = run_one(0, "pendulum", n_trials=6, maxiter=1)
+    row = run_one(0, "pendulum", n_trials=6, max_iter=1)
     assert row["solved"] == [False, True, True, True]
     assert row["solved_as_published"] == [False, False, False, True]
     assert (row["first_success"], row["first_success_as_published"]) == (2, 4)
-    row = run_one(0, "pendulum", n_trials=2, maxiter=1)  # the budget ends it first
+    row = run_one(0, "pendulum", n_trials=2, max_iter=1)  # the budget ends it first
     assert len(row["real_costs"]) == 3 and row["first_success_as_published"] is None

@@ -52,9 +52,9 @@ def make_agent(cfg: Config, save_dir=None, **kwargs) -> PILCO:
         SaturatingCost(env.target, 0.3),
         horizon=8,
         n_random_trials=cfg.n_random,
-        maxiter=3,
-        restarts=0,
-        gp_restarts=0,
+        max_iter=3,
+        n_restarts=0,
+        gp_n_restarts=0,
         max_data=24,
         seed=3,
         save_dir=save_dir,
@@ -281,12 +281,13 @@ def test_an_old_style_folder_is_refused_with_a_reason(tmp_path):
         PILCO.load(tmp_path / "nothing")
 
 
-LOOP_SETTINGS = {"maxiter": 5, "restarts": 0, "gp_restarts": 0}
+LOOP_SETTINGS = {"max_iter": 5, "n_restarts": 0, "gp_n_restarts": 0}
 
 
 def test_a_checkpoint_written_before_the_package_split_still_loads(tmp_path):
     """tests/fixtures/pilco_checkpoint_v2 was written by pegtutor before PILCO became a package
-    (format version 2): it loads, and matches a fresh run of the settings it was made with."""
+    (format version 2, with the settings' old names maxiter, restarts, gp_restarts): it loads,
+    matches a fresh run of the settings it was made with, and resumes into a version-3 save."""
     import shutil
     from pathlib import Path
 
@@ -321,5 +322,8 @@ def test_a_checkpoint_written_before_the_package_split_still_loads(tmp_path):
     np.testing.assert_allclose(old.policy.params, fresh.policy.params, rtol=1e-7, atol=1e-10)
     np.testing.assert_allclose(old.gp.lengthscales, fresh.gp.lengthscales, rtol=1e-7)
     np.testing.assert_array_equal(old.X.shape, fresh.X.shape)
+    assert (old.max_iter, old.n_restarts, old.gp_n_restarts) == (5, 0, 0)
     old.run(1)  # and it resumes: the new trial is saved beside the old ones
+    manifest = json.loads((folder / MANIFEST).read_text())
+    assert manifest["version"] == 3 and manifest["settings"]["max_iter"] == 5
     assert len(PILCO.load(folder, progress=False).history) == 3

@@ -5,7 +5,7 @@ import numpy as np
 from pegtutor.exercises import is_correct
 from pegtutor.gp import GaussianProcess
 from pegtutor.moment_matching import moment_match, sample_outputs
-from pegtutor.widgets.moment_matching import fig_3_2_gp
+from pegtutor.widgets.moment_matching import figure_3_2_gp
 
 
 def test_q_value_against_moment_matching():
@@ -19,9 +19,9 @@ def test_q_value_against_moment_matching():
 
 
 def test_correlation():
-    x, y = sample_outputs(fig_3_2_gp(), [0.6], [[0.35**2]], 200_000, seed=0)
+    x, y = sample_outputs(figure_3_2_gp(), [0.6], [[0.35**2]], 200_000, seed=0)
     mc = np.corrcoef(x[:, 0], y[:, 0])[0, 1]
-    mm = moment_match(fig_3_2_gp(), [0.6], [[0.35**2]])
+    mm = moment_match(figure_3_2_gp(), [0.6], [[0.35**2]])
     exact = mm.cross_cov[0, 0] / np.sqrt(0.35**2 * mm.cov[0, 0])
     assert abs(mc - exact) < 0.01
     assert is_correct("07.correlation", exact)

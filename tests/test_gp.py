@@ -128,7 +128,7 @@ def test_fit_respects_the_signal_to_noise_and_length_scale_limits():
 def test_fit_is_seeded_and_recovers_noise_level():
     X, Y = toy_data(n=120, noise=0.1, seed=4)
     a = GaussianProcess(seed=7).fit(X, Y)
-    b = GaussianProcess(random_state=7).fit(X, Y)
+    b = GaussianProcess(seed=7).fit(X, Y)
     np.testing.assert_array_equal(a.lengthscales, b.lengthscales)
     # the generating noise variance is 0.01
     assert np.all((a.noise_var > 0.004) & (a.noise_var < 0.025))

@@ -10,7 +10,7 @@ from scipy.integrate import quad
 
 import pegtutor.moment_matching as mm_module
 from pegtutor.gp import GaussianProcess
-from pegtutor.moment_matching import moment_match, plot_fig_3_2
+from pegtutor.moment_matching import moment_match, plot_figure_3_2
 from pegtutor.parallel import thread_limit
 
 
@@ -336,11 +336,11 @@ def test_fig_3_2_draws_the_moments_it_is_given():
         dens, ys = line.get_data()
         return ys[np.argmax(dens)], dens.max()
 
-    peak_y, peak = drawn(plot_fig_3_2(gp, 0.3, 0.2, n_samples=2000))
+    peak_y, peak = drawn(plot_figure_3_2(gp, 0.3, 0.2, n_samples=2000))
     var = float(mm.cov[0, 0])
     assert peak == pytest.approx(1 / np.sqrt(2 * np.pi * var), rel=1e-4)  # on a 400-point grid
-    peak_y, peak = drawn(plot_fig_3_2(gp, 0.3, 0.2, n_samples=2000, moments=(0.1, 4 * var)))
+    peak_y, peak = drawn(plot_figure_3_2(gp, 0.3, 0.2, n_samples=2000, moments=(0.1, 4 * var)))
     assert peak == pytest.approx(1 / np.sqrt(2 * np.pi * 4 * var), rel=1e-4)
     assert abs(peak_y - 0.1) < 0.05
     with pytest.raises(ValueError, match="moments"):
-        plot_fig_3_2(gp, 0.3, 0.2, moments=(0.1, -1.0))
+        plot_figure_3_2(gp, 0.3, 0.2, moments=(0.1, -1.0))

@@ -178,9 +178,9 @@ def test_save_and_load_give_identical_predictions(tmp_path):
         policy,
         COSTS["saturating"],
         horizon=15,
-        maxiter=10,
-        restarts=0,
-        gp_restarts=0,
+        max_iter=10,
+        n_restarts=0,
+        gp_n_restarts=0,
         save_dir=tmp_path,
         progress=False,
     )
@@ -202,7 +202,7 @@ def test_the_model_fits_curbs_are_settings_that_bind_and_survive_a_checkpoint(tm
     curb: 30 input standard deviations by default, 1000 when asked (Deisenroth's code lets them
     reach about 100), never beyond; the ratio sigma_f / sigma_n stays within its own curb.  A
     resumed run fits with the curbs it was started with."""
-    settings = dict(horizon=10, restarts=0, gp_restarts=0, progress=False)
+    settings = dict(horizon=10, n_restarts=0, gp_n_restarts=0, progress=False)
 
     def ratios(agent):
         X, _ = agent.training_set()
@@ -233,7 +233,7 @@ def test_a_warm_started_model_fit_goes_on_from_the_last_one_across_a_checkpoint(
     tmp_path, monkeypatch
 ):
     pytest.importorskip("pegtutor.moment_matching")
-    settings = dict(horizon=10, maxiter=3, restarts=0, gp_restarts=0, progress=False)
+    settings = dict(horizon=10, max_iter=3, n_restarts=0, gp_n_restarts=0, progress=False)
 
     def policy():  # a new one each run: the search changes a policy in place
         return LinearPolicy.zeros(D, F, u_max=1.0)
@@ -275,7 +275,7 @@ def test_a_warm_started_model_fit_goes_on_from_the_last_one_across_a_checkpoint(
 
 def test_predict_noise_reaches_every_prediction_and_survives_a_checkpoint(tmp_path):
     pytest.importorskip("pegtutor.moment_matching")
-    settings = dict(horizon=10, maxiter=3, restarts=0, gp_restarts=0, progress=False)
+    settings = dict(horizon=10, max_iter=3, n_restarts=0, gp_n_restarts=0, progress=False)
     policy = LinearPolicy.zeros(D, F, u_max=1.0)
     agent = PILCO(
         PuckEnv(), policy, COSTS["saturating"], predict_noise=False, save_dir=tmp_path, **settings
@@ -303,9 +303,9 @@ def test_pilco_learns_the_puck_in_five_trials(seed):
         horizon=30,
         seed=seed,
         progress=False,
-        restarts=0,
-        maxiter=50,
-        gp_restarts=0,
+        n_restarts=0,
+        max_iter=50,
+        gp_n_restarts=0,
     )
     for _ in range(4):  # 1 random trial + at most 4 learned ones = 5 trials
         agent.run(1)
@@ -335,13 +335,13 @@ def test_the_bfgs_search_goes_on_to_the_minimum_where_l_bfgs_b_stops_short(linea
     for method in pilco.OPTIMISERS:
         policy = policies()["linear"]
         found[method] = pilco.optimise_policy(
-            linear_model, policy, cost, M0, S0, 8, maxiter=200, method=method
+            linear_model, policy, cost, M0, S0, 8, max_iter=200, optimiser=method
         )["J"]
     assert J(p0)[0] > best + 0.1  # there is something to find
     assert found["BFGS"] == pytest.approx(best, abs=1e-8)
-    assert found["L-BFGS-B"] > best + 1e-6  # stopped by its tolerances, not by maxiter
-    with pytest.raises(ValueError, match="method must be one of"):
-        pilco.optimise_policy(linear_model, policies()["linear"], cost, M0, S0, 8, method="CG")
+    assert found["L-BFGS-B"] > best + 1e-6  # stopped by its tolerances, not by max_iter
+    with pytest.raises(ValueError, match="optimiser must be one of"):
+        pilco.optimise_policy(linear_model, policies()["linear"], cost, M0, S0, 8, optimiser="CG")
 
 
 def test_pilco_runs_bfgs_for_maxiter_without_a_gradient_tolerance_and_a_checkpoint_keeps_it(
@@ -356,7 +356,7 @@ def test_pilco_runs_bfgs_for_maxiter_without_a_gradient_tolerance_and_a_checkpoi
         return real_minimize(fun, x0, **kwargs)
 
     monkeypatch.setattr(pilco.search, "minimize", spy)
-    settings = dict(horizon=10, maxiter=4, restarts=0, gp_restarts=0, progress=False)
+    settings = dict(horizon=10, max_iter=4, n_restarts=0, gp_n_restarts=0, progress=False)
     agent = PILCO(
         PuckEnv(),
         LinearPolicy.zeros(D, F, u_max=1.0),
@@ -425,7 +425,7 @@ def test_the_arm_experiment_keeps_every_transition_in_fitc_once_it_outgrows_max_
     scene = default_scene()
     cost = SaturatingCost(scene.target, width=0.25)
     agent, _ = pa.run_pilco_on_arm(
-        scene, cost, 0, 2, horizon=8, maxiter=2, max_data=12, n_pseudo=10
+        scene, cost, 0, 2, horizon=8, max_iter=2, max_data=12, n_pseudo=10
     )
     # the fit before the second learned trial saw both earlier trials: 16 > 12 transitions
     assert agent.history[-1].n_data == 16 and len(agent.X) == 24
@@ -488,7 +488,7 @@ def test_pilco_with_an_rbf_policy_gets_out_of_the_pit_and_a_linear_one_does_not(
     from pegtutor.experiments.pilco_pit import run_pilco_on_pit
 
     _, lin = run_pilco_on_pit("linear", seed=1, n_trials=3)
-    _, rbf = run_pilco_on_pit("rbf", seed=1, n_trials=3, n_basis=10, maxiter=20)
+    _, rbf = run_pilco_on_pit("rbf", seed=1, n_trials=3, n_basis=10, max_iter=20)
     assert not any(r["out_of_pit"] for r in lin[1:])
     assert rbf[-1]["out_of_pit"] and rbf[-1]["final_distance"] < 0.1
     assert rbf[-1]["real_cost"] < min(r["real_cost"] for r in lin) - 4.0
@@ -532,7 +532,7 @@ def test_policy_search_rejects_overflowing_steps_and_reports_jitter(linear_model
         policy.params = p
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, maxiter=3)
+        out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, max_iter=3)
     assert out["rejected"] >= 1 and out["J"] == 1e10
     # jitter inside the search is counted and summarised in one warning
     real_rollout = pilco.search.rollout
@@ -544,7 +544,7 @@ def test_policy_search_rejects_overflowing_steps_and_reports_jitter(linear_model
     monkeypatch.setattr(pilco.search, "rollout", rollout_with_jitter)
     policy = policies()["rbf"]
     with pytest.warns(JitterWarning, match="evaluations needed jitter") as record:
-        out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, maxiter=3)
+        out = pilco.optimise_policy(linear_model, policy, cost, M0, S0, 5, max_iter=3)
     assert out["jitter"] == out["evaluations"] > 1
     assert len(record) == 1
     assert out["J"] < real_rollout(linear_model, policies()["rbf"], cost, M0, S0, 5).J
@@ -614,7 +614,7 @@ def test_a_start_far_outside_the_plan_warns_and_does_not_crash():
     env = NoisyStartPuck((0.01, 0.01))
     agent = PILCO(
         env, LinearPolicy.zeros(D, F, u_max=1.0), COSTS["saturating"], horizon=5,
-        start_cov=1e-6, maxiter=2, restarts=0, gp_restarts=0, progress=False,
+        start_cov=1e-6, max_iter=2, n_restarts=0, gp_n_restarts=0, progress=False,
     )  # fmt: skip
     agent.run(0)
     env.start = env.start + 0.2  # 200 planned standard deviations away
@@ -631,7 +631,7 @@ def test_pilco_learns_the_puck_with_a_noisy_start(seed):
     cost = SaturatingCost(env.target, width=0.25)
     agent = PILCO(
         env, LinearPolicy.zeros(D, F, u_max=1.0), cost, horizon=30, seed=seed, progress=False,
-        restarts=0, maxiter=50, gp_restarts=0,
+        n_restarts=0, max_iter=50, gp_n_restarts=0,
     )  # fmt: skip
     for _ in range(4):  # 1 random trial + at most 4 learned ones, as with the fixed start
         agent.run(1)

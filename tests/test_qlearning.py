@@ -309,7 +309,8 @@ def test_needs_discrete_spaces_and_fast_needs_the_grid():
 def test_sweep_results_round_trip_through_csv(tmp_path):
     import csv
 
-    from pegtutor.qlearning import sweep, write_rows_csv
+    from pegtutor.qlearning import sweep
+    from pegtutor.storage import write_rows_csv
 
     res = sweep(sizes=(10,), seeds=range(2), n_episodes=30, alpha=0.5, gamma=0.99, epsilon=0.1)
     res.to_csv(tmp_path / "sweep.csv")
@@ -320,7 +321,7 @@ def test_sweep_results_round_trip_through_csv(tmp_path):
     assert [int(r["seed"]) for r in back] == [r["seed"] for r in res.rows]
     assert [int(r["total_steps"]) for r in back] == [r["total_steps"] for r in res.rows]
     with pytest.raises(ValueError, match="no rows"):
-        write_rows_csv([], tmp_path / "empty.csv")
+        write_rows_csv(tmp_path / "empty.csv", [])
 
 
 def test_update_hook_is_checked_and_forces_the_reference_loop():

@@ -224,7 +224,7 @@ def test_moving_the_pseudo_inputs_raises_the_evidence_and_fits_better(data):
             fitc_evidence(X, Y[:, a], U, ELL[a], SF[a], SN[a], grad=False)[0] for a in range(E)
         )
 
-    moved = optimise_pseudo_inputs(X, Y, start, ELL, SF, SN, maxiter=200)
+    moved = optimise_pseudo_inputs(X, Y, start, ELL, SF, SN, max_iter=200)
     assert total(moved) < total(start) - 5.0
     Xs = rng.uniform(-2, 2, (400, D))
     errors = [
@@ -237,7 +237,7 @@ def test_moving_the_pseudo_inputs_raises_the_evidence_and_fits_better(data):
 def test_the_evidence_fit_uses_all_the_data_and_starts_from_the_last_model(data):
     X, Y, _ = data
     full = GaussianProcess(n_restarts=0, seed=0).fit(X, Y)
-    sgp = SparseGP(n_pseudo=20, seed=0, pseudo_inputs="evidence", pseudo_maxiter=30, n_restarts=0)
+    sgp = SparseGP(n_pseudo=20, seed=0, pseudo_inputs="evidence", pseudo_max_iter=30, n_restarts=0)
     sgp.fit(X, Y)
     # hyperparameters of the full GP on all 150 points (the same optimum), not of a subset
     np.testing.assert_allclose(sgp.lengthscales, full.lengthscales, rtol=1e-3)
@@ -245,20 +245,20 @@ def test_the_evidence_fit_uses_all_the_data_and_starts_from_the_last_model(data)
     assert not np.allclose(subset.lengthscales, full.lengthscales, rtol=0.05)
     # a refit from the last model starts its pseudo-inputs where they were
     again = SparseGP(
-        n_pseudo=20, seed=1, pseudo_inputs="evidence", pseudo_maxiter=1, n_restarts=0
+        n_pseudo=20, seed=1, pseudo_inputs="evidence", pseudo_max_iter=1, n_restarts=0
     ).fit(X, Y, init=sgp)
-    cold = SparseGP(n_pseudo=20, seed=1, pseudo_inputs="evidence", pseudo_maxiter=1, n_restarts=0)
+    cold = SparseGP(n_pseudo=20, seed=1, pseudo_inputs="evidence", pseudo_max_iter=1, n_restarts=0)
     assert np.abs(cold.fit(X, Y).Xu_ - sgp.Xu_).max() > np.abs(again.Xu_ - sgp.Xu_).max()
     with pytest.raises(ValueError, match="init"):
         SparseGP(n_pseudo=20).fit(X, Y, init="last")
-    with pytest.raises(ValueError, match="pseudo_maxiter"):
-        SparseGP(pseudo_maxiter=0)
+    with pytest.raises(ValueError, match="pseudo_max_iter"):
+        SparseGP(pseudo_max_iter=0)
     with pytest.raises(ValueError, match="Xu"):
         optimise_pseudo_inputs(X, Y, X[:5, :2], ELL, SF, SN)
     with pytest.raises(ValueError, match="lengthscales"):
         optimise_pseudo_inputs(X, Y, X[:5], -ELL, SF, SN)
-    with pytest.raises(ValueError, match="maxiter"):
-        optimise_pseudo_inputs(X, Y, X[:5], ELL, SF, SN, maxiter=0)
+    with pytest.raises(ValueError, match="max_iter"):
+        optimise_pseudo_inputs(X, Y, X[:5], ELL, SF, SN, max_iter=0)
 
 
 # ---------------------------------------------------------------------------- PILCO
@@ -284,7 +284,7 @@ def _puck_agent(**kwargs):
 
     env = PuckEnv()
     D_, F_ = env.observation_space.shape[0], env.action_space.shape[0]
-    settings = dict(seed=0, progress=False, restarts=0, maxiter=50, gp_restarts=0)
+    settings = dict(seed=0, progress=False, n_restarts=0, max_iter=50, gp_n_restarts=0)
     return PILCO(
         env,
         LinearPolicy.zeros(D_, F_, u_max=1.0),

@@ -18,7 +18,7 @@ from pegtutor.render import Camera
 from pegtutor.scene import default_scene, obstacle_scene
 from pegtutor.video import (
     ColorModel,
-    fig31_indices,
+    figure_3_1_indices,
     fill_gaps,
     lost_runs,
     path_to_cells,
@@ -348,7 +348,7 @@ def test_cell_path_cuts_loops_and_joins_far_points_around_walls():
 def test_fig31_moments_are_in_order_and_mean_what_they_say():
     scene = default_scene()
     world = load_truth(ASSETS / "demo_good.npz")["world"]
-    idx = fig31_indices(world, scene)
+    idx = figure_3_1_indices(world, scene)
     assert idx["start"] == 0 < idx["edge"] < idx["inside"] <= idx["target"] < len(world)
     half = scene.block_size / 2
     assert world[idx["edge"], 1] - half < scene.table_height <= world[idx["edge"] - 1, 1] - half

@@ -9,7 +9,7 @@ matplotlib.use("Agg")
 import numpy as np
 
 from pegtutor.moment_matching import moment_match
-from pegtutor.widgets.moment_matching import MomentMatchingPanel, fig_3_2_gp
+from pegtutor.widgets.moment_matching import MomentMatchingPanel, figure_3_2_gp
 
 
 def test_sliders_redraw_fig_3_2_with_the_exact_moments():
@@ -18,7 +18,7 @@ def test_sliders_redraw_fig_3_2_with_the_exact_moments():
     panel.mean.value = -1.0
     panel.sd.value = 0.5
     assert panel.n_draws == before + 2
-    exact = moment_match(fig_3_2_gp(), [-1.0], [[0.25]])
+    exact = moment_match(figure_3_2_gp(), [-1.0], [[0.25]])
     np.testing.assert_allclose(panel.result.mean, exact.mean)
     np.testing.assert_allclose(panel.result.cov, exact.cov)
     assert len(panel.figure.axes) == 4

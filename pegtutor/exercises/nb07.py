@@ -31,9 +31,9 @@ def _q_value(answer: object) -> tuple[bool, str]:
 )
 def _correlation(answer: object) -> tuple[bool, str]:
     from pegtutor.moment_matching import moment_match
-    from pegtutor.widgets.moment_matching import fig_3_2_gp
+    from pegtutor.widgets.moment_matching import figure_3_2_gp
 
-    mm = moment_match(fig_3_2_gp(), [0.6], [[0.35**2]])
+    mm = moment_match(figure_3_2_gp(), [0.6], [[0.35**2]])
     right = mm.cross_cov[0, 0] / np.sqrt(0.35**2 * mm.cov[0, 0])
     value = float(answer)
     if abs(value - right) < 1e-3:
@@ -49,11 +49,11 @@ def _correlation(answer: object) -> tuple[bool, str]:
 )
 def _total_variance(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
-    from pegtutor.widgets.moment_matching import fig_3_2_gp
+    from pegtutor.widgets.moment_matching import figure_3_2_gp
 
     if not callable(answer):
         raise TypeError("give a function total_variance(gp, x) that returns a number")
-    gp = fig_3_2_gp()
+    gp = figure_3_2_gp()
     cases = []
     for _ in range(2):
         m, s = float(rng.uniform(-2, 2)), float(rng.uniform(0.2, 0.8))

@@ -19,13 +19,13 @@ from pegtutor.gp import GaussianProcess, plot_held_out
 from pegtutor.moment_matching import (
     moment_match,
     monte_carlo_moments,
-    plot_fig_3_2,
+    plot_figure_3_2,
     sample_outputs,
     time_moment_match,
 )
 from pegtutor.reproduce import Section, experiment
 from pegtutor.storage import save_figure
-from pegtutor.widgets.moment_matching import fig_3_2_gp
+from pegtutor.widgets.moment_matching import figure_3_2_gp
 
 OUTPUTS = ["Δx_c", "Δy_c", "Δẋ_c", "Δẏ_c"]
 
@@ -60,7 +60,7 @@ def run(out: Path) -> Section:
     t_plain = 1e3 * time_moment_match(gp, m, S)  # median of warm calls, as notebook 07 prints
     t_grad = 1e3 * time_moment_match(gp, m, S, grad=True)
 
-    fig = plot_fig_3_2(fig_3_2_gp(), 0.6, 0.35**2, n_samples=20_000, seed=0, xlim=(-3.8, 3.8))
+    fig = plot_figure_3_2(figure_3_2_gp(), 0.6, 0.35**2, n_samples=20_000, seed=0, xlim=(-3.8, 3.8))
     save_figure(fig, out / "fig_3_2.png", dpi=110)
     plt.close(fig)
 

@@ -60,7 +60,7 @@ LINEAR_SEEDS = SEEDS[:5]
 COST_WIDTHS = (0.05, 0.25)
 # The RBF policy's centres and the policy search's L-BFGS-B iterations (pilco-arm-settings
 # measures smaller values)
-POLICY_MAXITER = 80
+POLICY_MAX_ITER = 80
 N_CENTRES = 20
 # The model: a full GP up to MAX_DATA transitions, then FITC on all of them with N_PSEUDO
 # pseudo-inputs (Deisenroth's code switches the same way, at 300; see the module docstring).
@@ -75,17 +75,17 @@ def run_pilco_on_arm(
     n_trials: int,
     horizon: int = HORIZON,
     stop_on_success: bool = False,
-    maxiter: int = 40,
+    max_iter: int = 40,
     progress: bool = False,
     policy=None,
-    restarts: int = 0,
+    n_restarts: int = 0,
     max_data: int = 300,
     n_pseudo: int | None = None,
 ):
     """PILCO on the arm in ``scene`` with ``cost``; returns ``(agent, rows)``.
 
     One random trial, then up to ``n_trials`` learned ones.  ``policy`` defaults to the
-    squashed linear policy starting at zero; ``restarts`` and ``maxiter`` set the policy search;
+    squashed linear policy starting at zero; ``n_restarts`` and ``max_iter`` set the policy search;
     ``max_data`` and ``n_pseudo`` the model (:class:`pegtutor.pilco.PILCO`'s: a full GP on at
     most ``max_data`` transitions, then a sliding window, or FITC on all of them with
     ``n_pseudo`` pseudo-inputs).  Each row: trial, real and
@@ -104,9 +104,9 @@ def run_pilco_on_arm(
         cost,
         horizon,
         seed=seed,
-        restarts=restarts,
-        maxiter=maxiter,
-        gp_restarts=0,
+        n_restarts=n_restarts,
+        max_iter=max_iter,
+        gp_n_restarts=0,
         max_data=max_data,
         n_pseudo=n_pseudo,
         success=success,
@@ -159,7 +159,7 @@ def arm_rbf_policy(seed: int, n_basis: int = N_CENTRES, u_max: float = 0.3):
     )
 
 
-def arm_seed(seed: int, policy=None, maxiter: int = POLICY_MAXITER) -> tuple[object, dict]:
+def arm_seed(seed: int, policy=None, max_iter: int = POLICY_MAX_ITER) -> tuple[object, dict]:
     """One seed of the from-scratch arm experiment; returns ``(agent, result)``.
 
     ``policy`` None is the squashed linear policy.  ``result``: the first learned trial in the
@@ -179,7 +179,7 @@ def arm_seed(seed: int, policy=None, maxiter: int = POLICY_MAXITER) -> tuple[obj
         MAX_TRIALS,
         stop_on_success=True,
         policy=policy,
-        maxiter=maxiter,
+        max_iter=max_iter,
         max_data=MAX_DATA,
         n_pseudo=N_PSEUDO,
     )
@@ -199,7 +199,7 @@ def arm_seed(seed: int, policy=None, maxiter: int = POLICY_MAXITER) -> tuple[obj
 
 
 def arm_run(
-    seed: int, kind: str = "rbf", n_centres: int = N_CENTRES, maxiter: int = POLICY_MAXITER
+    seed: int, kind: str = "rbf", n_centres: int = N_CENTRES, max_iter: int = POLICY_MAX_ITER
 ) -> dict:
     """One seed of ``pilco-arm`` (``kind="rbf"``) or ``pilco-arm-linear`` (``"linear"``).
 
@@ -207,7 +207,7 @@ def arm_run(
     :func:`arm_seed`'s result, plus ``"history"``, the agent's trial records (for drawing).
     """
     policy = arm_rbf_policy(seed, n_basis=n_centres) if kind == "rbf" else None
-    agent, res = arm_seed(seed, policy, maxiter)
+    agent, res = arm_seed(seed, policy, max_iter)
     return {**res, "history": agent.history}
 
 
@@ -253,7 +253,7 @@ def arm_table(kind: str, out: Path, stem: str) -> Section:
     md = (
         f"Saturating cost averaged over the widths {COST_WIDTHS} m (a wide term to find the "
         f"hole, a narrow one for the last centimetres), {name}, horizon {HORIZON} steps "
-        f"(4 s), policy search of at most {POLICY_MAXITER} L-BFGS-B iterations, one random "
+        f"(4 s), policy search of at most {POLICY_MAX_ITER} L-BFGS-B iterations, one random "
         f"trial then at most {MAX_TRIALS} learned trials ({MAX_TRIALS + 1} in all; a run "
         "stops at its first success); trial 0 is the random one.  The block "
         f"ended a trial in the hole in {n_hole} of {len(seeds)} seeds; in {n_ok} of "
@@ -282,7 +282,7 @@ def run_linear(out: Path) -> Section:
 
 
 # The settings compared by ``pilco-arm-settings``: (centres, L-BFGS-B iterations, seeds).  The
-# chosen one (N_CENTRES, POLICY_MAXITER over SEEDS) is the ``pilco-arm`` experiment itself.
+# chosen one (N_CENTRES, POLICY_MAX_ITER over SEEDS) is the ``pilco-arm`` experiment itself.
 SETTINGS = ((10, 40, SEEDS[:5]), (20, 40, SEEDS))
 
 
@@ -298,10 +298,10 @@ def run_settings(out: Path) -> Section:
         "|---|---|---|---|---|---|---|---|",
     ]
     results = {}
-    for n_centres, maxiter, seeds in SETTINGS:
+    for n_centres, max_iter, seeds in SETTINGS:
         t0 = time.perf_counter()
         found = map_seeds(
-            arm_run, seeds, desc=f"{n_centres} centres", n_centres=n_centres, maxiter=maxiter
+            arm_run, seeds, desc=f"{n_centres} centres", n_centres=n_centres, max_iter=max_iter
         )
         runs = {
             seed: {k: v for k, v in r.items() if k != "history"}
@@ -316,17 +316,17 @@ def run_settings(out: Path) -> Section:
             "-" if r["first_success"] is None else str(r["first_success"]) for r in runs.values()
         )
         table.append(
-            f"| {n_centres} | {maxiter} | {seeds[0]}-{seeds[-1]} | {ok}/{len(seeds)} | "
+            f"| {n_centres} | {max_iter} | {seeds[0]}-{seeds[-1]} | {ok}/{len(seeds)} | "
             f"{hole}/{len(seeds)} | {', '.join(f'seed {s}' for s in stuck) or 'none'} | {trials} "
             f"| {time.perf_counter() - t0:.0f} |"
         )
-        results[f"{n_centres} centres, {maxiter} iterations"] = {
+        results[f"{n_centres} centres, {max_iter} iterations"] = {
             f"seed {s}": {k: v for k, v in r.items() if k != "rows"} for s, r in runs.items()
         }
     md = (
         "The ``pilco-arm`` experiment (same cost, horizon, trials and stopping rule) with "
         "smaller settings of its RBF policy and policy search; the chosen setting, "
-        f"{N_CENTRES} centres and {POLICY_MAXITER} iterations over seeds "
+        f"{N_CENTRES} centres and {POLICY_MAX_ITER} iterations over seeds "
         f"{SEEDS[0]}-{SEEDS[-1]}, is ``pilco-arm`` itself.  A seed that fails ends against "
         "the hole's far side, a local optimum of the policy search: with the same model and "
         "policy, the longer search gets it off the wall.\n\n" + "\n".join(table)

@@ -57,7 +57,7 @@ def run_pilco_on_pit(
     n_trials: int = N_TRIALS,
     horizon: int = HORIZON,
     n_basis: int = N_BASIS,
-    maxiter: int = 25,
+    max_iter: int = 25,
 ):
     """PILCO on the pit with the ``kind`` of policy; returns ``(agent, rows)``.
 
@@ -76,9 +76,9 @@ def run_pilco_on_pit(
         SaturatingCost([env.target], width=COST_WIDTH),
         horizon,
         seed=seed,
-        restarts=0,
-        maxiter=maxiter,
-        gp_restarts=0,
+        n_restarts=0,
+        max_iter=max_iter,
+        gp_n_restarts=0,
         progress=False,
     )
     agent.run(n_trials)

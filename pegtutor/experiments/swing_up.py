@@ -39,7 +39,7 @@ def run_one(
 
     ``benchmark_kwargs`` go to the benchmark's function (e.g. ``{"policy": "gp-mean"}`` for
     :func:`pegtutor.benchmarks.cartpole_swingup`); ``overrides`` replace entries of its
-    ``pilco_kwargs`` (e.g. ``maxiter``).
+    ``pilco_kwargs`` (e.g. ``max_iter``).
     Returns a JSON-ready dict: ``seed``, ``benchmark``, ``real_costs`` and ``seconds`` (per
     trial, the random one first), ``solved`` (per trial), ``first_success`` (the number of
     trials, the random one included, up to and including the first success; None if none),

@@ -22,7 +22,7 @@ from pegtutor.reproduce import Section, experiment
 from pegtutor.scene import default_scene
 from pegtutor.storage import save_figure
 from pegtutor.video import (
-    fig31_indices,
+    figure_3_1_indices,
     fill_gaps,
     lost_runs,
     path_to_cells,
@@ -64,7 +64,7 @@ def run(out: Path) -> Section:
         # the cleaned track, as notebook 03 builds the paths notebook 04 starts from
         worlds[name] = truth["camera"].pixel_to_world(smooth_track(fill_gaps(track)))
         if name == "phone":
-            axes = plot_four_frames(frames, track, fig31_indices(worlds[name], scene))
+            axes = plot_four_frames(frames, track, figure_3_1_indices(worlds[name], scene))
             axes.flat[0].figure.tight_layout()
             save_figure(axes.flat[0].figure, out / "tracking_fig31.png", dpi=100)
             plt.close(axes.flat[0].figure)

@@ -137,13 +137,13 @@ class PILCO:
         ``"evidence"``, Deisenroth's ``train.m``: hyperparameters of a full GP on all
         transitions, then pseudo-inputs moved to maximise FITC's evidence; with
         ``gp_warm_start`` both start from the last trial's model, as there.
-    restarts, maxiter
+    n_restarts, max_iter
         Policy search: extra starts and the iteration limit of each.
     optimiser
         The policy search's method (:data:`OPTIMISERS`, see :func:`optimise_policy`):
         ``"L-BFGS-B"`` (default) or ``"BFGS"``, the search of Deisenroth's PILCO code, which
         does not stop on a small gradient.
-    gp_restarts
+    gp_n_restarts
         Extra starts of the GP's evidence maximisation.
     gp_max_lengthscale, gp_max_snr
         The curbs of the model's fit (:class:`DynamicsGP`): length scales at most
@@ -196,10 +196,10 @@ class PILCO:
         max_data: int = 300,
         n_pseudo: int | None = None,
         pseudo_inputs: str = "kmeans",
-        restarts: int = 1,
-        maxiter: int = 100,
+        n_restarts: int = 1,
+        max_iter: int = 100,
         optimiser: str = "L-BFGS-B",
-        gp_restarts: int = 1,
+        gp_n_restarts: int = 1,
         gp_max_lengthscale: float = MAX_LENGTHSCALE,
         gp_max_snr: float = MAX_SNR,
         gp_warm_start: bool = False,
@@ -270,10 +270,10 @@ class PILCO:
                     f"got {n_pseudo!r}"
                 )
         self.pseudo_inputs = check.one_of("pseudo_inputs", pseudo_inputs, PSEUDO_INPUTS)
-        self.restarts = check.integer("restarts", restarts, minimum=0)
-        self.maxiter = check.integer("maxiter", maxiter, minimum=1)
+        self.n_restarts = check.integer("n_restarts", n_restarts, minimum=0)
+        self.max_iter = check.integer("max_iter", max_iter, minimum=1)
         self.optimiser = check.one_of("optimiser", optimiser, OPTIMISERS)
-        self.gp_restarts = check.integer("gp_restarts", gp_restarts, minimum=0)
+        self.gp_n_restarts = check.integer("gp_n_restarts", gp_n_restarts, minimum=0)
         for name, value in (("gp_max_lengthscale", gp_max_lengthscale), ("gp_max_snr", gp_max_snr)):
             if not check.finite(name, value) > 1:
                 raise ValueError(f"{name} must be a finite number above 1; got {value!r}")
@@ -387,16 +387,16 @@ class PILCO:
                 self.n_pseudo,
                 seed=seed,
                 pseudo_inputs=self.pseudo_inputs,
-                n_restarts=self.gp_restarts,
+                n_restarts=self.gp_n_restarts,
                 max_lengthscale=self.gp_max_lengthscale,
                 max_snr=self.gp_max_snr,
             ).fit(X, Y, init=self.gp if evidence and self.gp_warm_start else None)
             return self.gp
         if self.gp_warm_start and isinstance(self.gp, GaussianProcess):  # from the last optimum
-            self.gp.seed, self.gp.n_restarts, self.gp.warm_start = seed, self.gp_restarts, True
+            self.gp.seed, self.gp.n_restarts, self.gp.warm_start = seed, self.gp_n_restarts, True
             return self.gp.fit(X, Y)
         self.gp = DynamicsGP(
-            n_restarts=self.gp_restarts,
+            n_restarts=self.gp_n_restarts,
             seed=seed,
             warm_start=self.gp_warm_start,
             max_lengthscale=self.gp_max_lengthscale,
@@ -431,12 +431,12 @@ class PILCO:
             self.m0,
             self.start_cov,
             self.horizon,
-            restarts=self.restarts,
-            maxiter=self.maxiter,
+            n_restarts=self.n_restarts,
+            max_iter=self.max_iter,
             seed=seed,
             angle_dims=self.angle_dims,
             noise=self.predict_noise,
-            method=self.optimiser,
+            optimiser=self.optimiser,
         )
 
     def run_trial(self, random: bool = False) -> tuple[np.ndarray, np.ndarray, list[dict]]:
@@ -521,10 +521,10 @@ class PILCO:
         "max_data",
         "n_pseudo",
         "pseudo_inputs",
-        "restarts",
-        "maxiter",
+        "n_restarts",
+        "max_iter",
         "optimiser",
-        "gp_restarts",
+        "gp_n_restarts",
         "gp_max_lengthscale",
         "gp_max_snr",
         "gp_warm_start",

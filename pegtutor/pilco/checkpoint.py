@@ -58,7 +58,12 @@ from pegtutor.storage import (
 )
 
 CHECKPOINT_FORMAT = "pegtutor-pilco-checkpoint"
-CHECKPOINT_VERSION = 2
+CHECKPOINT_VERSION = 3
+#: Older versions still read, and the settings renamed since each (read under the new names):
+#: version 3 renamed maxiter, restarts and gp_restarts (one name per idea across the package).
+RENAMED_SETTINGS = {
+    2: {"maxiter": "max_iter", "restarts": "n_restarts", "gp_restarts": "gp_n_restarts"}
+}
 MANIFEST = "manifest.json"
 
 #: The costs a checkpoint can rebuild, by the ``kind`` of their ``to_dict()``.
@@ -208,10 +213,12 @@ class Checkpoint:
             mpath,
             "not a PILCO checkpoint",
         )
+        version = m.get("version")
         _need(
-            m.get("version") == CHECKPOINT_VERSION,
+            version == CHECKPOINT_VERSION or version in RENAMED_SETTINGS,
             mpath,
-            f"format version {m.get('version')!r}; this pegtutor reads version {CHECKPOINT_VERSION}",
+            f"format version {version!r}; this pegtutor reads versions "
+            f"{', '.join(map(str, sorted([*RENAMED_SETTINGS, CHECKPOINT_VERSION])))}",
         )
         for key in (
             "state_dim",
@@ -238,6 +245,8 @@ class Checkpoint:
             raise DamagedFileError(mpath, f"the policy or cost cannot be rebuilt ({err})") from None
         saved = m["settings"]
         _need(isinstance(saved, dict) and "horizon" in saved, mpath, "the settings are missing")
+        renamed = RENAMED_SETTINGS.get(version, {})
+        saved = {renamed.get(k, k): v for k, v in saved.items()}
         angle_dims = tuple(saved.get("angle_dims") or ())
         Dp = D + len(angle_dims)  # what the policy and the GP read of a state
         _need(

@@ -29,27 +29,27 @@ def optimise_policy(
     m0: np.ndarray,
     S0: np.ndarray,
     horizon: int,
-    restarts: int = 0,
-    maxiter: int = 100,
+    n_restarts: int = 0,
+    max_iter: int = 100,
     restart_scale: float = 0.1,
     seed: int | None = None,
     angle_dims: tuple[int, ...] = (),
     noise: bool = True,
-    method: str = "L-BFGS-B",
+    optimiser: str = "L-BFGS-B",
 ) -> dict:
     """Minimise ``J(psi)`` with a quasi-Newton method and the analytic gradient; set the best
     ``psi``.
 
-    The first run starts from the current ``policy.params``; each of the ``restarts`` extra
+    The first run starts from the current ``policy.params``; each of the ``n_restarts`` extra
     runs starts from them plus Gaussian noise of standard deviation ``restart_scale``
     (seeded).  The lowest ``J`` found wins and is written into ``policy.params``.
     ``angle_dims`` and ``noise`` are passed on to :func:`rollout`.
 
-    ``method`` is one of :data:`OPTIMISERS`:
+    ``optimiser`` is one of :data:`OPTIMISERS`:
 
-    - ``"L-BFGS-B"`` (default): scipy's limited-memory BFGS, at most ``maxiter`` iterations,
+    - ``"L-BFGS-B"`` (default): scipy's limited-memory BFGS, at most ``max_iter`` iterations,
       with its usual stopping rules (a small projected gradient or relative decrease);
-    - ``"BFGS"``: scipy's full-memory BFGS with a Wolfe line search for ``maxiter``
+    - ``"BFGS"``: scipy's full-memory BFGS with a Wolfe line search for ``max_iter``
       iterations and no gradient tolerance, so it stops early only when a line search
       fails.  That is how Deisenroth's PILCO code searches (its ``minimize``: BFGS, 150 line
       searches).  With the original's other settings it solved the cart-pole swing-up
@@ -71,14 +71,14 @@ def optimise_policy(
     """
     m0, S0 = check.gaussian(m0, S0, policy.state_dim - len(angle_dims), "m0", "S0")
     horizon = check.integer("horizon", horizon, minimum=1)
-    restarts = check.integer("restarts", restarts, minimum=0)
-    maxiter = check.integer("maxiter", maxiter, minimum=1)
+    n_restarts = check.integer("n_restarts", n_restarts, minimum=0)
+    max_iter = check.integer("max_iter", max_iter, minimum=1)
     restart_scale = check.nonnegative("restart_scale", restart_scale)
     rng = np.random.default_rng(check.seed("seed", seed))
-    method = check.one_of("method", method, OPTIMISERS)
-    options = {"maxiter": int(maxiter)}
-    if method == "BFGS":
-        options["gtol"] = 1e-12  # no gradient test: only maxiter or a failed line search stop it
+    optimiser = check.one_of("optimiser", optimiser, OPTIMISERS)
+    options = {"maxiter": int(max_iter)}
+    if optimiser == "BFGS":
+        options["gtol"] = 1e-12  # no gradient test: only max_iter or a failed line search stop it
     p0 = policy.params.copy()
     counts = {"evaluations": 0, "rejected": 0, "jitter": 0}
 
@@ -110,9 +110,9 @@ def optimise_policy(
         return pred.J, pred.dJ
 
     best_p, best_J, runs = p0, objective(p0)[0], []
-    starts = [p0] + [p0 + restart_scale * rng.standard_normal(p0.size) for _ in range(restarts)]
+    starts = [p0] + [p0 + restart_scale * rng.standard_normal(p0.size) for _ in range(n_restarts)]
     for start in starts:
-        res = minimize(objective, start, jac=True, method=method, options=options)
+        res = minimize(objective, start, jac=True, method=optimiser, options=options)
         runs.append(float(res.fun))
         if res.fun < best_J:
             best_p, best_J = res.x.copy(), float(res.fun)

@@ -29,7 +29,7 @@ import numpy as np
 
 from pegtutor.arm import PegArmEnv
 from pegtutor.costs import SaturatingCost
-from pegtutor.experiments.pilco_arm import COST_WIDTHS, N_CENTRES, POLICY_MAXITER, arm_rbf_policy
+from pegtutor.experiments.pilco_arm import COST_WIDTHS, N_CENTRES, POLICY_MAX_ITER, arm_rbf_policy
 from pegtutor.pilco import PILCO, DynamicsGP, rollout
 from pegtutor.policies import LinearPolicy, RBFPolicy
 from pegtutor.sparse_gp import SparseGP
@@ -128,7 +128,7 @@ def main() -> None:
     # of the pilco-arm experiment (RBF policy, two-width cost, its iteration limit)
     arm_name = (
         f"pilco-arm: RBF policy of {N_CENTRES} centres (P = {arm_rbf_policy(0).n_params}), "
-        f"cost widths {COST_WIDTHS}, at most {POLICY_MAXITER} iterations"
+        f"cost widths {COST_WIDTHS}, at most {POLICY_MAX_ITER} iterations"
     )
     full_name = f"{arm_name}, full GP"
     fitc_name = f"{arm_name}, the experiment's FITC with {N_PSEUDO} pseudo-inputs"
@@ -142,26 +142,26 @@ def main() -> None:
         full_name: (
             arm_rbf_policy(0),
             SaturatingCost(env.target, width=COST_WIDTHS),
-            POLICY_MAXITER,
+            POLICY_MAX_ITER,
             {"max_data": N_DATA},
         ),
         fitc_name: (
             arm_rbf_policy(0),
             SaturatingCost(env.target, width=COST_WIDTHS),
-            POLICY_MAXITER,
+            POLICY_MAX_ITER,
             {"max_data": MAX_DATA, "n_pseudo": N_PSEUDO},
         ),
     }
     seconds = {}
-    for name, (policy, cost_k, maxiter, model) in configs.items():
+    for name, (policy, cost_k, max_iter, model) in configs.items():
         agent = PILCO(
             env,
             policy,
             cost_k,
             HORIZON,
-            restarts=0,
-            maxiter=maxiter,
-            gp_restarts=0,
+            n_restarts=0,
+            max_iter=max_iter,
+            gp_n_restarts=0,
             progress=False,
             **model,
         )

@@ -136,7 +136,7 @@ def measure(case: str, repeats: int) -> dict:
             COST_WIDTHS,
             MAX_DATA,
             N_PSEUDO,
-            POLICY_MAXITER,
+            POLICY_MAX_ITER,
             arm_rbf_policy,
         )
 
@@ -148,9 +148,9 @@ def measure(case: str, repeats: int) -> dict:
             arm_rbf_policy(0),
             cost,
             HORIZON,
-            restarts=0,
-            maxiter=POLICY_MAXITER,
-            gp_restarts=0,
+            n_restarts=0,
+            max_iter=POLICY_MAX_ITER,
+            gp_n_restarts=0,
             progress=False,
             max_data=MAX_DATA,
             n_pseudo=N_PSEUDO,

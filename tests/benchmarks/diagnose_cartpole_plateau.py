@@ -41,7 +41,7 @@ from pegtutor.pilco.checkpoint import MANIFEST
 #: the search and model settings the diagnosed runs used (PILCO's defaults)
 OLD_SETTINGS = {
     "optimiser": "L-BFGS-B",
-    "maxiter": 100,
+    "max_iter": 100,
     "gp_warm_start": False,
     "predict_noise": True,
 }
