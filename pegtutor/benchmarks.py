@@ -369,132 +369,22 @@ def cartpole_swingup(
     search is BFGS for 150 iterations with no gradient tolerance (``optimiser="BFGS"``,
     ``max_iter=150``; its ``minimize`` runs 150 line searches).
 
-    Two departures are left.  The model's fit is curbed by hard bounds (length scales at most 30
-    standard deviations of the input, signal-to-noise ratio at most 500,
-    :class:`pegtutor.pilco.DynamicsGP`), where the original's steep penalty (``hypCurb.m``) lets
-    them reach about 100 and 1000.  The original's values are options
-    (``gp_max_lengthscale=100, gp_max_snr=1000``).  Run with them over the ten seeds
-    (``run_one(s, "cartpole", gp_max_lengthscale=100, gp_max_snr=1000)``, 22 December 2026,
-    with the window of the newest 400 transitions this benchmark kept until that day),
-    the seeds that succeeded did so sooner: 8 of 10 after 3 or 4 learned trials (16-20 s of
-    experience), seed 6 among them (after 3) and seed 9 (after 3, against 11). But seeds 3 and
-    5, solved after 4 and 2 learned trials with the bounds of 30 and 500, then stayed on
-    plateaus through all 15 (real costs 31.6-33.0 and 26.8-33.7): 8 of 10 in all, against 9.
-    Every seed is solved under one setting or the other; which seeds fail moves with small
-    changes of the settings, so the bounds stay.  And the sparse GP is fitted more simply
-    (:class:`pegtutor.sparse_gp.SparseGP`): its hyperparameters come from a full GP on a random
-    subset of 300 transitions and its pseudo-inputs are k-means centres of all of them, where
-    the original's ``train.m`` fits the hyperparameters on all the data and then moves the
-    pseudo-inputs to maximise FITC's evidence.  That fit is an option
-    (``pseudo_inputs="evidence"``), and it does not rescue seed 6: run with it
-    (``run_one(6, "cartpole", pseudo_inputs="evidence")``, 23 December 2026), seed 6's first 7
-    learned trials were the same (they never outgrow 300 transitions) and the 8 after them,
-    on the original's sparse model, cost 14.2-15.2, unsolved as before, while each of their
-    fits took one to three minutes more (the first, from a random subset, runs 1500 of the
-    search's iterations).
-
-    Measured over ten seeds, as the report runs them (``python -m pegtutor reproduce --only
-    cartpole-swingup --jobs 2``, 22 December 2026): 9 of 10 solved within the 15 learned trials;
-    to the first success a median of 5 trials, the random one included (at most 11), and 20 s of
-    experience (at most 44 s); 7 of 10 solved after 4 learned trials.  The eight seeds solved
-    within 7 learned trials never fit a model on more than 280 transitions, so they ran float
-    for float as with the window of 400; seed 9 was solved after 10 learned trials (after 11
-    with the window), and seed 6 with neither model.  Seed 6 cost 13.8-18.1 from its 3rd
-    learned trial on, about what a success costs, but never passed the success test: it
-    reaches the top late and is still moving when the 4 s end (in its 4th learned trial,
-    ``agent.run(4)`` from seed 6, the last 10 of ``agent.history[-1].states`` stayed within 0.29
-    rad of upright and 0.30 m of the centre, against the test's 0.25 and 0.2). A learned
-    iteration took a median of 46 s (up to 126 s as the data grow), one core per seed; the
-    ten seeds took 27 min.  With the window, at ``--jobs 1``, where each seed's moment matching
-    shares both cores (:func:`pegtutor.parallel.thread_map`), an iteration took 43 s (up to
-    122 s), with the same results bit for bit as at ``--jobs 2`` (22 December 2026, 46 min).
-
-    Those figures come from numpy's and OpenBLAS's AVX2 code paths, the ones the notebooks and
-    ``reproduce`` are pinned to (:mod:`pegtutor.numerics`), and they are the same on any machine
-    that has them: on an AVX-512 machine the pinned command gave every seed's trials to the
-    first success, seed 6's real costs and the success rates above again (23 December 2026,
-    twice, the same real costs float for float), on a faster CPU: 20 min, a learned iteration a
-    median of 28 s (up to 95 s).  With that CPU's own paths (``reproduce ... --native-numerics``)
-    numpy computes ``exp``, ``sin`` and ``cos`` with its own vectorised code and OpenBLAS adds
-    in another order; the last bits differ, the later trials amplify them, and the benchmark
-    drew another sample of the same method (13 min): 9 of 10 solved again, but not the same
-    nine.  Seeds 6 and 9 were solved after 4 learned trials; seed 8, solved within 7 on the AVX2
-    paths, stayed on a plateau of real costs 30.1-31.6 from its 2nd learned trial to its
-    15th.  To the first success a median of 5 trials (at most 5) and 20 s of experience (at most
-    20 s); 9 of 10 solved after 4 learned trials; a learned iteration took a median of 20 s (up
-    to 53 s).  Over both samples 18 of 20 runs succeeded, and no seed failed in both.  The AVX-512
-    ``exp`` takes 0.6-0.8 ns an element there, against 3.2-5.6 ns on the AVX2 path; one
-    iteration after five random trials (n = 200, ``tests/benchmarks/bench_swing_up.py --only
-    iteration-cartpole``) took 31-35 s against 34-49 s.
-
-    **The paper's test, and ten more seeds.**  Kamthe & Deisenroth (2018), the one paper found
-    that gives PILCO's success rate on the cart-pole over runs, count a run when the tip comes
-    closer than 8 cm to its target for ten consecutive steps, anywhere in a trial
-    (``solved_as_published``); each seed runs on until it has passed both tests.  Their test is
-    stricter about the tip and more lenient about holding it.  Over twenty seeds (seeds 0-19, the
-    pinned paths, 24 December 2026: ``python -c "from pegtutor.numerics import pin_numerics;
-    pin_numerics(); from pegtutor.parallel import map_seeds; from pegtutor.experiments.swing_up
-    import run_one, summarise; print(summarise(map_seeds(run_one, range(20), n_jobs=2,
-    benchmark='cartpole'), 15))"``, 20 min), seeds 0-9 ran as above (the same trial of each
-    first success, seed 6's costs 13.8-18.1).  By this benchmark's test 18 of 20 succeeded (seeds
-    6 and 16 did not), a median of 5 trials (at most 11) and 20 s of experience (at most 44 s),
-    14 of 20 after 4 learned trials.  By the paper's test all 20 did, a median of 5 trials (at
-    most 11) and 20 s (at most 44 s), 12 of 20 after 4 learned trials, against the paper's about
-    9 of 10 (on trials of 3 s).  Seeds 0, 3, 4, 10 and 14 passed it one learned trial after this
-    benchmark's test; seeds 6 and 16 after 7 and 8, without holding the pole: in its 4th to 11th
-    learned trials (``agent.history[k].states`` after ``agent.run(11)`` from seed 16), its
-    policy swings the pole up in about a second, keeps the tip near the top for about another
-    (within 0.26 m), lets it fall and turn once through the bottom, swings it up again and is
-    still unsteady when the 4 s end (in its 8th learned trial the tip was within 8 cm from step
-    28 to step 39).  Those trials cost 13.3-15.8 (seed 6's from its 3rd: 13.8-18.1), within the
-    7.6-17.9 of the trials that passed this benchmark's test: under the saturating cost a late
-    hold, an early hold that drifts and such a loop cost about the same, and the search keeps
-    what it has.  A learned iteration took a median of 16 s (up to 41 s), one core per seed.
-
-    **One restart of the search** (``run_one(s, "cartpole", n_restarts=1)``: each iteration a
-    second BFGS run from the policy's parameters plus noise of standard deviation 0.1, the lower
-    J kept; the same twenty seeds, 24 December 2026, 25 min).  19 of 20 succeeded by this
-    benchmark's test, a median of 4 trials (at most 7) and 16 s of experience (at most 28 s), 17
-    of 20 after 4 learned trials; by the paper's test 20 of 20, 16 of 20 after 4 learned
-    trials.  Eight seeds succeeded sooner (seed 9 after 3 learned trials, against 10; seed 16
-    after 4), three later (seed 5 after 5, against 2) and nine as before.  Seed 6 ran float for
-    float as without the restart: in none of its 15 searches did the restarted run end lower.  A
-    learned iteration took twice as long, a median of 30 s (up to 85 s), so the benchmark keeps
-    the original's single search; ``n_restarts=1`` is the setting to try where trials are dear and
-    computing is not.
-
-    **What made the difference: the original's search, together with its other settings.**
-    Until December 2026 this benchmark searched with PILCO's default, L-BFGS-B of at most 100
-    iterations, and used the course's choices elsewhere: an RBF network whose weights are the
-    parameters, its centres spread over the states a swing-up passes through, bounded by
-    ``10 sin z``, each model fitted afresh, noisy predictions.  7 of 10 seeds were solved
-    within the 15 learned trials, none before its 7th; seeds 3, 4 and 8 stayed on a plateau of
-    real costs 30 to 34.  Each of the original's choices tried alone left the failing seeds on
-    the plateau or solved fewer seeds: its policy, ``gSat``, warm fits, predictions without
-    noise, the curbs of 100 and 1000, and its search (``run_one(s, "cartpole", n_trials=3,
-    benchmark_kwargs={"policy": "rbf", "squash": "sin"}, gp_warm_start=False,
-    predict_noise=True, optimiser="BFGS", max_iter=150)``: seeds 3 and 8 at 31.3-33.4 and
-    33.8-40.6 over 3 learned trials).  Together
-    they do it, and the search is the part that cannot be left out: with this benchmark's
-    settings but ``optimiser="L-BFGS-B"`` (``run_one(s, "cartpole", n_trials=8,
-    optimiser="L-BFGS-B")``), seeds 0, 2, 3 and 4, solved after 2 to 4 learned trials with
-    BFGS, were all unsolved after 8 (real costs 17.3-34.5, 25.8-35.2, 27.8-33.8 and
-    25.8-37.0).  On seed 0's first model both
-    searches ran all 150 iterations and ended at nearly the same predicted cost (36.30 and
-    36.26: ``agent.run(0)``, ``agent.fit_model()``, ``agent.improve_policy()["J"]`` with either
-    ``optimiser``), and their first learned trials were alike (real costs 33.4 and 30.8, in
-    the runs above): the difference builds up over the trials, not in one search.
+    Two departures are left: the model's fit is curbed by hard bounds (length scales at most
+    30 standard deviations of the input, signal-to-noise ratio at most 500,
+    :class:`pegtutor.pilco.DynamicsGP`) where the original's steep penalty (``hypCurb.m``) lets
+    them reach about 100 and 1000 (``gp_max_lengthscale=100, gp_max_snr=1000`` are options);
+    and the sparse GP is fitted more simply (:class:`pegtutor.sparse_gp.SparseGP`'s k-means
+    pseudo-inputs), where the original's ``train.m`` moves them to maximise FITC's evidence
+    (``pseudo_inputs="evidence"`` is an option).
 
     The course's earlier choices remain options: ``policy="rbf"`` (its centres spread as
     above, ``x, x_dot ~ N(0, 1)``, ``theta_dot ~ N(0, 3^2)``, ``sin, cos ~ U(-1, 1)``, or with
     ``centres="circle"`` at angles uniform on the circle), ``squash="sin"`` and PILCO's own
     defaults for the model and the search.
 
-    ``tests/benchmarks/pilco_matlab/`` runs Deisenroth's own functions (policy, moment
-    matching, cost, model fit and policy search, with the settings of ``settings_cp.m``) on
-    this cart-pole under GNU Octave, with its own random draws: its seeds 3 and 4 were solved
-    after 4 learned trials (20 s of experience), seed 1 after 5 (24 s); seed 2 was not after the
-    6 it was run for (real costs falling from 36.9 to 25.7).
+    What these settings give over ten and twenty seeds, what each departure and option did, and
+    the runs of Deisenroth's own code on this cart-pole are measured, dated, in
+    ``docs/benchmarks.md``.
     """
     check.one_of("policy", policy, ("gp-mean", "rbf"))
     check.one_of("squash", squash, SQUASHES)

@@ -53,7 +53,7 @@ def optimise_policy(
       iterations and no gradient tolerance, so it stops early only when a line search
       fails.  That is how Deisenroth's PILCO code searches (its ``minimize``: BFGS, 150 line
       searches).  With the original's other settings it solved the cart-pole swing-up
-      where L-BFGS-B stalled (:func:`pegtutor.benchmarks.cartpole_swingup` gives the figures).
+      where L-BFGS-B stalled (the figures are in ``docs/benchmarks.md``).
 
     A trial step whose parameters overflow (an infinite length scale), whose prediction fails
     (a matrix that is not positive definite even with jitter, a covariance that lost its
