@@ -141,11 +141,11 @@ def cholesky_with_jitter(K: np.ndarray, what: str = "kernel matrix") -> np.ndarr
     The jitter starts at 1e-10 times the mean diagonal and grows tenfold up to 1e-2 times
     it; a :class:`JitterWarning` (a ``RuntimeWarning``) says how much was added.  Raises
     ``np.linalg.LinAlgError`` if even that fails (the matrix is then far from positive
-    definite).
+    definite), and ``ValueError`` if ``K`` is not symmetric within
+    :data:`pegtutor.validation.SYMMETRY_TOL` (numpy's factorisation would silently read
+    its lower triangle alone).
     """
-    K = check.array("K", K, ndim=2)
-    if K.shape[0] != K.shape[1]:
-        raise ValueError(f"K must be a square matrix; got shape {K.shape}")
+    K = check.symmetric("K", check.array("K", K, ndim=2))  # numpy would read one triangle
     try:
         return np.linalg.cholesky(K)
     except np.linalg.LinAlgError:
@@ -239,7 +239,7 @@ def log_evidence(
 
 # --------------------------------------------------------------------------- validation
 def _as_finite_2d(name: str, A: object, n_cols: int | None = None) -> np.ndarray:
-    arr = np.asarray(A, dtype=float)
+    arr = check.real(name, A)
     if arr.ndim == 1 and name.startswith("Y"):
         arr = arr[:, None]
     if arr.ndim != 2:
@@ -253,7 +253,7 @@ def _as_finite_2d(name: str, A: object, n_cols: int | None = None) -> np.ndarray
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} contains NaN or infinite values")
     with np.errstate(over="ignore", invalid="ignore"):
-        spread = np.std(arr, axis=0) + np.mean(arr**2, axis=0)
+        spread = np.std(arr, axis=0) + np.mean(arr**2, axis=0) if arr.size else 0.0
     if not np.all(np.isfinite(spread)):
         raise ValueError(
             f"{name} holds values too large to standardise (their squares overflow; largest "
@@ -392,6 +392,9 @@ class GaussianProcess:
             )
         if X.shape[0] < 1:
             raise ValueError("need at least one training point")
+        for name, A in (("X", X), ("Y", Y)):
+            if A.shape[1] < 1:
+                raise ValueError(f"{name} must have at least one column; got shape {A.shape}")
         E, D = Y.shape[1], X.shape[1]
         self.X_, self.Y_ = X.copy(), Y.copy()
         self.X_.setflags(write=False)

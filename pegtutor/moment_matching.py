@@ -55,7 +55,8 @@ from __future__ import annotations
 
 import functools
 import threading
-from dataclasses import dataclass
+import warnings
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -65,11 +66,13 @@ if TYPE_CHECKING:
 
 from pegtutor.gp import GaussianProcess, single_threaded_blas
 from pegtutor.parallel import current_threads, thread_map
-from pegtutor.validation import SYMMETRY_TOL, gaussian
+from pegtutor.validation import SYMMETRY_TOL, gaussian, integer
 
 __all__ = [
     "SYMMETRY_TOL",
+    "VARIANCE_TOL",
     "MomentMatch",
+    "NegativeVarianceWarning",
     "moment_match",
     "monte_carlo_moments",
     "plot_fig_3_2",
@@ -120,6 +123,49 @@ class MomentMatch:
     gain: np.ndarray | None = None
     dgain_dm: np.ndarray | None = None
     dgain_dS: np.ndarray | None = None
+
+
+#: How far below zero rounding may leave a moment-matched latent variance, relative to the
+#: output's signal variance alpha_a^2 (see "Precision" in :func:`moment_match`: about 1e-6 at
+#: alpha / sigma = 500 and n = 240).  Within it the variance is lifted to zero with a
+#: :class:`NegativeVarianceWarning`; beyond it :func:`moment_match` raises.
+VARIANCE_TOL = 1e-6
+
+
+class NegativeVarianceWarning(RuntimeWarning):
+    """Rounding left a moment-matched variance below zero; it was lifted to zero."""
+
+
+def _check_variances(gp, mm: MomentMatch, noise: bool) -> MomentMatch:
+    """``mm`` if every latent variance ``cov_aa - sigma_a^2 [noise]`` is >= 0; lifted to 0 with
+    a warning if it is negative within ``VARIANCE_TOL``; ``ValueError`` if further below."""
+    noise_var = np.asarray(gp.noise_var, dtype=float) if noise else 0.0
+    latent = np.diag(mm.cov) - noise_var
+    if np.all(latent >= 0):
+        return mm
+    sf = np.asarray(gp.signal_var, dtype=float)
+    snr = np.sqrt(sf / np.asarray(gp.noise_var, dtype=float))
+    bad = ~np.isfinite(latent) | (latent < -VARIANCE_TOL * sf)
+    if np.any(bad):
+        a = int(np.flatnonzero(bad)[0])
+        raise ValueError(
+            f"gp: moment matching gives output {a} the variance {mm.cov[a, a]:.3g}, negative "
+            f"beyond rounding (-{VARIANCE_TOL:g} alpha^2 = {-VARIANCE_TOL * sf[a]:.3g}): its "
+            f"signal-to-noise ratio alpha / sigma = {snr[a]:.3g} leaves K + sigma^2 I too "
+            "ill-conditioned for these moments; fit the GP with a bound on the ratio "
+            "(GaussianProcess(max_snr=...), 500 by default) or give it a larger noise_var"
+        )
+    low = latent < 0
+    cov = mm.cov.copy()
+    cov[low, low] -= latent[low]
+    warnings.warn(
+        f"rounding left the moment-matched variance of output(s) {np.flatnonzero(low).tolist()} "
+        f"below zero (latent {latent[low].min():.3g}, within -{VARIANCE_TOL:g} alpha^2; "
+        f"signal-to-noise ratio alpha / sigma up to {snr[low].max():.3g}); lifted to zero",
+        NegativeVarianceWarning,
+        stacklevel=3,
+    )
+    return replace(mm, cov=cov)
 
 
 def validate_gaussian(m: np.ndarray, S: np.ndarray, D: int) -> tuple[np.ndarray, np.ndarray]:
@@ -175,7 +221,11 @@ def moment_match(
     Precision: the diagonal of ``cov`` is a difference of terms as large as alpha_a^2 and
     uses (K_a + sigma_a^2 I)^-1, so its relative rounding error grows with the condition
     number of K_a + sigma_a^2 I, i.e. with the signal-to-noise ratio.  At the fit's limit
-    alpha / sigma = 500 and n = 240 (the arm model of notebook 07) it is about 1e-6.
+    alpha / sigma = 500 and n = 240 (the arm model of notebook 07) it is about 1e-6.  A
+    latent variance below zero is therefore checked: down to ``-VARIANCE_TOL`` alpha_a^2 it is
+    rounding and is lifted to zero with a :class:`NegativeVarianceWarning`; further below
+    (a hand-set ratio of 1e7 gave -1e10 where Monte Carlo gives 0.009) the moments mean
+    nothing and ``ValueError`` names the ratio.
 
     Taught in ``07_moment_matching.ipynb``.
     """
@@ -191,7 +241,8 @@ def moment_match(
     X = gp.Xu_ if isinstance(gp, SparseGP) else gp.X_
     m, S = validate_gaussian(m, S, X.shape[1])
     with single_threaded_blas():
-        return _moment_match(gp, X, m, S, noise, grad)
+        mm = _moment_match(gp, X, m, S, noise, grad)
+    return _check_variances(gp, mm, noise)
 
 
 # A pair of outputs costs an n x n exp and a few n x n products; from this n on the pairs are
@@ -434,9 +485,10 @@ def sample_outputs(
     independent per output given x, as the E GPs are.  Taught in ``07_moment_matching.ipynb``.
     """
     m, S = validate_gaussian(m, S, gp.n_inputs)
+    n_samples = integer("n_samples", n_samples, minimum=0)
     rng = np.random.default_rng(seed)
     w, V = np.linalg.eigh(S)
-    x = m + rng.standard_normal((int(n_samples), m.size)) @ (V * np.sqrt(np.maximum(w, 0))).T
+    x = m + rng.standard_normal((n_samples, m.size)) @ (V * np.sqrt(np.maximum(w, 0))).T
     mean, var = gp.predict(x, noise=True)
     return x, mean + np.sqrt(var) * rng.standard_normal(mean.shape)
 

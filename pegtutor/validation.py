@@ -30,8 +30,10 @@ __all__ = [
     "positive",
     "positive_definite",
     "probability",
+    "real",
     "seed",
     "show",
+    "symmetric",
 ]
 
 #: Relative tolerance for accepting a covariance S: max|S - S^T| and -min eig(S) may be at
@@ -47,6 +49,19 @@ def show(value: object, limit: int = 60) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
+def real(name: str, value: object) -> np.ndarray:
+    """``value`` as a float array (not checked for NaN or shape); complex numbers are refused,
+    not cut to their real parts (numpy's own conversion would only warn)."""
+    try:
+        kind = value.dtype.kind if isinstance(value, np.ndarray) else np.asarray(value).dtype.kind
+        a = None if kind == "c" else np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric; got {show(value)}") from None
+    if a is None:
+        raise ValueError(f"{name} must be real; got complex values {show(value)}")
+    return a
+
+
 def array(
     name: str,
     value: object,
@@ -59,10 +74,7 @@ def array(
     Raises ``ValueError`` naming ``name`` if it is not numeric, has the wrong shape or holds
     NaN or inf (NaN is allowed with ``allow_nan``, inf never).
     """
-    try:
-        a = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be numeric; got {show(value)}") from None
+    a = real(name, value)
     if shape is not None:
         ok = a.ndim == len(shape) and all(
             s is None or s == n for s, n in zip(shape, a.shape, strict=False)
@@ -165,6 +177,18 @@ def covariance(name: str, S: object, D: int, tol: float = SYMMETRY_TOL) -> np.nd
             f"{name} must be positive semi-definite; its smallest eigenvalue is {low:.3g}"
         )
     return S
+
+
+def symmetric(name: str, A: np.ndarray, tol: float = SYMMETRY_TOL) -> np.ndarray:
+    """A square matrix that is symmetric within ``tol`` (relative to its largest entry),
+    returned unchanged (not symmetrised: a caller that reads one triangle gets what it was given)."""
+    if A.ndim != 2 or A.shape[0] != A.shape[1]:
+        raise ValueError(f"{name} must be a square matrix; got shape {A.shape}")
+    if A.size:
+        asym = float(np.abs(A - A.T).max())
+        if asym > tol * float(np.abs(A).max()):
+            raise ValueError(f"{name} must be symmetric; max|{name} - {name}^T| = {asym:.3g}")
+    return A
 
 
 def positive_definite(name: str, S: object, D: int) -> np.ndarray:
