@@ -55,7 +55,7 @@ def check_angle_dims(angle_dims: Sequence[int] | None, D: int) -> tuple[int, ...
     """``angle_dims`` as a sorted tuple of distinct indices in ``[0, D)``; ValueError otherwise."""
     if angle_dims is None:
         return ()
-    dims = tuple(int(i) for i in np.atleast_1d(np.asarray(angle_dims, dtype=int)))
+    dims = tuple(check.integer("angle_dims", i) for i in np.atleast_1d(angle_dims))
     if len(set(dims)) != len(dims) or any(i < 0 or i >= D for i in dims):
         raise ValueError(f"angle_dims must be distinct indices in [0, {D}), got {angle_dims}")
     return tuple(sorted(dims))
@@ -128,9 +128,15 @@ def trig_moments(
     TrigMoments
         The first D entries of the mean are ``m`` and the top-left block of the covariance is
         ``S``; the rest is given in the module docstring.
+
+    Raises
+    ------
+    ValueError
+        If ``m`` is not a finite (D,) vector or ``S`` not a (D, D) covariance (symmetric,
+        positive semi-definite: :func:`pegtutor.validation.gaussian`).
     """
-    m = np.asarray(m, dtype=float)
-    S = np.asarray(S, dtype=float)
+    m = check.gaussian(m, S)[0]  # an indefinite S would give |E[sin]| > 1
+    S = np.asarray(S, dtype=float)  # checked, and used as given (not re-symmetrised)
     D = m.shape[0]
     A = list(check_angle_dims(angle_dims, D))
     k = len(A)
@@ -271,7 +277,11 @@ class TipCost:
         return augment(x, self.angle_dims) @ self.G.T
 
     def cost(self, x: np.ndarray) -> np.ndarray:
-        """The cost at states ``x`` of shape (..., D); returns shape (...,)."""
+        """The cost at states ``x`` of shape (..., D); returns shape (...,).  ``ValueError``
+        if ``x`` holds NaN or inf."""
+        x = check.array("x", x)
+        if x.ndim == 0 or x.shape[-1] != self.state_dim:
+            raise ValueError(f"x must have shape (..., {self.state_dim}); got shape {x.shape}")
         d = self.point(x) - self.target
         return 1.0 - np.exp(-np.sum(d**2, axis=-1) / self.width**2)
 

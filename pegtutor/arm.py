@@ -708,9 +708,12 @@ class PegArmEnv(gym.Env):
     def check_action(self, action: np.ndarray) -> np.ndarray:
         """The command as a float array (2,), clipped to the action box; raise on bad input."""
         try:
-            u = np.asarray(action, dtype=float)
+            complex_ = np.iscomplexobj(action)  # numpy's float() would keep the real parts
+            u = None if complex_ else np.asarray(action, dtype=float)
         except (TypeError, ValueError) as err:
             raise TypeError(f"the action must be two numbers (u_x, u_y) in m/s: {err}") from None
+        if complex_:
+            raise ValueError(f"the action must be real (u_x, u_y) in m/s, got {action!r}")
         if u.shape != (2,):
             raise ValueError(f"the action must have shape (2,) = (u_x, u_y) in m/s, got {u.shape}")
         if not np.all(np.isfinite(u)):

@@ -273,8 +273,9 @@ class _BumpSum:
     offset = 0.0
 
     def cost(self, x: np.ndarray) -> np.ndarray:
-        """The cost at states ``x`` of shape (..., D); returns shape (...,)."""
-        x = np.asarray(x, dtype=float)
+        """The cost at states ``x`` of shape (..., D); returns shape (...,).  ``ValueError``
+        if ``x`` holds NaN or inf (a NaN state has no cost; it would come back as NaN)."""
+        x = check.array("x", x)
         if x.ndim == 0:
             raise ValueError("x must be a state vector (D,) or a batch (..., D)")
         total = np.full(x.shape[:-1], float(self.offset))

@@ -128,6 +128,23 @@ def _check_values(mdp: FiniteMDP, V: np.ndarray, name: str = "V") -> np.ndarray:
     return V
 
 
+def _check_value_scale(mdp: FiniteMDP, V0: np.ndarray | None = None) -> None:
+    """Refuse an MDP whose values float64 cannot hold: every value and every iterate lies
+    within ``max|R| / (1 - gamma) + max|V0|``, and half the largest float is kept for the
+    changes between iterates (rewards of 1e308 would overflow to inf - inf = NaN)."""
+    if V0 is not None and not np.all(np.isfinite(V0)):
+        raise ValueError(f"V0 must be finite (no NaN or inf); got {check.show(V0)}")
+    r = float(np.abs(mdp.R).max())
+    v0 = 0.0 if V0 is None or V0.size == 0 else float(np.abs(V0).max())
+    with np.errstate(over="ignore"):
+        bound = r / (1.0 - mdp.gamma) + v0
+    if not bound < np.finfo(float).max / 2:
+        raise ValueError(
+            f"R is too large for float64 values: rewards up to {r:.3g} with gamma = "
+            f"{mdp.gamma:g} give values up to max|R| / (1 - gamma) = {bound:.3g}; rescale R"
+        )
+
+
 def bellman_backup(mdp: FiniteMDP, V: np.ndarray) -> np.ndarray:
     """One-step look-ahead ``Q[s, a] = R[s, a] + gamma sum_s' P[s, a, s'] V[s']``.
 
@@ -197,6 +214,7 @@ def policy_evaluation(mdp: FiniteMDP, policy: np.ndarray) -> np.ndarray:
     Taught in ``01_mdps_and_bellman.ipynb``.
     """
     policy = check.array("policy", policy)
+    _check_value_scale(mdp)
     pi = _policy_matrix(mdp, policy)
     P_pi = np.einsum("sa,sat->st", pi, mdp.P)
     R_pi = np.einsum("sa,sa->s", pi, mdp.R)
@@ -224,6 +242,7 @@ def value_iteration(
     if int(max_iter) < 1:
         raise ValueError(f"max_iter must be at least 1, got {max_iter}")
     V = np.zeros(mdp.n_states) if V0 is None else _check_values(mdp, V0, "V0").copy()
+    _check_value_scale(mdp, V)
     g = mdp.gamma
     for _ in range(int(max_iter)):
         V_new = bellman_backup(mdp, V).max(axis=1)
@@ -256,6 +275,7 @@ def value_iteration_history(
     if sweep is not None and not callable(sweep):
         raise ValueError(f"sweep must be a function (P, R, gamma, V) -> V, got {sweep!r}")
     V = np.zeros(mdp.n_states) if V0 is None else _check_values(mdp, V0, "V0").copy()
+    _check_value_scale(mdp, V)
     out = [V]
     for _ in range(int(n_iter)):
         if sweep is None:

@@ -326,7 +326,7 @@ class LinearPolicy(Policy):
 
     @params.setter
     def params(self, p: np.ndarray) -> None:
-        p = np.asarray(p, dtype=float)
+        p = check.array("params", p)  # finite: a NaN parameter would give NaN commands
         F, D = self.A.shape
         if p.shape != (F * D + F,):
             raise ValueError(f"LinearPolicy needs {F * D + F} parameters, got shape {p.shape}")
@@ -458,7 +458,7 @@ class RBFPolicy(Policy):
 
     @params.setter
     def params(self, p: np.ndarray) -> None:
-        p = np.asarray(p, dtype=float)
+        p = check.array("params", p)  # finite: a NaN parameter would give NaN commands
         n, D = self.centres.shape
         F = self.action_dim
         if p.shape != (n * D + n * F + D,):

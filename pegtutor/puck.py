@@ -106,8 +106,10 @@ class PuckEnv(gym.Env):
         )
         self.success_radius, self.reward_width = float(success_radius), float(reward_width)
         self.render_mode = render_mode
-        high = np.array([10.0, 10.0, 10.0, 10.0], dtype=np.float64)
-        self.observation_space = spaces.Box(-high, high, dtype=np.float64)
+        # no walls and Gaussian noise on the velocity: only the box of every float holds each
+        # observation (as Gymnasium's CartPole bounds its velocities)
+        big = np.finfo(np.float64).max
+        self.observation_space = spaces.Box(-big, big, shape=(4,), dtype=np.float64)
         self.action_space = spaces.Box(-self.u_max, self.u_max, shape=(2,), dtype=np.float64)
         self.state = np.concatenate([self.start, np.zeros(2)])
         self.steps = 0
@@ -250,7 +252,9 @@ class PitEnv(gym.Env):
         self.dt, self.substeps, self.noise_std = float(dt), int(substeps), float(noise_std)
         self.max_steps = int(max_steps)
         self.success_radius, self.rest_speed = float(success_radius), float(rest_speed)
-        self.observation_space = spaces.Box(-10.0, 10.0, shape=(2,), dtype=np.float64)
+        # every float, as the puck's (a shallow pit lets it run off)
+        big = np.finfo(np.float64).max
+        self.observation_space = spaces.Box(-big, big, shape=(2,), dtype=np.float64)
         self.action_space = spaces.Box(-self.u_max, self.u_max, shape=(1,), dtype=np.float64)
         self.state = np.zeros(2)
         self.steps = 0

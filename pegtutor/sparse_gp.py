@@ -59,6 +59,7 @@ from pathlib import Path
 import numpy as np
 from scipy.linalg import cho_solve, solve_triangular
 
+from pegtutor import validation as check
 from pegtutor.gp import (
     GaussianProcess,
     _as_finite_2d,
@@ -301,8 +302,7 @@ class SparseGP:
         pseudo_maxiter: int = 500,
         **gp_kwargs,
     ):
-        if int(n_pseudo) != n_pseudo or n_pseudo < 1:
-            raise ValueError(f"n_pseudo must be a whole number >= 1; got {n_pseudo!r}")
+        n_pseudo = check.integer("n_pseudo", n_pseudo, minimum=1)  # not True (= 1)
         if not (np.isfinite(ridge) and ridge >= 0):
             raise ValueError(f"ridge must be a finite number >= 0; got {ridge!r}")
         if pseudo_inputs not in PSEUDO_INPUTS:
@@ -310,8 +310,7 @@ class SparseGP:
                 f"pseudo_inputs must be one of {', '.join(map(repr, PSEUDO_INPUTS))}; "
                 f"got {pseudo_inputs!r}"
             )
-        if int(pseudo_maxiter) != pseudo_maxiter or pseudo_maxiter < 1:
-            raise ValueError(f"pseudo_maxiter must be a whole number >= 1; got {pseudo_maxiter!r}")
+        pseudo_maxiter = check.integer("pseudo_maxiter", pseudo_maxiter, minimum=1)
         self.n_pseudo, self.seed, self.ridge = int(n_pseudo), seed, float(ridge)
         self.pseudo_inputs, self.pseudo_maxiter = pseudo_inputs, int(pseudo_maxiter)
         self.gp_kwargs = dict(gp_kwargs)
