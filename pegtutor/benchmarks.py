@@ -102,6 +102,24 @@ class Benchmark:
 _SEARCH = {"n_random_trials": 1, "max_data": 400, "restarts": 0, "maxiter": 100, "gp_restarts": 0}
 
 
+def _one_command(action, limit: float, what: str) -> np.ndarray:
+    """``action`` checked to be one finite real number (a scalar or shape (1,)): the (1,) float
+    array clipped to ``[-limit, limit]``; ValueError naming the action otherwise (a NaN would
+    give a NaN state; a (3,) action would be read as its first entry)."""
+    a = check.array("action", action)
+    if a.size != 1 or a.ndim > 1:
+        raise ValueError(f"action must be one {what} (shape (1,)); got shape {a.shape}")
+    return np.clip(a.reshape(1), -limit, limit)
+
+
+def _last_trial(agent) -> np.ndarray:
+    """The states (T + 1, D) of the agent's last trial; ValueError if it has run none."""
+    history = getattr(agent, "history", None)
+    if not history:
+        raise ValueError("agent has run no trial yet: call agent.run(...) before judging it")
+    return np.asarray(history[-1].states, dtype=float)
+
+
 def upright_error(theta: np.ndarray, upright: float) -> np.ndarray:
     """``|theta - upright|`` wrapped into [0, pi]: how far a pole is from upright (rad)."""
     d = np.asarray(theta, dtype=float) - upright
@@ -123,12 +141,11 @@ class GymPendulumSwingUp(gym.Wrapper):
     """
 
     def __init__(self, repeat: int = 2, spread: float = 0.05, max_steps: int = 40):
+        repeat = check.integer("repeat", repeat, minimum=1)
+        spread = check.nonnegative("spread", spread)
+        max_steps = check.integer("max_steps", max_steps, minimum=1)
         super().__init__(gym.make("Pendulum-v1"))
-        if int(repeat) != repeat or repeat < 1:
-            raise ValueError(f"repeat must be a whole number >= 1, got {repeat}")
-        if not (np.isfinite(spread) and spread >= 0):
-            raise ValueError(f"spread must be >= 0, got {spread}")
-        self.repeat, self.spread, self.max_steps = int(repeat), float(spread), int(max_steps)
+        self.repeat, self.spread, self.max_steps = repeat, spread, max_steps
         self.dt = 0.05 * self.repeat
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(2,), dtype=np.float64)
         self.action_space = spaces.Box(-2.0, 2.0, shape=(1,), dtype=np.float32)
@@ -149,6 +166,7 @@ class GymPendulumSwingUp(gym.Wrapper):
         return self._state(), self._info()
 
     def step(self, action):
+        _one_command(action, 2.0, "torque")  # Pendulum-v1 clips it itself
         u = np.asarray(action, dtype=np.float32).reshape(1)
         reward = 0.0
         for _ in range(self.repeat):
@@ -169,7 +187,7 @@ def _longest_run(flags) -> int:
 
 
 def _last_second(agent, dt: float) -> np.ndarray:
-    states = np.asarray(agent.history[-1].states, dtype=float)
+    states = _last_trial(agent)
     n = round(1.0 / dt) + 1
     return states[-n:]
 
@@ -197,6 +215,9 @@ def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20)
     slope to follow (seed 9 never left the bottom in 10 learned trials); held for 0.5 s, the
     draws swing it about twice as far, and seed 9 is up and held after two learned trials.
     """
+    n_trials = check.integer("n_trials", n_trials, minimum=1)
+    horizon = check.integer("horizon", horizon, minimum=1)
+    n_centres = check.integer("n_centres", n_centres, minimum=1)
     spread = 0.05
     cost = TipCost(
         [[0, 0, 1.0, 0], [0, 0, 0, 1.0]], [0.0, 1.0], width=0.5 * np.sqrt(2), angle_dims=(0,)
@@ -268,12 +289,16 @@ class CartPoleSwingUpEnv(gym.Env):
     ):
         self.l, self.m, self.M, self.b, self.g = 0.5, 0.5, 0.5, 0.1, 9.82
         self.u_max = 10.0
-        self.start_sd, self.obs_noise = float(start_sd), float(obs_noise)
-        self.max_steps, self.dt, self.substeps = int(max_steps), float(dt), int(substeps)
+        self.start_sd = check.nonnegative("start_sd", start_sd)
+        self.obs_noise = check.nonnegative("obs_noise", obs_noise)
+        self.max_steps = check.integer("max_steps", max_steps, minimum=1)
+        self.dt = check.positive("dt", dt)
+        self.substeps = check.integer("substeps", substeps, minimum=1)
         self.observation_space = spaces.Box(-np.inf, np.inf, shape=(4,), dtype=np.float64)
         self.action_space = spaces.Box(-self.u_max, self.u_max, shape=(1,), dtype=np.float64)
         self.state = np.zeros(4)
         self.steps = 0
+        self._started = False  # step() needs a reset() first (it would start from zeros)
 
     def derivative(self, z: np.ndarray, f: float) -> np.ndarray:
         """``dz/dt`` of the state ``z = (x, x_dot, theta_dot, theta)`` under force ``f``."""
@@ -301,6 +326,7 @@ class CartPoleSwingUpEnv(gym.Env):
         super().reset(seed=seed)
         self.state = self.start_sd * self.np_random.standard_normal(4)
         self.steps = 0
+        self._started = True
         return self._obs(), self._info()
 
     def step(self, action):
@@ -320,8 +346,17 @@ class CartPoleSwingUpEnv(gym.Env):
         info : dict
             ``tip`` (its position, m) and ``success`` (pole within 0.25 rad of upright and
             cart within 0.2 m of the origin).
+
+        Raises
+        ------
+        ValueError
+            If ``action`` is not one finite real number.
+        RuntimeError
+            Before the first ``reset``.
         """
-        f = float(np.clip(np.asarray(action, dtype=float).reshape(-1)[0], -self.u_max, self.u_max))
+        if not self._started:
+            raise RuntimeError("call reset() before step()")
+        f = float(_one_command(action, self.u_max, "force")[0])
         h = self.dt / self.substeps
         z = self.state
         for _ in range(self.substeps):
@@ -490,6 +525,8 @@ def cartpole_swingup(
     after 4 learned trials (20 s of experience), seed 1 after 5 (24 s); seed 2 was not after the
     6 it was run for (real costs falling from 36.9 to 25.7).
     """
+    n_trials = check.integer("n_trials", n_trials, minimum=1)
+    n_centres = check.integer("n_centres", n_centres, minimum=1)
     check.one_of("policy", policy, ("gp-mean", "rbf"))
     check.one_of("squash", squash, SQUASHES)
     check.one_of("centres", centres, ("spread", "circle"))
@@ -535,7 +572,7 @@ def cartpole_swingup(
     def solved_as_published(agent) -> bool:
         # Kamthe & Deisenroth (2018): the tip closer than 8 cm to its target for ten
         # consecutive steps, anywhere in the trial; the tip is (x + l sin th, -l cos th)
-        s = np.asarray(agent.history[-1].states, dtype=float)
+        s = _last_trial(agent)
         d = np.hypot(s[:, 0] + l * np.sin(s[:, 3]), l * (1.0 + np.cos(s[:, 3])))
         return _longest_run(d < 0.08) >= 10
 
