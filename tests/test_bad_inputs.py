@@ -20,6 +20,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pegtutor import validation
+from pegtutor.angles import TipCost, check_angle_dims, trig_moments
 from pegtutor.arm import (
     ArmSim,
     PegArmEnv,
@@ -27,12 +28,24 @@ from pegtutor.arm import (
     random_command_excursion,
     run_episode,
 )
+from pegtutor.benchmarks import (
+    CartPoleSwingUpEnv,
+    GymPendulumSwingUp,
+    cartpole_swingup,
+    pendulum_swingup,
+)
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost, expected_bump
 from pegtutor.gp import GaussianProcess, cholesky_with_jitter, sample_prior, se_ard_kernel
 from pegtutor.grid import PegGridEnv
 from pegtutor.guidance import steps_to_return
-from pegtutor.mdp import FiniteMDP, policy_evaluation, value_iteration
-from pegtutor.moment_matching import moment_match, validate_gaussian
+from pegtutor.mdp import FiniteMDP, policy_evaluation, value_iteration, value_iteration_history
+from pegtutor.moment_matching import (
+    NegativeVarianceWarning,
+    _moment_match,
+    moment_match,
+    sample_outputs,
+    validate_gaussian,
+)
 from pegtutor.pilco import PILCO, collision_probability, optimise_policy, rollout, simulate_gp
 from pegtutor.policies import GPMeanPolicy, LinearPolicy, RBFPolicy
 from pegtutor.puck import PitEnv, PuckEnv
@@ -40,6 +53,7 @@ from pegtutor.qlearning import q_learning
 from pegtutor.render import Camera
 from pegtutor.reproduce import prepare_out, select
 from pegtutor.scene import Scene, default_scene
+from pegtutor.sparse_gp import SparseGP
 from pegtutor.storage import write_npz
 from pegtutor.systems import random_transitions, toy_regression
 from pegtutor.video import fill_gaps, read_frames, smooth_track, write_video
@@ -80,12 +94,41 @@ def frames():
     return np.zeros((4, 16, 16, 3), np.uint8)
 
 
+def snr_1e7_gp():
+    """A GP on 100 points of sin with a hand-set signal-to-noise ratio alpha / sigma of 1e7."""
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((100, 1))
+    g = GaussianProcess(seed=0).set_data(X, np.sin(X) + 0.01 * rng.standard_normal((100, 1)))
+    g.signal_var, g.noise_var, g.lengthscales = [1.0], [1e-14], [[1.0]]
+    return g
+
+
+def stepped(env, action):
+    env.reset(seed=0)
+    return env.step(action)
+
+
+def with_params(policy, value):
+    policy.params = np.full(policy.params.shape, value)
+
+
+def no_trial():
+    from types import SimpleNamespace
+
+    return SimpleNamespace(history=[])  # an agent before its first trial
+
+
+BIG_R = FiniteMDP(P2, np.full((2, 2), 1e308), 0.9)
+
+
 CASES = [
     # costs and bumps
     ("SaturatingCost", lambda: SaturatingCost([0, NAN], 0.2), "target"),
     ("SaturatingCost", lambda: SaturatingCost([0, 0], NAN), "width"),
     ("SaturatingCost", lambda: SaturatingCost([0, 0], -0.1), "width"),
     ("SaturatingCost.expected", lambda: cost().expected(M4, INDEFINITE), "S"),
+    ("SaturatingCost.__call__", lambda: cost()([NAN, NAN]), "x"),
+    ("TipCost.__call__", lambda: TipCost(np.eye(2, 4), [0, 0], 1.0, [1])([NAN, 0.0]), "x"),
     ("SaturatingCost.expected", lambda: cost().expected(M4 + NAN, I4), "m"),
     ("SaturatingCost.expected", lambda: cost().expected(M4, np.eye(3)), "S"),
     ("SaturatingCost.expected", lambda: cost().expected(M4, I4 + 0.5 * np.eye(4, k=1)), "S"),
@@ -125,6 +168,13 @@ CASES = [
     ),
     ("RBFPolicy", lambda: rbf(weights=np.full((3, 2), INF)), "weights"),
     ("RBFPolicy.random", lambda: RBFPolicy.random(M4, -1.0, 2), "spread"),
+    ("LinearPolicy.params", lambda: with_params(squashed(), NAN), "params"),
+    ("RBFPolicy.params", lambda: with_params(rbf(), NAN), "params"),
+    (
+        "GPMeanPolicy.params",
+        lambda: with_params(GPMeanPolicy(np.eye(3, 4), np.zeros((3, 1)), np.ones(4)), INF),
+        "params",
+    ),
     ("RBFPolicy.random", lambda: RBFPolicy.random(M4, 1.0, 2, n_basis=0), "n_basis"),
     # kernels and GPs
     ("se_ard_kernel", lambda: se_ard_kernel(I4, I4, [1, 1, 0, 1], 1.0), "lengthscales"),
@@ -142,6 +192,16 @@ CASES = [
     ("GaussianProcess.fit", lambda: GaussianProcess().fit(I4, I4 * NAN), "Y"),
     ("GaussianProcess.predict", lambda: gp().predict(np.zeros((2, 5))), "Xs"),
     ("moment_match", lambda: moment_match(gp(), np.zeros(6), -np.eye(6)), "S"),
+    ("moment_match", lambda: moment_match(snr_1e7_gp(), [0.0], [[0.01]]), "gp"),
+    ("GaussianProcess.fit", lambda: GaussianProcess().fit(np.zeros((20, 0)), I4[:1].T), "X"),
+    ("GaussianProcess.fit", lambda: GaussianProcess().fit(I4 + 1j, I4), "X"),
+    ("cholesky_with_jitter", lambda: cholesky_with_jitter([[2.0, 5.0], [0.0, 2.0]]), "K"),
+    ("sample_outputs", lambda: sample_outputs(gp(), np.zeros(6), np.eye(6), -1), "n_samples"),
+    ("SparseGP", lambda: SparseGP(n_pseudo=True), "n_pseudo"),
+    ("trig_moments", lambda: trig_moments(M4, INDEFINITE, [0]), "S"),
+    ("trig_moments", lambda: trig_moments(M4 + NAN, I4, [0]), "m"),
+    ("trig_moments", lambda: trig_moments(np.zeros((1, 4)), I4, [0]), "m"),
+    ("check_angle_dims", lambda: check_angle_dims([1.7], 4), "angle_dims"),
     ("validate_gaussian", lambda: validate_gaussian(M4, INDEFINITE, 4), "S"),
     # PILCO, before any trial
     ("PILCO", lambda: pilco(start_cov=-1e-4), "start_cov"),
@@ -184,6 +244,34 @@ CASES = [
     ("PegArmEnv", lambda: PegArmEnv(u_max=5.0), "u_max"),
     ("PegArmEnv", lambda: PegArmEnv(rest_speed=NAN), "rest_speed"),
     ("ArmSim", lambda: ArmSim(start=(NAN, 0.5)), "start"),
+    ("PegArmEnv.step", lambda: stepped(PegArmEnv(), np.array([0.1 + 1j, 0.0])), "action"),
+    # the benchmarks' environments and settings
+    ("CartPoleSwingUpEnv", lambda: CartPoleSwingUpEnv(dt=0), "dt"),
+    ("CartPoleSwingUpEnv", lambda: CartPoleSwingUpEnv(dt=-0.1), "dt"),
+    ("CartPoleSwingUpEnv", lambda: CartPoleSwingUpEnv(obs_noise=NAN), "obs_noise"),
+    ("CartPoleSwingUpEnv", lambda: CartPoleSwingUpEnv(max_steps=2.7), "max_steps"),
+    ("CartPoleSwingUpEnv", lambda: CartPoleSwingUpEnv(max_steps=0), "max_steps"),
+    ("CartPoleSwingUpEnv", lambda: CartPoleSwingUpEnv(substeps=0), "substeps"),
+    ("CartPoleSwingUpEnv.step", lambda: stepped(CartPoleSwingUpEnv(), [NAN]), "action"),
+    ("CartPoleSwingUpEnv.step", lambda: stepped(CartPoleSwingUpEnv(), [1.0, 2, 3]), "action"),
+    ("CartPoleSwingUpEnv.step", lambda: stepped(CartPoleSwingUpEnv(), [1j]), "action"),
+    ("GymPendulumSwingUp", lambda: GymPendulumSwingUp(max_steps=2.7), "max_steps"),
+    ("GymPendulumSwingUp", lambda: GymPendulumSwingUp(max_steps=0), "max_steps"),
+    ("GymPendulumSwingUp", lambda: GymPendulumSwingUp(repeat=True), "repeat"),
+    ("GymPendulumSwingUp.step", lambda: stepped(GymPendulumSwingUp(), [NAN]), "action"),
+    ("GymPendulumSwingUp.step", lambda: stepped(GymPendulumSwingUp(), [1.0, 2, 3]), "action"),
+    ("pendulum_swingup", lambda: pendulum_swingup(n_trials=-3), "n_trials"),
+    ("pendulum_swingup", lambda: pendulum_swingup(horizon=0), "horizon"),
+    ("pendulum_swingup", lambda: pendulum_swingup(n_centres=0), "n_centres"),
+    ("cartpole_swingup", lambda: cartpole_swingup(n_trials=-3), "n_trials"),
+    ("cartpole_swingup", lambda: cartpole_swingup(n_centres=0), "n_centres"),
+    ("Benchmark.solved", lambda: pendulum_swingup().solved(no_trial()), "agent"),
+    ("Benchmark.solved", lambda: cartpole_swingup().solved(no_trial()), "agent"),
+    (
+        "Benchmark.solved_as_published",
+        lambda: cartpole_swingup().solved_as_published(no_trial()),
+        "agent",
+    ),
     ("ArmSim", lambda: ArmSim(dt=NAN), "dt"),
     ("random_command_excursion", lambda: random_command_excursion(steps=0), "steps"),
     ("PegGridEnv", lambda: PegGridEnv(size=NAN), "size"),
@@ -196,6 +284,10 @@ CASES = [
     ("FiniteMDP", lambda: FiniteMDP(P2, R2, NAN), "gamma"),
     ("FiniteMDP", lambda: FiniteMDP(P2 * NAN, R2, 0.9), "P"),
     ("value_iteration", lambda: value_iteration(FiniteMDP(P2, R2, 0.9), tol=-1), "tol"),
+    ("value_iteration", lambda: value_iteration(BIG_R), "R"),
+    ("value_iteration", lambda: value_iteration(FiniteMDP(P2, R2, 0.9), V0=[NAN, 0]), "V0"),
+    ("policy_evaluation", lambda: policy_evaluation(BIG_R, [0, 0]), "R"),
+    ("value_iteration_history", lambda: value_iteration_history(BIG_R, 3), "R"),
     ("value_iteration", lambda: value_iteration(FiniteMDP(P2, R2, 0.9), max_iter=2.5), "max_iter"),
     (
         "policy_evaluation",
@@ -344,3 +436,91 @@ def test_prepare_out_names_the_path(tmp_path):
     (tmp_path / "afile").write_text("")
     with pytest.raises(ValueError, match="is a file, not a folder"):
         prepare_out(tmp_path / "afile")
+
+
+# -- silent wrong answers of issue 38: refused or repaired, and said so ---------------------------
+def test_moment_matching_refuses_a_negative_variance_that_monte_carlo_contradicts():
+    """A hand-set signal-to-noise ratio of 1e7: the formulas' variance is hugely negative, Monte
+    Carlo's is small and positive; the public entry refuses, naming the ratio."""
+    g = snr_1e7_gp()
+    m, S = np.zeros(1), np.array([[0.01]])
+    _, y = sample_outputs(g, m, S, 20_000, seed=0)
+    mc_var = y.var()
+    assert 0.005 < mc_var < 0.02  # sin'(0)^2 * 0.01 plus a little curvature
+    raw = _moment_match(g, g.X_, m, S, noise=True, grad=False).cov[0, 0]
+    assert raw < -1.0  # what moment_match returned, silently, before issue 38
+    with pytest.raises(ValueError, match=r"signal-to-noise ratio alpha / sigma = 1e\+07"):
+        moment_match(g, m, S)
+    # the same GP at the fit's bound of 500 agrees with Monte Carlo and says nothing
+    g.noise_var = [1.0 / 500**2]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        mm = moment_match(g, m, S)
+    _, y = sample_outputs(g, m, S, 20_000, seed=0)
+    assert mm.cov[0, 0] == pytest.approx(y.var(), rel=0.05)
+
+
+def test_a_rounding_negative_variance_is_lifted_to_zero_with_a_warning(monkeypatch):
+    """Within VARIANCE_TOL below zero the latent variance is rounding: lifted to zero, warned."""
+    import pegtutor.moment_matching as mmod
+
+    g = gp()
+    m, S = np.zeros(6), 0.01 * np.eye(6)
+    exact = moment_match(g, m, S, noise=False)
+    tiny = 0.5 * mmod.VARIANCE_TOL * g.signal_var[1]
+    cov = exact.cov.copy()
+    cov[1, 1] = -tiny
+    fake = mmod.MomentMatch(mean=exact.mean, cov=cov, cross_cov=exact.cross_cov)
+    monkeypatch.setattr(mmod, "_moment_match", lambda *a, **k: fake)
+    with pytest.warns(NegativeVarianceWarning, match=r"output\(s\) \[1\]"):
+        lifted = moment_match(g, m, S, noise=False)
+    assert lifted.cov[1, 1] == 0.0
+    others = ~np.eye(4, dtype=bool) | (np.arange(4) != 1)
+    np.testing.assert_array_equal(lifted.cov[others], cov[others])  # the rest untouched
+
+
+def test_zero_rows_give_empty_results():
+    g = gp()
+    mean, var = g.predict(np.zeros((0, 6)))
+    assert mean.shape == var.shape == (0, 4)
+    x, y = sample_outputs(g, np.zeros(6), np.eye(6), 0, seed=0)
+    assert x.shape == (0, 6) and y.shape == (0, 4)
+
+
+def test_cholesky_takes_rounding_asymmetry_but_not_a_triangle():
+    rng = np.random.default_rng(0)
+    A = rng.standard_normal((5, 5))
+    K = A @ A.T + 5 * np.eye(5)
+    K_round = K + 1e-13 * np.triu(np.ones((5, 5)), 1)  # rounding-level asymmetry
+    np.testing.assert_allclose(cholesky_with_jitter(K_round), np.linalg.cholesky(K), rtol=1e-10)
+    with pytest.raises(ValueError, match="K must be symmetric"):
+        cholesky_with_jitter(np.tril(K))
+
+
+def test_value_iteration_takes_large_rewards_that_fit_in_float64():
+    """Rewards of 1e306 with gamma 0.5: V* = R / (1 - gamma) = 2e306 (closed form), no overflow."""
+    mdp = FiniteMDP(P2, np.full((2, 2), 1e306), 0.5)
+    V, _ = value_iteration(mdp)
+    np.testing.assert_allclose(V, 2e306, rtol=1e-9)
+    np.testing.assert_allclose(policy_evaluation(mdp, [0, 1]), 2e306, rtol=1e-9)
+
+
+def test_the_cart_pole_needs_a_reset_before_its_first_step():
+    env = CartPoleSwingUpEnv()
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step([0.0])
+    env.reset(seed=0)
+    env.step([0.0])  # then it steps
+
+
+@pytest.mark.parametrize("make", [lambda: PuckEnv(damping=0.01), lambda: PitEnv(depth=0.05)])
+def test_the_pucks_observations_stay_in_their_declared_box(make):
+    """Gymnasium's contract: every observation lies in ``observation_space`` (the puck has no
+    walls and its velocity noise is Gaussian, so the honest box is unbounded)."""
+    env = make()
+    obs, _ = env.reset(seed=0)
+    high = env.action_space.high
+    for _ in range(200):
+        assert env.observation_space.contains(obs), obs
+        obs, *_ = env.step(high)
+    assert np.abs(obs).max() > 10  # beyond the old box of +-10
