@@ -73,7 +73,8 @@ class Benchmark:
     n_trials
         The budget of learned trials (after ``pilco_kwargs["n_random_trials"]`` random ones).
     solved
-        ``agent -> bool``: success on the agent's last trial.
+        ``agent -> bool``: success on the agent's last trial (``ValueError`` naming the agent
+        if it has run none).
     dt
         Control period (s), to turn trials into seconds of experience.
     solved_as_published
