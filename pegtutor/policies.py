@@ -326,7 +326,11 @@ class LinearPolicy(Policy):
 
     @params.setter
     def params(self, p: np.ndarray) -> None:
-        p = check.array("params", p)  # finite: a NaN parameter would give NaN commands
+        # NaN would give NaN commands silently; +-inf is left to policy search, which meets
+        # it from finite steps (a length scale exp(800)) and rejects it (optimise_policy)
+        p = check.real("params", p)
+        if np.any(np.isnan(p)):
+            raise ValueError(f"params must not hold NaN; got {check.show(p)}")
         F, D = self.A.shape
         if p.shape != (F * D + F,):
             raise ValueError(f"LinearPolicy needs {F * D + F} parameters, got shape {p.shape}")
@@ -458,7 +462,11 @@ class RBFPolicy(Policy):
 
     @params.setter
     def params(self, p: np.ndarray) -> None:
-        p = check.array("params", p)  # finite: a NaN parameter would give NaN commands
+        # NaN would give NaN commands silently; +-inf is left to policy search, which meets
+        # it from finite steps (a length scale exp(800)) and rejects it (optimise_policy)
+        p = check.real("params", p)
+        if np.any(np.isnan(p)):
+            raise ValueError(f"params must not hold NaN; got {check.show(p)}")
         n, D = self.centres.shape
         F = self.action_dim
         if p.shape != (n * D + n * F + D,):

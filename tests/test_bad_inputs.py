@@ -172,7 +172,7 @@ CASES = [
     ("RBFPolicy.params", lambda: with_params(rbf(), NAN), "params"),
     (
         "GPMeanPolicy.params",
-        lambda: with_params(GPMeanPolicy(np.eye(3, 4), np.zeros((3, 1)), np.ones(4)), INF),
+        lambda: with_params(GPMeanPolicy(np.eye(3, 4), np.zeros((3, 1)), np.ones(4)), NAN),
         "params",
     ),
     ("RBFPolicy.random", lambda: RBFPolicy.random(M4, 1.0, 2, n_basis=0), "n_basis"),
