@@ -58,6 +58,7 @@ import warnings
 import numpy as np
 from scipy.linalg import cho_solve, solve_triangular
 
+from pegtutor import validation as check
 from pegtutor.gp import (
     GaussianProcess,
     GPModel,
@@ -301,8 +302,7 @@ class SparseGP(GPModel):
         pseudo_max_iter: int = 500,
         **gp_kwargs,
     ):
-        if int(n_pseudo) != n_pseudo or n_pseudo < 1:
-            raise ValueError(f"n_pseudo must be a whole number >= 1; got {n_pseudo!r}")
+        n_pseudo = check.integer("n_pseudo", n_pseudo, minimum=1)  # not True (= 1)
         if not (np.isfinite(ridge) and ridge >= 0):
             raise ValueError(f"ridge must be a finite number >= 0; got {ridge!r}")
         if pseudo_inputs not in PSEUDO_INPUTS:
@@ -310,10 +310,7 @@ class SparseGP(GPModel):
                 f"pseudo_inputs must be one of {', '.join(map(repr, PSEUDO_INPUTS))}; "
                 f"got {pseudo_inputs!r}"
             )
-        if int(pseudo_max_iter) != pseudo_max_iter or pseudo_max_iter < 1:
-            raise ValueError(
-                f"pseudo_max_iter must be a whole number >= 1; got {pseudo_max_iter!r}"
-            )
+        pseudo_max_iter = check.integer("pseudo_max_iter", pseudo_max_iter, minimum=1)
         self.n_pseudo, self.seed, self.ridge = int(n_pseudo), seed, float(ridge)
         self.pseudo_inputs, self.pseudo_max_iter = pseudo_inputs, int(pseudo_max_iter)
         self.gp_kwargs = dict(gp_kwargs)
