@@ -49,6 +49,7 @@ __all__ = [
     "input_dims",
     "plot_trig_gaussian",
     "trig_moments",
+    "trig_moments_unchecked",
 ]
 
 
@@ -138,6 +139,14 @@ def trig_moments(
     """
     m = check.gaussian(m, S)[0]  # an indefinite S would give |E[sin]| > 1
     S = np.asarray(S, dtype=float)  # checked, and used as given (not re-symmetrised)
+    return trig_moments_unchecked(m, S, angle_dims, grad)
+
+
+def trig_moments_unchecked(
+    m: np.ndarray, S: np.ndarray, angle_dims: Sequence[int], grad: bool = False
+) -> TrigMoments:
+    """:func:`trig_moments` without the checks of ``m`` and ``S``: the internal API that
+    propagation calls at every step of a rollout, on moments it has already checked."""
     D = m.shape[0]
     A = list(check_angle_dims(angle_dims, D))
     k = len(A)
@@ -304,7 +313,7 @@ class TipCost:
         tm = trig
         if tm is None:
             m, S = check.gaussian(m, S, self.state_dim)
-            tm = trig_moments(m, S, self.angle_dims, grad=grad)
+            tm = trig_moments_unchecked(m, S, self.angle_dims, grad=grad)
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
         e = expected_bump_unchecked(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
         b = float(e["value"][0])

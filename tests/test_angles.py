@@ -224,14 +224,14 @@ def test_a_rollout_computes_the_trig_moments_once_a_step_for_cost_and_prediction
             return self.cost.expected(m, S, grad=grad, var=var)
 
     calls = {"n": 0}
-    real = angles.trig_moments
+    real = angles.trig_moments_unchecked
 
     def counted(*args, **kwargs):
         calls["n"] += 1
         return real(*args, **kwargs)
 
-    monkeypatch.setattr(angles, "trig_moments", counted)
-    monkeypatch.setattr(pilco.propagation, "trig_moments", counted)
+    monkeypatch.setattr(angles, "trig_moments_unchecked", counted)
+    monkeypatch.setattr(pilco.propagation, "trig_moments_unchecked", counted)
     gp = pendulum_gp()
     policy = RBFPolicy.random(np.zeros(3), 1.0, 1, n_basis=5, u_max=2.0, weight_scale=1.0, seed=2)
     cost = TipCost([[0, 0, 1.0, 0], [0, 0, 0, 1.0]], [0.0, 1.0], width=0.7, angle_dims=(0,))

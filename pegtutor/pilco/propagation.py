@@ -36,7 +36,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from pegtutor import validation as check
-from pegtutor.angles import TipCost, TrigMoments, augment, input_dims, trig_moments
+from pegtutor.angles import (
+    TipCost,
+    TrigMoments,
+    augment,
+    input_dims,
+    trig_moments_unchecked,
+)
 from pegtutor.gp import GaussianProcess, GPModel, JitterWarning, single_threaded_blas
 from pegtutor.moment_matching import SYMMETRY_TOL, moment_match, moment_match_unchecked
 from pegtutor.policies import Policy
@@ -148,7 +154,7 @@ def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True, trig=Non
     """
     grad = dm is not None
     D = m.shape[0]
-    tm = trig_moments(m, S, angle_dims, grad=grad) if trig is None else trig
+    tm = trig_moments_unchecked(m, S, angle_dims, grad=grad) if trig is None else trig
     ip = input_dims(D, angle_dims)
     mz, Sz = tm.mean, tm.cov
     mp, Sp = mz[ip], Sz[np.ix_(ip, ip)]
@@ -276,7 +282,7 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     def add_cost(m, S, dm, dS):
         nonlocal tm
         if share:
-            tm = trig_moments(m, S, angle_dims, grad=grad)
+            tm = trig_moments_unchecked(m, S, angle_dims, grad=grad)
             e = cost.expected(m, S, grad=grad, var=var, trig=tm)
         else:
             e = cost.expected(m, S, grad=grad, var=var)
