@@ -168,7 +168,11 @@ def _classroom(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
                 "solutions": room.write_solutions_edition,
             }[args.tool]
             paths = write(args.out, notebooks=args.notebooks, checkers=args.checkers)
-            print(f"{len(paths)} notebooks written to {args.out}")
+            n = sum(p.suffix == ".ipynb" for p in paths)
+            pages = len(paths) - n
+            print(
+                f"{n} notebooks written to {args.out}" + (f" (and {pages} pages)" if pages else "")
+            )
         elif args.tool == "grade":
             result = room.grade_submissions(
                 args.submissions,

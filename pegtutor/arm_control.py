@@ -2,7 +2,7 @@
 
 The sandbox arm (``pegtutor.arm``) is a planar arm with three revolute joints, its shoulder
 mounted on the back wall of the workspace (see :class:`ArmGeometry`).  Its joint angles are
-``q = (q1, q2, q3)`` (``theta`` in notebook 05 and ``docs/notation.md``, where ``q`` is moment
+``q = (q1, q2, q3)`` (``theta`` in notebook 05 and ``notebooks/notation.md``, where ``q`` is moment
 matching's): ``q1`` is the world angle of the upper arm, ``q2`` and ``q3`` are the elbow and
 wrist angles relative to the previous link.  The third link is the hand; the block sits at its
 end, in the gripper.  The *world angles* of the links are the running sums

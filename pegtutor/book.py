@@ -64,9 +64,16 @@ _NOTE = (
 )
 
 
-def widget_note() -> str:
-    """The HTML that stands on the site where a notebook shows a live panel."""
-    return _NOTE
+def widget_note(png: str | list[str] | None = None) -> str:
+    """The HTML that stands on the site where a notebook shows a live panel.
+
+    ``png`` is the panel's stored figure (base64, as a notebook stores ``image/png``): the
+    note is followed by that figure, so the page shows what the panel drew, once.
+    """
+    if not png:
+        return _NOTE
+    png = "".join(png) if isinstance(png, list) else png
+    return f'{_NOTE}<img src="data:image/png;base64,{png.strip()}" alt="the panel\'s figure"/>'
 
 
 class BookResult:
@@ -98,13 +105,15 @@ def _hide_colab_cell(nb: dict) -> None:
 
 
 def _replace_widget_views(nb: dict) -> int:
-    """Replace every widget view output by :func:`widget_note`; return how many."""
+    """Replace every widget view output by :func:`widget_note` (with the panel's stored
+    figure); return how many."""
     count = 0
     for cell in nb.get("cells", []):
         for out in cell.get("outputs", []):
             data = out.get("data", {})
             if WIDGET_MIME in data:
-                out["data"] = {"text/html": _NOTE}
+                out["data"] = {"text/html": widget_note(data.get("image/png"))}
+                out.get("metadata", {}).pop("image/png", None)
                 count += 1
     return count
 

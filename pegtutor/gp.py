@@ -3,7 +3,7 @@
 PILCO models the dynamics f: (x, u) -> Delta x with one Gaussian process per output
 dimension.  All E processes share the training inputs X (n, D); each has its own
 hyperparameters: length scales l_e (D,), signal variance sigma_f,e^2 and noise variance
-sigma_n,e^2 (the symbols of ``docs/notation.md``).  The prior mean is zero.
+sigma_n,e^2 (the symbols of ``notebooks/notation.md``).  The prior mean is zero.
 
 The pieces, in the order of the notebook:
 

@@ -7,7 +7,7 @@ moment matching replaces p(y) by the Gaussian with exactly those moments.  PILCO
 these Gaussians to predict a whole trajectory.
 
 For the E independent GPs of :class:`pegtutor.gp.GaussianProcess`, with the symbols of
-``docs/notation.md`` (the input x ~ N(mu~, Sigma~) is ``m``, ``S`` in code; inputs X (n, D);
+``notebooks/notation.md`` (the input x ~ N(mu~, Sigma~) is ``m``, ``S`` in code; inputs X (n, D);
 weights beta_e = (K_e + sigma_n,e^2 I)^-1 y_e; Lambda_e = diag(l_e^2);
 varsigma_i = x_i - mu~, ``nu`` in code)::
 

@@ -1,7 +1,7 @@
 """Policies ``u = pi(x)`` and the moments of ``u`` when the state is Gaussian (Eq 3-11).
 
 While PILCO plans, the state is a Gaussian ``x ~ N(mu_t, Sigma_t)`` (``m``, ``S`` in code;
-symbols as in ``docs/notation.md``) and the policy turns it into a
+symbols as in ``notebooks/notation.md``) and the policy turns it into a
 command ``u = pi(x)``.  Long-term prediction needs three numbers from the policy: the mean
 ``E[u]``, the covariance ``Cov[u]`` and the cross-covariance ``Cov[x, u]`` (with them the joint
 ``p(x, u)`` is approximated by a Gaussian, exactly so for a linear policy), and policy search

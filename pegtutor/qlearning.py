@@ -41,7 +41,7 @@ sees (the returns recorded stay the environment's).  Either a potential ``Phi`` 
 path only).  Q-learning from ``Q0[s, a] = Phi[s]`` and Q-learning from zero with the
 potential make the same choices step for step, with ``Q = Q_shaped + Phi`` (Wiewiora 2003).
 
-Symbols follow ``docs/notation.md``: states ``s, s'`` (the source's ``x, y``), the update
+Symbols follow ``notebooks/notation.md``: states ``s, s'`` (the source's ``x, y``), the update
 counter ``t`` (the source's ``n``), step size ``alpha``, exploration rate ``epsilon``.
 
 Taught in ``02_q_learning.ipynb``.

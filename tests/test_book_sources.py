@@ -55,7 +55,11 @@ def test_every_live_panel_becomes_a_note_and_nothing_else_changes(staged):
             for oa, ob in zip(a.get("outputs", []), b.get("outputs", []), strict=True):
                 if WIDGET_MIME in oa.get("data", {}):
                     expected += 1
-                    assert ob["data"] == {"text/html": book.widget_note()}
+                    assert ob["data"] == {
+                        "text/html": book.widget_note(oa["data"].get("image/png"))
+                    }
+                    if "image/png" in oa["data"]:  # the panel's figure stays on the page, once
+                        assert ob["data"]["text/html"].count("data:image/png;base64,") == 1
                 else:
                     assert oa == ob, f"{path.name}: an output other than a panel changed"
     assert expected > 0 and counts["widgets"] == expected

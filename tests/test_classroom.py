@@ -175,6 +175,15 @@ def test_student_command_writes_every_notebook(tmp_path, capsys):
     assert main(["classroom", "student", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.ipynb")) == [p.name for p in course_notebooks()]
     assert f"{len(course_notebooks())} notebooks written" in capsys.readouterr().out
+    # the pages the notebooks link to come along: every relative link resolves in the edition
+    assert {"notation.md", "references.md"} <= {p.name for p in tmp_path.glob("*.md")}
+    for path in tmp_path.glob("*.ipynb"):
+        for cell in nbformat.read(path, as_version=4).cells:
+            if cell.cell_type != "markdown":
+                continue
+            for target in re.findall(r"\]\(([^)\s#]+)(?:#[^)\s]*)?\)", cell.source):
+                if not re.match(r"^(https?:|mailto:|data:|attachment:)", target):
+                    assert (tmp_path / target).is_file(), f"{path.name}: {target} is missing"
 
 
 # ---------------------------------------------------------------- the graded cell (no nbgrader)

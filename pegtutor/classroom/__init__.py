@@ -52,14 +52,18 @@ def __dir__() -> list[str]:
 def _write_edition(make, out: str | os.PathLike, notebooks, checkers: Sequence[str]) -> list[Path]:
     import nbformat  # (see the note on imports above)
 
-    from pegtutor.classroom._files import write_notebook
+    from pegtutor.classroom._files import write_notebook, write_text
     from pegtutor.classroom.editions import course_notebooks
 
     points = {key: ex.points for key, ex in fresh_registry([str(c) for c in checkers]).items()}
     written = []
-    for path in course_notebooks(notebooks):
+    paths = course_notebooks(notebooks)
+    for path in paths:
         nb = nbformat.read(path, as_version=4)
         written.append(write_notebook(Path(out) / path.name, make(nb, path.name, points=points)))
+    # the pages the notebooks link to (notation.md, references.md) sit beside them
+    for page in sorted(paths[0].parent.glob("*.md")):
+        written.append(write_text(Path(out) / page.name, page.read_text(encoding="utf-8")))
     return written
 
 
@@ -67,6 +71,9 @@ def write_student_edition(
     out: str | os.PathLike, notebooks: str | os.PathLike | None = None, checkers: Sequence[str] = ()
 ) -> list[Path]:
     """Write the student edition of every course notebook into folder ``out``; return the paths.
+
+    The pages the notebooks link to (``notation.md``, ``references.md``) are copied beside
+    them, so every link of the edition resolves in the folder a student opens.
 
     ``notebooks`` is the folder of self-study notebooks (default: the course's); ``checkers``
     are files with a teacher's own ``@exercise`` checkers.

@@ -129,7 +129,7 @@ def summarise(rows: list[dict], n_trials: int) -> dict:
 
 
 #: The published figures set beside ours, per benchmark: (what, figure, source).  Checked
-#: against the papers' text (quoted in ``docs/references.md``); where a paper does not give a
+#: against the papers' text (quoted in ``notebooks/references.md``); where a paper does not give a
 #: figure, the row says so rather than guess.
 PAPERS = {
     "cartpole": [

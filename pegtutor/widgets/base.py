@@ -7,16 +7,15 @@ from collections.abc import Sequence
 import ipywidgets as W
 import matplotlib.pyplot as plt
 
-PLACEHOLDER = (
-    "An interactive panel ({name}): run this cell to use it.\n"
-    "Until then, the static figure below shows what it draws."
-)
-"""What a stored notebook shows for a panel before its cell runs.
+PLACEHOLDER = "An interactive panel ({name}): run this cell to use it."
+"""What a stored notebook shows for a panel whose figure cannot be shown, before its cell runs.
 
 A notebook saved with outputs keeps each panel only as a reference to widget state that lives
-in the kernel; until the cell runs again, JupyterLab (and GitHub) fall back to the output's
-``text/plain``.  ipywidgets puts the widget's ``repr`` there (``VBox(children=...)``), which
-reads like a broken install, so the panels put this sentence there instead.
+in the kernel.  Until the cell runs again, JupyterLab (which renders a stored, untrusted output
+only in a safe format) and GitHub fall back to the output's ``image/png``, the figure the panel
+drew (see :meth:`FigurePanel._repr_mimebundle_`), or, without one, to its ``text/plain``.
+ipywidgets puts the widget's ``repr`` there (``VBox(children=...)``), which reads like a broken
+install, so the panels put this sentence there instead.
 """
 
 
@@ -89,13 +88,32 @@ class FigurePanel:
     def __repr__(self) -> str:
         return PLACEHOLDER.format(name=type(self).__name__)
 
-    def _repr_mimebundle_(self, **kwargs) -> dict:
-        """The widget's own bundle, with :data:`PLACEHOLDER` as its ``text/plain``."""
-        bundle = self.widget._repr_mimebundle_(**kwargs)
-        bundle["text/plain"] = repr(self)
-        return bundle
+    def _repr_mimebundle_(self, **kwargs) -> tuple[dict, dict]:
+        """The widget's own bundle, with the figure as ``image/png`` and :data:`PLACEHOLDER`.
+
+        A live kernel's front end shows the widget; a notebook read without one (stored and
+        reopened, on GitHub, on the course's web site) shows the ``image/png``: the figure the
+        panel drew when its cell ran, so each panel appears once, live or as a picture.
+        Returns ``(data, metadata)``, as IPython's display protocol allows.
+        """
+        data = self.widget._repr_mimebundle_(**kwargs)
+        metadata: dict = {}
+        data["text/plain"] = repr(self)
+        if self.figure is not None and _in_kernel():
+            from IPython import get_ipython
+
+            # the same formatter (and so the same bytes) as displaying the figure in a cell
+            fig_data, fig_meta = get_ipython().display_formatter.format(
+                self.figure, include={"image/png"}
+            )
+            if "image/png" in fig_data:
+                data["image/png"] = fig_data["image/png"]
+                if "image/png" in fig_meta:
+                    metadata["image/png"] = fig_meta["image/png"]
+        return data, metadata
 
     def _ipython_display_(self) -> None:
         from IPython.display import display
 
-        display(self._repr_mimebundle_(), raw=True)
+        data, metadata = self._repr_mimebundle_()
+        display(data, metadata=metadata, raw=True)
