@@ -80,17 +80,61 @@ def chromium_path() -> str:
     return path
 
 
+#: The tests a plain ``pip install -r environment.txt && pytest`` skips, by group: a text of
+#: the skip reason that marks the group, what the group tests, and the command that runs it.
+#: ``.ci/run`` installs all of them (and fails a browser or web-site test that would skip).
+SKIPPED_GROUPS = (
+    ("no Chromium found", "browser tests (JupyterLab and the web site in Chromium)", INSTALL_HINT),
+    (
+        "the site builder is not installed",
+        "the web site's build",
+        'pip install -e ".[book]"',
+    ),
+    ("could not import 'nbgrader'", "grading with nbgrader", 'pip install -e ".[classroom]"'),
+    ("could not import 'dask", "seeds on a Dask cluster", 'pip install -e ".[distributed]"'),
+)
+#: The one command that installs what CI runs (Chromium aside): then ``pytest`` skips nothing.
+EVERYTHING = 'pip install -e ".[distributed,book,classroom]"'
+
+
+def skipped_groups(reports) -> list[tuple[str, str, int]]:
+    """``(group, command, count)`` for each group of :data:`SKIPPED_GROUPS` with skipped tests,
+    then ``("other", reasons, count)`` for skips of no group."""
+    counts = dict.fromkeys(range(len(SKIPPED_GROUPS)), 0)
+    other: dict[str, int] = {}
+    for report in reports:
+        text = str(report.longrepr)
+        for k, (marker, _, _) in enumerate(SKIPPED_GROUPS):
+            if marker in text:
+                counts[k] += 1
+                break
+        else:
+            reason = report.longrepr[2] if isinstance(report.longrepr, tuple) else text
+            reason = reason.removeprefix("Skipped: ")
+            other[reason] = other.get(reason, 0) + 1
+    rows = [(SKIPPED_GROUPS[k][1], SKIPPED_GROUPS[k][2], n) for k, n in counts.items() if n]
+    if other:
+        rows.append(("other", "; ".join(sorted(other)), sum(other.values())))
+    return rows
+
+
 def pytest_terminal_summary(terminalreporter, exitstatus, config) -> None:
-    """Say once, at the end of the run, that browser tests were skipped and why."""
-    skipped = [
-        r
-        for r in terminalreporter.stats.get("skipped", [])
-        if "browser" in getattr(r, "keywords", {}) and "no Chromium found" in str(r.longrepr)
-    ]
-    if skipped:
-        terminalreporter.write_sep("-", "browser tests skipped")
+    """Say once, at the end of the run, which groups of tests were skipped and the command that
+    runs each (issue 40: the README's plain ``pytest`` skips the web site and grading)."""
+    rows = skipped_groups(terminalreporter.stats.get("skipped", []))
+    if not rows:
+        return
+    terminalreporter.write_sep("-", "skipped tests, by group")
+    for group, command, count in rows:
+        if group == "other":
+            terminalreporter.write_line(f"{count} other test(s) skipped: {command}")
+        else:
+            terminalreporter.write_line(
+                f"{count} test(s) of {group} skipped; to run them: {command}"
+            )
+    if any(group != "other" for group, _, _ in rows):
         terminalreporter.write_line(
-            f"{len(skipped)} browser test(s) skipped: no Chromium found. {INSTALL_HINT}"
+            f"Everything CI runs: {EVERYTHING} && pytest (with Chromium installed)."
         )
 
 

@@ -15,6 +15,17 @@ from pegtutor.benchmarks import (
 )
 
 
+# The cart-pole's state (position, velocity, unwrapped angle, angular velocity) has no bounds:
+# PILCO's cart-pole runs on an endless track and the angle is not wrapped, so (-inf, inf) is the
+# honest observation space.  Gymnasium's checker flags every infinite bound as "probably too
+# low/high"; that is a heuristic for learners that normalise by the bounds, which PILCO does not.
+# Likewise the action is the force in newtons, +-10 N as in pilco-matlab, not a space normalised
+# to [-1, 1], and the environment has no render modes for the checker to try.
+@pytest.mark.filterwarnings(
+    "ignore:.*A Box observation space (minimum|maximum) value is -?infinity:UserWarning"
+)
+@pytest.mark.filterwarnings("ignore:.*For Box action spaces, we recommend using a symmetric")
+@pytest.mark.filterwarnings("ignore:.*Not able to test alternative render modes")
 def test_cart_pole_environment_passes_gymnasiums_checker():
     check_env(CartPoleSwingUpEnv())
 

@@ -1,11 +1,15 @@
 """The notebooks as a learner meets them: JupyterLab driven by a real (headless) Chromium.
 
-The test starts JupyterLab on a free localhost port with a random token, serving a *copy*
-of ``notebooks/`` (so JupyterLab's autosave can never touch the stored notebooks), opens a
-notebook in Debian's Chromium through Playwright, runs all cells, and checks that
+The test starts JupyterLab as the README does, ``jupyter lab notebooks/00_welcome.ipynb`` from
+the folder above ``notebooks/`` (so ``notebooks/`` is the server's root and nothing above it
+can be opened), on a *copy* of ``notebooks/`` (so JupyterLab's autosave can never touch the
+stored notebooks) and on a free localhost port with a random token; it opens the notebooks in
+Debian's Chromium through Playwright, runs all cells, and checks that
 
 - as stored, before anything runs, no output shows a widget's text repr
-  (``VBox(children=...)``): every panel shows its placeholder sentence instead;
+  (``VBox(children=...)``): every panel shows the figure it was stored with (or, without one,
+  its placeholder sentence), and no display equation is wider than its cell at 1280 px;
+- the notation and references links of a notebook open their pages (Markdown Preview);
 - opening a notebook and saving it in JupyterLab leaves the file byte for byte unchanged
   (``tools/run_notebook.py`` stores notebooks as JupyterLab saves them);
 - no cell produced an error,
@@ -48,7 +52,11 @@ def _free_port() -> int:
 
 @pytest.fixture(scope="module")
 def lab(tmp_path_factory, chromium_path):
-    """A JupyterLab server on a copy of the notebooks: yields (base_url, token)."""
+    """JupyterLab started as the README starts it, on a copy of the notebooks.
+
+    Yields ``(base_url, token, served)``, ``served`` being the copy of ``notebooks/``, which
+    is the server's root.
+    """
     try:
         import playwright  # noqa: F401
     except ImportError:
@@ -84,17 +92,19 @@ def lab(tmp_path_factory, chromium_path):
             f"--ServerApp.port={port}",
             "--ServerApp.port_retries=0",
             f"--IdentityProvider.token={token}",
-            f"--ServerApp.root_dir={served}",
             "--LabApp.expose_app_in_browser=True",
             f"--LabApp.workspaces_dir={work / 'workspaces'}",
             f"--LabApp.user_settings_dir={work / 'settings'}",
             "--LabApp.news_url=",
             *as_root,
+            # the README's `jupyter lab notebooks/00_welcome.ipynb`: no root_dir, the file's
+            # folder becomes the server's root
+            "notebooks/00_welcome.ipynb",
         ],
         stdout=log,
         stderr=subprocess.STDOUT,
         env=env,
-        cwd=served,
+        cwd=work,
     )
     base = f"http://127.0.0.1:{port}"
     deadline = time.time() + 90
@@ -107,6 +117,11 @@ def lab(tmp_path_factory, chromium_path):
                 log.flush()
                 pytest.fail(f"JupyterLab did not start:\n{(work / 'jupyterlab.log').read_text()}")
             time.sleep(0.5)
+    with urllib.request.urlopen(f"{base}/api/contents?token={token}", timeout=10) as reply:
+        top = {item["name"] for item in json.load(reply)["content"]}
+    assert "00_welcome.ipynb" in top and "notebooks" not in top, (
+        f"the server's root is not notebooks/ as for a learner: {sorted(top)}"
+    )
     yield base, token, served
     proc.terminate()
     try:
@@ -241,12 +256,33 @@ async () => {
 
 
 RENDERED = f"""
-(n) => {{
+(want) => {{
   const panel = window.jupyterapp.shell.currentWidget;
   const shown = Array.from(panel.node.querySelectorAll(".jp-OutputArea-output"), e => e.innerText);
   const re = new RegExp({WIDGET_REPR.pattern!r});
-  return shown.filter(t => t.includes({PLACEHOLDER_TEXT!r}) || re.test(t)).length >= n;
+  const texts = shown.filter(t => t.includes({PLACEHOLDER_TEXT!r}) || re.test(t)).length;
+  const images = panel.node.querySelectorAll(".jp-OutputArea-output img").length;
+  const math = panel.node.querySelectorAll('.jp-MarkdownCell mjx-container[display="true"]').length;
+  return texts >= want.texts && images >= want.images && math >= want.math;
 }}
+"""
+
+# every display equation of the notebook's Markdown: the typeset width against the width of
+# its cell (MathJax 3 in JupyterLab 4 writes an mjx-container per equation)
+EQUATION_WIDTHS = """
+() => {
+  const panel = window.jupyterapp.shell.currentWidget;
+  const cells = panel.content.widgets;
+  const found = [];
+  cells.forEach((cell, index) => {
+    for (const m of cell.node.querySelectorAll('mjx-container[display="true"]')) {
+      const box = m.closest(".jp-RenderedMarkdown");
+      const math = m.querySelector("mjx-math") || m;
+      found.push({cell: index, width: math.getBoundingClientRect().width, room: box.clientWidth});
+    }
+  });
+  return found;
+}
 """
 
 OPEN_IN_APP = """
@@ -272,39 +308,92 @@ def _open(page, base: str, token: str, name: str, kernel: bool = True) -> None:
     assert page.evaluate(WAIT_OPEN, kernel) == "ok", name
 
 
-def test_stored_notebooks_show_placeholders_not_widget_reprs(lab, browser, tmp_path, request):
-    """Before anything runs, no output reads like a broken widget (item 1 of issue 16)."""
+def _stored(name: str) -> dict[str, int]:
+    """What the stored notebook ``name`` holds: panels with and without their figure, images,
+    and display equations (``$$ ... $$`` in its Markdown)."""
+    cells = json.loads((ROOT / "notebooks" / name).read_text())["cells"]
+    outputs = [o.get("data", {}) for c in cells for o in c.get("outputs", [])]
+    panels = [d for d in outputs if "application/vnd.jupyter.widget-view+json" in d]
+    markdown = "".join("".join(c["source"]) for c in cells if c["cell_type"] == "markdown")
+    return {
+        "texts": sum("image/png" not in d for d in panels),
+        "images": sum("image/png" in d for d in outputs),
+        "math": markdown.count("$$") // 2,
+        "panels": len(panels),
+    }
+
+
+def test_stored_notebooks_show_figures_not_widget_reprs(lab, browser, tmp_path, request):
+    """Before anything runs, no output reads like a broken widget (item 1 of issue 16): each
+    panel shows the figure stored in its own output (or, without one, its placeholder), and
+    every display equation fits its cell at 1280 px (issue 40)."""
     base, token, _served = lab
     page = browser.new_page()
     request.addfinalizer(page.close)
     names = sorted(p.name for p in (ROOT / "notebooks").glob("[0-9][0-9]_*.ipynb"))
-    stored = {
-        name: sum(
-            "application/vnd.jupyter.widget-view+json" in o.get("data", {})
-            for c in json.loads((ROOT / "notebooks" / name).read_text())["cells"]
-            for o in c.get("outputs", [])
-        )
-        for name in names
-    }
-    n_placeholders = 0
+    too_wide = []
+    n_equations = 0
     for k, name in enumerate(names):
         if k == 0:  # load JupyterLab once, then open the others in it, as a learner does
             _open(page, base, token, name, kernel=False)
         else:
             assert page.evaluate(OPEN_IN_APP, name) == "ok", name
-        # the outputs have rendered once every stored panel shows something: its placeholder,
-        # or (what this test is there to catch) a repr
-        page.wait_for_function(RENDERED, arg=stored[name], timeout=30_000)
+        stored = _stored(name)
+        # the outputs have rendered once every stored figure shows, every panel without one
+        # shows something (its placeholder, or what this test is there to catch: a repr),
+        # and MathJax has typeset every display equation
+        page.wait_for_function(RENDERED, arg=stored, timeout=60_000)
         texts = page.evaluate(OUTPUTS_TEXT)
         reprs = [t[:80] for t in texts if WIDGET_REPR.search(t)]
         assert not reprs, f"{name}: outputs show a widget's text repr: {reprs}"
-        n_placeholders += sum(PLACEHOLDER_TEXT in t for t in texts)
+        placeholders = sum(PLACEHOLDER_TEXT in t for t in texts)
+        assert placeholders == stored["texts"], (name, placeholders, stored)
+        shown = page.locator(".jp-OutputArea-output img").count()
+        assert shown == stored["images"], f"{name}: {shown} of {stored['images']} figures shown"
+        equations = page.evaluate(EQUATION_WIDTHS)
+        n_equations += len(equations)
+        too_wide += [
+            f"{name} cell {e['cell']}: {e['width']:.0f} px in {e['room']} px"
+            for e in equations
+            if e["width"] > e["room"] + 1
+        ]
         if name.startswith("00_"):
-            page.locator(
-                ".jp-OutputArea-output", has_text=PLACEHOLDER_TEXT
-            ).first.scroll_into_view_if_needed()
+            page.locator(".jp-OutputArea-output img").first.scroll_into_view_if_needed()
             page.screenshot(path=str(tmp_path / "00_welcome_as_stored.png"))
-    assert n_placeholders == sum(stored.values()), (n_placeholders, stored)
+    assert n_equations > 0
+    assert not too_wide, f"display equations wider than their cell at 1280 px: {too_wide}"
+
+
+def test_notation_and_references_links_open_their_pages(lab, browser, tmp_path, request):
+    """A notebook's links to the notation and references pages open them (issue 40), with
+    JupyterLab serving ``notebooks/`` as the README starts it."""
+    base, token, _served = lab
+    page = browser.new_page()
+    request.addfinalizer(page.close)
+    name = "04_guided_q_learning.ipynb"
+    _open(page, base, token, name, kernel=False)
+    for text, target, heading in (
+        ("notation", "notation.md", "Notation"),
+        ("sections 2-3", "references.md", "References"),  # references.md#ng1999
+    ):
+        assert page.evaluate(OPEN_IN_APP, name) == "ok", name
+        link = page.locator(".jp-RenderedMarkdown a", has_text=re.compile(f"^{text}$")).first
+        link.scroll_into_view_if_needed()
+        link.click()
+        page.wait_for_function(
+            """(path) => { const w = window.jupyterapp.shell.currentWidget;
+                 return !!w && !!w.context && w.context.path === path
+                   && !!w.node.querySelector(".jp-RenderedMarkdown h1"); }""",
+            arg=target,
+            timeout=30_000,
+        )
+        shown = page.evaluate(
+            "() => window.jupyterapp.shell.currentWidget.node"
+            ".querySelector('.jp-RenderedMarkdown h1').innerText"
+        )
+        assert heading in shown, (target, shown)
+        assert page.locator(".jp-Dialog", has_text="Could not find path").count() == 0
+        page.screenshot(path=str(tmp_path / f"link_{target}.png"))
 
 
 def test_opening_and_saving_a_notebook_leaves_it_unchanged(lab, browser, request):
