@@ -357,8 +357,8 @@ def test_stored_notebooks_show_figures_not_widget_reprs(lab, browser, tmp_path, 
             for e in equations
             if e["width"] > e["room"] + 1
         ]
-        if name.startswith("00_"):
-            page.locator(".jp-OutputArea-output img").first.scroll_into_view_if_needed()
+        if name.startswith("00_"):  # the panel as stored: its figure, once
+            page.get_by_text("Try it: move the hole").first.scroll_into_view_if_needed()
             page.screenshot(path=str(tmp_path / "00_welcome_as_stored.png"))
     assert n_equations > 0
     assert not too_wide, f"display equations wider than their cell at 1280 px: {too_wide}"

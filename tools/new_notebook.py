@@ -40,6 +40,13 @@ def links(name: str) -> str:
     return " · ".join(parts)
 
 
+def checked_cell(source: str) -> nbf.NotebookNode:
+    """A code cell whose output nbval compares (the cell tag ``nbval-check-output``)."""
+    cell = nbf.v4.new_code_cell(source)
+    cell.metadata["tags"] = ["nbval-check-output"]
+    return cell
+
+
 def skeleton(name: str, title: str, module: str) -> nbf.NotebookNode:
     number = name[:2]
     md, code = nbf.v4.new_markdown_cell, nbf.v4.new_code_cell
@@ -50,7 +57,7 @@ def skeleton(name: str, title: str, module: str) -> nbf.NotebookNode:
         ),
         code(f"from pegtutor.exercises import check\nfrom pegtutor.{module} import ..."),
         md("## ...\n\nExplain in the course's own words; number equations as in the source."),
-        code("# NBVAL_CHECK_OUTPUT\n# print the key seeded numbers, rounded"),
+        checked_cell("# print the key seeded numbers, rounded"),
         code(
             f"# Exercise {number}.1: the question, in one line\n"
             "answer = None  # replace None with your answer\n"
