@@ -19,6 +19,7 @@ import shutil
 import subprocess
 import sys
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from queue import Empty
@@ -304,15 +305,24 @@ def test_grading_scores_each_exercise_and_survives_bad_submissions(tmp_path):
     from pegtutor.classroom import grade_submissions
 
     course = _fixture_submissions(tmp_path)
-    result = grade_submissions(
-        tmp_path / "subs",
-        tmp_path / "out",
-        notebooks=course,
-        seed=2024,
-        cell_timeout=10,  # the looping student waits it out
-        notebook_timeout=120,
-        checkers=[CHECKERS],
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = grade_submissions(
+            tmp_path / "subs",
+            tmp_path / "out",
+            notebooks=course,
+            seed=2024,
+            cell_timeout=10,  # the looping student waits it out
+            notebook_timeout=120,
+            checkers=[CHECKERS],
+        )
+    # nothing that reads like a fault (issue 40): nbgrader's gradebook autoflush note is
+    # silenced with its reason, and the graded cell nbgrader restores for "deleted" has an id
+    shown = [f"{w.category.__name__}: {w.message}" for w in caught]
+    assert not [w for w in shown if "will not proceed" in w or "MissingIDField" in w], shown
+    restored = tmp_path / "out" / "nbgrader" / "autograded" / "deleted"
+    for path in restored.rglob("*.ipynb"):
+        assert all("id" in c for c in json.loads(path.read_text())["cells"]), path
     rows = _read(tmp_path / "out" / "grades.csv")
     assert list(rows[0]) == ["student", "notebook", "exercise", "points", "max_points", "feedback"]
     got = {(r["student"], r["exercise"]): int(r["points"]) for r in rows}

@@ -32,6 +32,7 @@ import secrets
 import shutil
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -156,6 +157,29 @@ def _timed_execute_class():
     return TimedExecute
 
 
+def _overwrite_cells_class():
+    """nbgrader's ``OverwriteCells``, giving every graded cell it puts back a cell id.
+
+    When a student has deleted a graded cell, nbgrader 0.9 re-adds it from the gradebook as a
+    cell without an ``id`` (``OverwriteCells.missing_cell_transform``), which nbformat 4.5
+    requires: nbformat warns (``MissingIDFieldWarning``, "will become a hard error") at every
+    validation of that notebook.  The restored cell gets ``restored-GRADE_ID``, unique because
+    grade ids are.
+    """
+    from nbgrader.preprocessors import OverwriteCells
+
+    class OverwriteCellsWithIds(OverwriteCells):
+        def missing_cell_transform(self, source_cell, max_score, is_solution=False, is_task=False):
+            cell = super().missing_cell_transform(
+                source_cell, max_score, is_solution=is_solution, is_task=is_task
+            )
+            if "id" not in cell:
+                cell["id"] = re.sub(r"[^A-Za-z0-9_-]", "-", f"restored-{source_cell.name}")[:64]
+            return cell
+
+    return OverwriteCellsWithIds
+
+
 def _config(root: Path, cell_timeout: int, notebook_timeout: int):
     from nbconvert.preprocessors import ClearMetadataPreprocessor
     from nbgrader.preprocessors import (
@@ -184,6 +208,14 @@ def _config(root: Path, cell_timeout: int, notebook_timeout: int):
         if p is not ClearSolutions
     ]
     c.OverwriteCells.add_missing_cells = True
+    from nbgrader.converters import Autograde
+    from nbgrader.preprocessors import OverwriteCells
+
+    restore = _overwrite_cells_class()
+    c.Autograde.sanitize_preprocessors = [
+        restore if p is OverwriteCells else p
+        for p in Autograde.class_traits()["sanitize_preprocessors"].default()
+    ]
     c.Execute.timeout = int(cell_timeout)
     c.Execute.interrupt_on_timeout = True
     # on a busy machine the last outputs of a cell can arrive late: wait for them, and do not
@@ -203,6 +235,26 @@ def _config(root: Path, cell_timeout: int, notebook_timeout: int):
         CheckCellMetadata,
     ]
     return c
+
+
+def _ignore_gradebook_autoflush_warning() -> None:
+    """Silence SQLAlchemy's "add operation ... will not proceed" from nbgrader's gradebook.
+
+    nbgrader 0.9's ``Gradebook.add_submission`` builds a new submission with its notebooks,
+    grades and comments, reads ``submission.assignment.notebooks`` (which autoflushes the
+    session) and only then calls ``db.add(submission)``.  SQLAlchemy 2 warns at that flush
+    that the not-yet-added submission is not added along the assignment's and student's
+    back-references; the ``db.add`` a few lines later adds it with everything attached, so no
+    grade is lost (the tests read every score back from the gradebook).  The warning is about
+    nbgrader's order of calls, not about the submission being graded.
+    """
+    from sqlalchemy.exc import SAWarning
+
+    warnings.filterwarnings(
+        "ignore",
+        message=r"Object of type <Submitted\w+> not in session, add operation along .* will not proceed",
+        category=SAWarning,
+    )
 
 
 def api_timed_class(api):
@@ -403,7 +455,9 @@ def grade_submissions(
         timed.measured.clear()
         failed = None
         if handed_in:
-            result = api.autograde(ASSIGNMENT, student, force=True, create=True)
+            with warnings.catch_warnings():
+                _ignore_gradebook_autoflush_warning()
+                result = api.autograde(ASSIGNMENT, student, force=True, create=True)
             write_text(out / "logs" / f"{student}.log", result.get("log") or "")
             if not result["success"]:  # one broken submission must not stop the class's run
                 lines = [ln.strip() for ln in (result.get("log") or "").splitlines() if ln.strip()]
