@@ -358,7 +358,8 @@ def test_stored_notebooks_show_figures_not_widget_reprs(lab, browser, tmp_path, 
             if e["width"] > e["room"] + 1
         ]
         if name.startswith("00_"):  # the panel as stored: its figure, once
-            page.get_by_text("Try it: move the hole").first.scroll_into_view_if_needed()
+            heading = page.locator(".jp-RenderedMarkdown h2", has_text="Try it: move the hole")
+            heading.first.scroll_into_view_if_needed()
             page.screenshot(path=str(tmp_path / "00_welcome_as_stored.png"))
     assert n_equations > 0
     assert not too_wide, f"display equations wider than their cell at 1280 px: {too_wide}"
