@@ -19,6 +19,7 @@ import shutil
 import subprocess
 import sys
 import time
+import warnings
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from queue import Empty
@@ -175,6 +176,15 @@ def test_student_command_writes_every_notebook(tmp_path, capsys):
     assert main(["classroom", "student", "--out", str(tmp_path)]) == 0
     assert sorted(p.name for p in tmp_path.glob("*.ipynb")) == [p.name for p in course_notebooks()]
     assert f"{len(course_notebooks())} notebooks written" in capsys.readouterr().out
+    # the pages the notebooks link to come along: every relative link resolves in the edition
+    assert {"notation.md", "references.md"} <= {p.name for p in tmp_path.glob("*.md")}
+    for path in tmp_path.glob("*.ipynb"):
+        for cell in nbformat.read(path, as_version=4).cells:
+            if cell.cell_type != "markdown":
+                continue
+            for target in re.findall(r"\]\(([^)\s#]+)(?:#[^)\s]*)?\)", cell.source):
+                if not re.match(r"^(https?:|mailto:|data:|attachment:)", target):
+                    assert (tmp_path / target).is_file(), f"{path.name}: {target} is missing"
 
 
 # ---------------------------------------------------------------- the graded cell (no nbgrader)
@@ -295,15 +305,24 @@ def test_grading_scores_each_exercise_and_survives_bad_submissions(tmp_path):
     from pegtutor.classroom import grade_submissions
 
     course = _fixture_submissions(tmp_path)
-    result = grade_submissions(
-        tmp_path / "subs",
-        tmp_path / "out",
-        notebooks=course,
-        seed=2024,
-        cell_timeout=10,  # the looping student waits it out
-        notebook_timeout=120,
-        checkers=[CHECKERS],
-    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        result = grade_submissions(
+            tmp_path / "subs",
+            tmp_path / "out",
+            notebooks=course,
+            seed=2024,
+            cell_timeout=10,  # the looping student waits it out
+            notebook_timeout=120,
+            checkers=[CHECKERS],
+        )
+    # nothing that reads like a fault (issue 40): nbgrader's gradebook autoflush note is
+    # silenced with its reason, and the graded cell nbgrader restores for "deleted" has an id
+    shown = [f"{w.category.__name__}: {w.message}" for w in caught]
+    assert not [w for w in shown if "will not proceed" in w or "MissingIDField" in w], shown
+    restored = tmp_path / "out" / "nbgrader" / "autograded" / "deleted"
+    for path in restored.rglob("*.ipynb"):
+        assert all("id" in c for c in json.loads(path.read_text())["cells"]), path
     rows = _read(tmp_path / "out" / "grades.csv")
     assert list(rows[0]) == ["student", "notebook", "exercise", "points", "max_points", "feedback"]
     got = {(r["student"], r["exercise"]): int(r["points"]) for r in rows}
