@@ -92,7 +92,7 @@ def test_registry_describes_every_exercise_as_data():
     assert list(exercises) == sorted(exercises)
     for key, ex in exercises.items():
         assert ex.key == key and ex.notebook == key[:2]
-        assert ex.kind in ("compute", "concept", "implement")
+        assert ex.kind in ("compute", "concept", "implement", "assemble")
         assert isinstance(ex.points, int) and ex.points >= 1
 
 

@@ -110,3 +110,103 @@ def test_q_learning_with_the_learners_update_learns_the_same_table():
 
     bad = q_learning(env, 60, alpha=0.5, gamma=0.99, epsilon=0.1, seed=3, update=_wrong("no-gamma"))
     assert not np.allclose(bad.Q, ref.Q)
+
+
+# ---- 02.episode-loop (assemble it) ----
+
+
+def _loop(kind="right"):
+    """An episode loop written from the exercise's docstring, or one of a learner's mistakes."""
+
+    def my_q_learning(env, n_episodes, alpha, gamma, epsilon, update, seed):
+        rng = np.random.default_rng(seed)
+        Q = np.zeros((env.observation_space.n, env.action_space.n))
+        for k in range(n_episodes):
+            s, _ = env.reset(seed=seed if k == 0 else None)
+            eps = 0.0 if kind == "no-exploration" else epsilon(k)
+            done = False
+            while True:
+                if rng.random() < eps:
+                    a = int(rng.integers(Q.shape[1]))
+                elif kind == "no-exploration":
+                    a = int(np.argmax(Q[s]))
+                else:
+                    best = np.flatnonzero(Q[s] == Q[s].max())
+                    a = int(best[rng.integers(len(best))])
+                s2, r, terminated, truncated, _ = env.step(a)
+                if kind == "skip-terminal-update" and terminated:
+                    break
+                Q = update(Q, s, a, r, s2, terminated, truncated, alpha, gamma)
+                s = s2
+                if kind == "never-ends":
+                    continue
+                if kind == "update-after-terminal":
+                    if done:
+                        break
+                    done = terminated or truncated
+                    continue
+                if kind == "ignores-truncation":
+                    if terminated:
+                        break
+                    continue
+                if terminated or truncated:
+                    break
+        return Q
+
+    return my_q_learning
+
+
+def test_episode_loop_accepts_a_loop_written_from_the_docstring():
+    for seed in (0, 1):
+        ok, message = _verdict("02.episode-loop", _loop(), np.random.default_rng(seed))
+        assert ok is True, message
+        assert "value iteration" in message and "pegtutor's q_learning" in message
+
+
+def test_episode_loop_outcome_is_measured_against_value_iteration():
+    from pegtutor.exercises.nb02 import loop_outcome
+    from pegtutor.mdp import value_iteration
+
+    grid = PegGridEnv(10)
+    _, Q_star = value_iteration(grid.to_mdp(0.95), tol=1e-10)
+    live = int(grid.free.sum()) - 1
+    assert loop_outcome(grid, Q_star, Q_star) == (live, 1.0)  # Q* itself: every start, 100 %
+    reached, agree = loop_outcome(grid, np.zeros_like(Q_star), Q_star)  # an empty table
+    assert reached < live and agree < 0.8  # action 0 (right) is optimal in 70 % of the cells
+
+
+@pytest.mark.parametrize(
+    ("kind", "diagnosis"),
+    [
+        ("no-exploration", "never explores"),
+        ("never-ends", "keeps stepping after an episode has ended"),
+        ("update-after-terminal", "updates after the terminal step"),
+        ("ignores-truncation", "keeps stepping after an episode has ended"),
+        ("skip-terminal-update", "never updates on the step that reaches the goal"),
+    ],
+)
+def test_episode_loop_diagnoses_the_loops_that_do_not_learn(kind, diagnosis):
+    ok, message = _verdict("02.episode-loop", _loop(kind), np.random.default_rng(0))
+    assert ok is False
+    assert diagnosis in message
+
+
+def test_episode_loop_bounds_a_loop_that_never_resets_and_refuses_the_package():
+    def forever(env, n_episodes, alpha, gamma, epsilon, update, seed):
+        env.reset(seed=seed)
+        Q = np.zeros((env.observation_space.n, env.action_space.n))
+        while True:  # never stops: the graded environment's step budget ends it
+            s2, r, term, trunc, _ = env.step(0)
+            try:
+                Q = update(Q, 0, 0, r, s2, term, trunc, alpha, gamma)
+            except Exception:  # a learner's blanket except cannot swallow the budget
+                pass
+
+    ok, message = _verdict("02.episode-loop", forever, np.random.default_rng(0))
+    assert ok is False and ("never end" in message or "keeps stepping" in message)
+
+    def handed_back(env, n_episodes, alpha, gamma, epsilon, update, seed):
+        return q_learning(env, n_episodes, alpha=alpha, gamma=gamma, epsilon=epsilon, seed=seed).Q
+
+    ok, message = _verdict("02.episode-loop", handed_back, np.random.default_rng(0))
+    assert ok is False and "hands the episodes to pegtutor" in message

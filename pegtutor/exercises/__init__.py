@@ -27,7 +27,14 @@ notebook), its ``kind`` and its ``points``:
 - ``"compute"``: a number, array or list worked out by hand or with a few lines of code;
 - ``"concept"``: a choice or a short answer that shows a reading of the idea;
 - ``"implement"``: a function the learner writes; the checker calls it on fresh random cases
-  it never showed, compares with the package's implementation and names what is wrong.
+  it never showed, compares with the package's implementation and names what is wrong;
+- ``"assemble"``: a whole algorithm the learner puts together from their own pieces (an
+  episode loop, a predicted cost over T steps, a gradient checker, PILCO's outer loop); the
+  checker runs it on hidden seeds and grades what it *achieves* (a policy that reaches the
+  goal, a cost that matches the package's prediction, wrong derivatives caught, a pendulum
+  swung up), set beside the package's own result, and diagnoses the usual ways such a loop
+  fails.  Its checker bounds the work it lets the answer do (a step or trial budget), so a
+  loop that never ends is a diagnosis, not a hung notebook.
 
 ``check`` prints whether the answer is right and, if not, a hint; it never raises, whatever
 the answer, so a notebook with unanswered exercises still runs top to bottom.  ``grade``
@@ -59,8 +66,8 @@ __all__ = [
     "yours_or_reference",
 ]
 
-KINDS = ("compute", "concept", "implement")
-DEFAULT_POINTS = {"compute": 1, "concept": 1, "implement": 3}
+KINDS = ("compute", "concept", "implement", "assemble")
+DEFAULT_POINTS = {"compute": 1, "concept": 1, "implement": 3, "assemble": 5}
 
 
 @dataclass(frozen=True)
@@ -74,14 +81,15 @@ class Exercise:
     notebook : str
         The notebook's number, ``"00"`` to ``"99"``.
     kind : str
-        ``"compute"``, ``"concept"`` or ``"implement"``.
+        One of :data:`KINDS`: ``"compute"``, ``"concept"``, ``"implement"``, ``"assemble"``.
     points : int
         What the exercise is worth in the classroom edition.
     hint : str
         Shown with a wrong answer.
     checker : callable
         ``checker(answer, rng=None) -> (correct, message)``; ``rng`` draws the test cases of
-        an ``implement`` exercise (fresh ones when ``None``; the other kinds ignore it).
+        an ``implement`` exercise and the hidden seeds of an ``assemble`` one (fresh ones
+        when ``None``; the other kinds ignore it).
     """
 
     key: str
@@ -98,11 +106,12 @@ _REGISTRY: dict[str, Exercise] = {}
 def exercise(key: str, hint: str = "", kind: str = "compute", points: int | None = None):
     """Register a checker as exercise ``key``.
 
-    The checker is ``fn(answer) -> bool | (bool, message)``, or, for ``kind="implement"``,
-    ``fn(answer, rng) -> bool | (bool, message)`` where ``rng`` is a
-    ``numpy.random.Generator`` that draws the cases the learner's function is tried on.  It
-    may raise ``TypeError`` or ``ValueError`` for answers of the wrong kind; the learner sees
-    the message, not a traceback.  ``points`` defaults to 1 (3 for ``implement``).
+    The checker is ``fn(answer) -> bool | (bool, message)``, or, for ``kind="implement"`` and
+    ``kind="assemble"``, ``fn(answer, rng) -> bool | (bool, message)`` where ``rng`` is a
+    ``numpy.random.Generator`` that draws the cases (or the hidden seeds) the learner's code
+    is tried on.  It may raise ``TypeError`` or ``ValueError`` for answers of the wrong kind;
+    the learner sees the message, not a traceback.  ``points`` defaults to
+    :data:`DEFAULT_POINTS` (1, 3 for ``implement``, 5 for ``assemble``).
     """
     if not (isinstance(key, str) and len(key) > 3 and key[:2].isdigit() and key[2] == "."):
         raise ValueError(f"key must read 'NN.name' (NN the notebook's number), got {key!r}")
@@ -115,8 +124,8 @@ def exercise(key: str, hint: str = "", kind: str = "compute", points: int | None
 
     def register(fn: Callable) -> Callable:
         takes_rng = len(inspect.signature(fn).parameters) >= 2
-        if kind == "implement" and not takes_rng:
-            raise ValueError(f"the checker of implement exercise {key!r} must take (fn, rng)")
+        if kind in ("implement", "assemble") and not takes_rng:
+            raise ValueError(f"the checker of {kind} exercise {key!r} must take (fn, rng)")
 
         def checker(answer: object, rng: np.random.Generator | None = None) -> tuple[bool, str]:
             if rng is None:

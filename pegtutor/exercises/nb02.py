@@ -218,3 +218,202 @@ def _q_update(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
         "Terminal steps use r alone, truncated ones still bootstrap. The cell below lets "
         "q_learning learn with your update."
     )
+
+
+# -- assemble it: the whole episode loop ----------------------------------------------------------
+class _Budget(BaseException):
+    """Raised by the graded environment when the answer uses up its step budget.
+
+    A ``BaseException``, so that a ``try: ... except Exception`` in the learner's loop cannot
+    swallow it; the checker catches it itself.
+    """
+
+
+class GradedGrid:
+    """A :class:`~pegtutor.grid.PegGridEnv` whose ``reset`` draws the start, watched by a checker.
+
+    Each ``reset`` starts the block on a free cell drawn uniformly from ``starts`` (the
+    environment's seeded ``np_random``, as Gymnasium's control tasks draw theirs), so the
+    greedy policy learned must reach the goal from every one of them.  The wrapper counts the
+    steps and refuses more than ``budget`` of them (:class:`_Budget`), and records what a
+    checker needs to diagnose a loop: steps taken after an episode ended without a ``reset``,
+    and steps taken by pegtutor's own ``q_learning`` instead of the learner's loop.
+    """
+
+    def __init__(self, grid: PegGridEnv, budget: int, package_may_step: bool = False):
+        self.grid, self.package_may_step = grid, package_may_step
+        self.observation_space, self.action_space = grid.observation_space, grid.action_space
+        self.n_states, self.n_moves = grid.n_states, grid.n_moves
+        self.goal_state = grid.goal_state
+        free = np.flatnonzero(grid.free)
+        self.starts = free[free != grid.goal_state]
+        self.budget, self.steps, self.episodes = int(budget), 0, 0
+        self.after_end = 0  # steps taken after terminated/truncated, before the next reset
+        self.by_package = False
+        self._ended, self._since_end = True, 0
+
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        self.grid.reset(seed=seed)
+        start = int(self.starts[int(self.grid.np_random.integers(len(self.starts)))])
+        self.episodes += 1
+        self._ended, self._since_end = False, 0
+        return self.grid.reset(options={"state": start})
+
+    def step(self, action):
+        import sys
+
+        caller = sys._getframe(1).f_globals.get("__name__", "")
+        if caller.startswith("pegtutor.") and not self.package_may_step:
+            self.by_package = True
+            raise _Budget
+        self.steps += 1
+        if self.steps > self.budget:
+            raise _Budget
+        if self._ended:
+            self.after_end += 1
+            self._since_end += 1
+            if self._since_end > 200:  # a loop that does not stop at the end: no need to wait
+                raise _Budget
+        out = self.grid.step(action)
+        if out[2] or out[3]:
+            self._ended = True
+        return out
+
+
+class _WatchedUpdate:
+    """The package's ``q_update``, counting what the learner's loop hands it."""
+
+    def __init__(self, goal: int):
+        self.goal, self.calls, self.from_goal, self.terminal = goal, 0, 0, 0
+        self.greedy = self.explored = 0
+
+    def __call__(self, Q, s, a, r, s_next, terminated, truncated, alpha, gamma):
+        self.calls += 1
+        Q = np.asarray(Q, dtype=float)
+        row = Q[int(s)]
+        if row[int(a)] >= row.max() - 1e-9:
+            self.greedy += 1
+        else:
+            self.explored += 1
+        if int(s) == self.goal:
+            self.from_goal += 1
+        self.terminal += bool(terminated)
+        return q_update(
+            Q, int(s), int(a), float(r), int(s_next), terminated, truncated, alpha, gamma
+        )
+
+
+def greedy_reaches_goal(grid: PegGridEnv, Q: np.ndarray, start: int) -> bool:
+    """Whether the greedy policy of ``Q`` (lowest-index ties, no slip) walks from ``start`` to
+    the goal without coming back to a state."""
+    s, seen = int(start), set()
+    while s != grid.goal_state:
+        if s in seen:
+            return False
+        seen.add(s)
+        row = Q[s]
+        s = int(grid.next_state[s, int(np.argmax(row >= row.max() - 1e-9))])
+    return True
+
+
+def loop_outcome(grid: PegGridEnv, Q: np.ndarray, Q_star: np.ndarray) -> tuple[int, float]:
+    """``(starts from which the greedy policy reaches the goal, share of those states whose
+    greedy action is optimal under Q*)`` over the free cells other than the goal."""
+    free = np.flatnonzero(grid.free)
+    live = free[free != grid.goal_state]
+    reached = sum(greedy_reaches_goal(grid, Q, s) for s in live)
+    best = Q_star[live] >= Q_star[live].max(axis=1, keepdims=True) - 1e-6
+    mine = np.argmax(Q[live] >= Q[live].max(axis=1, keepdims=True) - 1e-9, axis=1)
+    return int(reached), float(np.mean(best[np.arange(len(live)), mine]))
+
+
+#: The settings of exercise 02.episode-loop: episodes, alpha, gamma and the epsilon schedule.
+#: alpha = 1 is safe here because the grid does not slip: each target is exact given the table.
+LOOP_SETTINGS = {"size": 10, "n_episodes": 500, "alpha": 1.0, "gamma": 0.95}
+
+
+def loop_epsilon(k: int) -> float:
+    """The epsilon schedule of exercise 02.episode-loop: from 1 down to 0.1 over 300 episodes."""
+    return max(0.1, 1.0 - 0.9 * k / 300)
+
+
+@exercise(
+    "02.episode-loop",
+    hint="Q = zeros((S, A)); for each episode: s, _ = env.reset() (seeded once); eps = "
+    "epsilon(k); until terminated or truncated: a = random with probability eps, else greedy "
+    "(ties at random); s2, r, terminated, truncated, _ = env.step(a); Q = update(Q, s, a, r, "
+    "s2, terminated, truncated, alpha, gamma); s = s2.",
+    kind="assemble",
+)
+def _episode_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
+    from pegtutor.mdp import value_iteration
+
+    if not callable(answer):
+        raise TypeError("give your function my_q_learning itself (no brackets)")
+    size = LOOP_SETTINGS["size"]
+    seed = int(rng.integers(1_000_000))
+    n, alpha, gamma = LOOP_SETTINGS["n_episodes"], LOOP_SETTINGS["alpha"], LOOP_SETTINGS["gamma"]
+    _, Q_star = value_iteration(PegGridEnv(size).to_mdp(gamma), tol=1e-10)
+    # the package's own loop on the same task, for the comparison (and the step budget)
+    ref_env = GradedGrid(PegGridEnv(size), budget=10**9, package_may_step=True)
+    ref = q_learning(ref_env, n, alpha=alpha, gamma=gamma, epsilon=loop_epsilon, seed=seed)
+    ref_reached, ref_agree = loop_outcome(ref_env.grid, ref.Q, Q_star)
+    env = GradedGrid(PegGridEnv(size), budget=5 * ref.total_steps)
+    update = _WatchedUpdate(env.goal_state)
+    where = f"{size} x {size} grid, {len(env.starts)} starts, {n} episodes, seed {seed}"
+    try:
+        Q = answer(env, n, alpha, gamma, loop_epsilon, update, seed)
+    except _Budget:
+        if env.by_package:
+            return False, "your loop hands the episodes to pegtutor's q_learning; write it."
+        if env.after_end:
+            return False, (
+                f"on the {where}: your loop keeps stepping after an episode has ended "
+                "(terminated or truncated) without calling env.reset(): stop the episode when "
+                "either flag is true."
+            )
+        return False, (
+            f"on the {where}: the episodes never end; your loop took over {env.budget} steps "
+            f"(pegtutor's took {ref.total_steps}). Stop an episode when terminated or truncated."
+        )
+    if update.calls == 0:
+        return False, "your loop never calls update(...): each step must update the table."
+    if env.after_end or update.from_goal:
+        return False, (
+            f"on the {where}: your loop updates after the terminal step (it stepped and "
+            "updated from the goal, where the episode had already ended): break out as soon "
+            "as terminated or truncated is true, after that step's update."
+        )
+    if update.terminal == 0:
+        return False, (
+            "your loop never updates on the step that reaches the goal (it stops before the "
+            "update): that step is the only one whose target is known exactly, r alone."
+        )
+    if update.explored == 0:
+        return False, (
+            f"on the {where}: your loop never explores: every action it took was the greedy "
+            "one. With probability epsilon(k) draw the action uniformly at random."
+        )
+    if Q is None:
+        return False, "your function returns None: return the table Q."
+    Q = np.asarray(Q, dtype=float)
+    if Q.shape != (env.n_states, env.n_moves) or not np.all(np.isfinite(Q)):
+        return False, f"Q must be a finite ({env.n_states}, {env.n_moves}) table, got {Q.shape}."
+    reached, agree = loop_outcome(env.grid, Q, Q_star)
+    beside = (
+        f"pegtutor's q_learning, same settings: {ref_reached} of {len(env.starts)} starts, "
+        f"{ref_agree:.0%} agreement"
+    )
+    # every start, or as many as the package's own loop reached on this seed (less one)
+    enough = reached >= min(len(env.starts), ref_reached - 1) and reached >= 0.95 * len(env.starts)
+    if not enough or agree < min(0.95, ref_agree - 0.03):
+        return False, (
+            f"on the {where}: your greedy policy reaches the goal from {reached} of "
+            f"{len(env.starts)} starts and picks an optimal action (value iteration's) in "
+            f"{agree:.0%} of them ({beside}). Check the epsilon schedule, the ties and alpha."
+        )
+    return True, (
+        f"On the {where} your greedy policy reaches the goal from {reached} of "
+        f"{len(env.starts)} starts and agrees with value iteration in {agree:.0%} of the states "
+        f"({beside})."
+    )
