@@ -1,8 +1,9 @@
 """The checkers of notebook 08 accept the right answers and reject wrong ones."""
 
 import numpy as np
+import pytest
 
-from pegtutor.exercises import is_correct
+from pegtutor.exercises import _verdict, is_correct
 from pegtutor.exercises.nb08 import A, S
 
 
@@ -182,3 +183,188 @@ def test_propagate_accepts_the_solution_and_names_mistakes():
     ]:
         ok, message = _message("08.propagate", wrong)
         assert not ok and words in message, message
+
+
+# ---- 08.predicted-cost (assemble it): J from the learner's own pieces ----
+
+
+def _J(kind="right"):
+    """J(psi) chained from the two pieces, as the docstring says, or with a learner's slip."""
+
+    def predicted_cost(gp, A, b, m0, S0, target, width, T, propagate_step, expected_saturating):
+        m, S = m0, S0
+        costs = [expected_saturating(m, S, target, width)]
+        for _ in range(T - 1 if kind == "one-short" else T):
+            if kind == "from-start":
+                m, S = propagate_step(gp, A, b, m0, S0)
+            else:
+                m, S = propagate_step(gp, A, b, m, S)
+            if kind == "at-mean":
+                costs.append(1 - np.exp(-np.sum((m - target) ** 2) / width**2))
+            else:
+                costs.append(expected_saturating(m, S, target, width))
+        if kind == "no-start":
+            costs = costs[1:]
+        if kind == "average":
+            return float(np.mean(costs))
+        return float(sum(costs))
+
+    return predicted_cost
+
+
+def test_predicted_cost_accepts_a_chain_written_from_the_docstring():
+    for seed in range(3):
+        ok, message = _verdict("08.predicted-cost", _J(), np.random.default_rng(seed))
+        assert ok is True, message
+
+
+def test_predicted_cost_reference_is_the_sum_of_monte_carlo_costs_on_a_linear_model():
+    # a GP that is nearly linear: its moment-matched prediction and J against particles
+    from pegtutor.exercises.nb08 import _propagate_case, predicted_cost_reference
+    from pegtutor.pilco import simulate_gp
+    from pegtutor.policies import LinearPolicy
+
+    _, gp, A, b, m0, S0 = _propagate_case(np.random.default_rng(4))
+    target, width, T = np.zeros(2), 0.6, 5
+    J = predicted_cost_reference(gp, A, b, m0, S0, target, width, T)
+    x = simulate_gp(gp, LinearPolicy(A, b), m0, S0, T, n_particles=20_000, seed=0)
+    mc = np.sum(1 - np.exp(-np.sum((x - target) ** 2, axis=-1) / width**2), axis=0).mean()
+    assert abs(J - mc) < 0.05 * J
+
+
+@pytest.mark.parametrize(
+    ("kind", "diagnosis"),
+    [
+        ("no-start", "leaves out E_0"),
+        ("one-short", "one step short"),
+        ("average", "average"),
+        ("at-mean", "cost at the mean"),
+        ("from-start", "starts again from (m0, S0)"),
+    ],
+)
+def test_predicted_cost_names_the_broken_chains(kind, diagnosis):
+    ok, message = _verdict("08.predicted-cost", _J(kind), np.random.default_rng(0))
+    assert ok is False and diagnosis in message
+
+
+def test_predicted_cost_refuses_a_J_that_does_not_use_the_pieces():
+    from pegtutor.exercises.nb08 import predicted_cost_reference
+
+    ok, message = _verdict("08.predicted-cost", predicted_cost_reference, np.random.default_rng(0))
+    assert ok is False and "must chain" in message
+
+
+# ---- 08.saturating-gradient and 08.gradient-checker ----
+
+
+def _gradient(kind="right"):
+    def saturating_gradient(m, S, target, width):
+        D = len(m)
+        Q = S + width**2 / 2 * np.eye(D)
+        d = m - target
+        Qd = np.linalg.solve(Q, d)
+        # the expected bump, written out (|Lambda|^1/2 |Q|^-1/2 exp(-d Q^-1 d / 2))
+        g = np.sqrt(np.linalg.det(width**2 / 2 * np.eye(D)) / np.linalg.det(Q))
+        g *= np.exp(-0.5 * d @ Qd)
+        dm = g * Qd
+        dS = g / 2 * (np.linalg.inv(Q) - np.outer(Qd, Qd))
+        if kind == "sign":
+            dm = -dm
+        elif kind == "no-half":
+            dS = 2 * dS
+        elif kind == "no-determinant":
+            dS = -g / 2 * np.outer(Qd, Qd)
+        return dm, dS
+
+    return saturating_gradient
+
+
+def test_saturating_gradient_matches_finite_differences_and_the_reference():
+    from pegtutor.exercises.nb08 import expected_saturating_reference, saturating_gradient_reference
+
+    rng = np.random.default_rng(1)
+    m, target, width = rng.normal(size=3) * 0.3, np.zeros(3), 0.5
+    G = rng.normal(size=(3, 3))
+    S = G @ G.T / 30 + 0.01 * np.eye(3)
+    dm, dS = saturating_gradient_reference(m, S, target, width)
+    h = 1e-6
+    for i in range(3):
+        e = np.eye(3)[i] * h
+        fd = (
+            expected_saturating_reference(m + e, S, target, width)
+            - expected_saturating_reference(m - e, S, target, width)
+        ) / (2 * h)
+        assert abs(fd - dm[i]) < 1e-6
+    # a symmetric perturbation of S: dE = sum_ij dS_ij P_ij
+    P = rng.normal(size=(3, 3))
+    P = (P + P.T) / 2
+    fd = (
+        expected_saturating_reference(m, S + h * P, target, width)
+        - expected_saturating_reference(m, S - h * P, target, width)
+    ) / (2 * h)
+    assert abs(fd - np.sum(dS * P)) < 1e-6
+    for seed in range(3):
+        assert is_correct("08.saturating-gradient", _gradient(), seed=seed)
+
+
+@pytest.mark.parametrize(
+    ("kind", "diagnosis"),
+    [("sign", "sign of dE/dm"), ("no-half", "factor 1/2"), ("no-determinant", "determinant")],
+)
+def test_saturating_gradient_names_the_wrong_derivatives(kind, diagnosis):
+    ok, message = _verdict("08.saturating-gradient", _gradient(kind), np.random.default_rng(0))
+    assert ok is False and diagnosis in message
+
+
+def _checker(kind="right"):
+    def gradient_ok(f, grad, x):
+        x = np.asarray(x, dtype=float)
+        g = np.asarray(grad(x), dtype=float)
+        h = 1e-1 if kind == "big-step" else 1e-5
+        fd = np.zeros_like(x)
+        for i in range(len(x)):
+            e = np.zeros_like(x)
+            e[i] = h
+            if kind == "big-step":
+                fd[i] = (f(x + e) - f(x)) / h  # one-sided, and a large step
+            else:
+                fd[i] = (f(x + e) - f(x - e)) / (2 * h)
+        if kind == "always":
+            return True
+        if kind == "first-only":
+            return bool(abs(fd[0] - g[0]) <= 1e-4 * (abs(fd[0]) + abs(g[0]) + 1e-8))
+        if kind == "norms":
+            return bool(abs(np.linalg.norm(fd) - np.linalg.norm(g)) <= 1e-4 * np.linalg.norm(g))
+        if kind == "loose":
+            return bool(np.all(np.abs(fd - g) <= 0.1 * (np.abs(fd) + np.abs(g)) + 1e-8))
+        return bool(np.all(np.abs(fd - g) <= 1e-4 * (np.abs(fd) + np.abs(g)) + 1e-8))
+
+    return gradient_ok
+
+
+def test_gradient_checker_accepts_central_differences():
+    for seed in range(4):
+        ok, message = _verdict("08.gradient-checker", _checker(), np.random.default_rng(seed))
+        assert ok is True, message
+
+
+@pytest.mark.parametrize(
+    ("kind", "diagnosis"),
+    [
+        ("always", "accepted a wrong gradient"),
+        ("first-only", "accepted a wrong gradient"),
+        ("norms", "accepted a wrong gradient"),
+        ("loose", "accepted a wrong gradient"),
+        ("big-step", "rejected a right gradient"),
+    ],
+)
+def test_gradient_checker_is_graded_on_what_it_catches(kind, diagnosis):
+    ok, message = _verdict("08.gradient-checker", _checker(kind), np.random.default_rng(0))
+    assert ok is False and diagnosis in message
+
+
+def test_gradient_checker_must_evaluate_f_and_return_a_bool():
+    ok, message = _verdict("08.gradient-checker", lambda f, g, x: True, np.random.default_rng(0))
+    assert ok is False and "never evaluates f" in message
+    ok, message = _verdict("08.gradient-checker", lambda f, g, x: f(x), np.random.default_rng(0))
+    assert ok is False and "True or False" in message

@@ -16,7 +16,7 @@ students see and puts back when it grades.
 
 The layout the parser relies on is the one every exercise follows (see
 ``pegtutor.exercises``): a code cell whose first line is ``# Exercise NN.k: ...`` (or
-``# Exercise NN.k (build it): ...``), the question in comment lines, the learner's lines, and
+``# Exercise NN.k (build it): ...``, or ``(assemble it)`` for a whole algorithm), the question in comment lines, the learner's lines, and
 a last line ``check("NN.key", name)``; then a Markdown cell
 ``<details><summary>Solution</summary>`` holding exactly one ``python`` block that replaces
 the learner's lines.  Used by ``python -m pegtutor classroom``; described in
@@ -44,7 +44,7 @@ __all__ = [
     "student_edition",
 ]
 
-EXERCISE_RE = re.compile(r"^# Exercise (?P<number>\d\d\.\d+)(?P<build> \(build it\))?:")
+EXERCISE_RE = re.compile(r"^# Exercise (?P<number>\d\d\.\d+)(?P<build> \((?:build|assemble) it\))?:")
 CHECK_RE = re.compile(r"^check\(\s*\"(?P<key>\d\d\.[^\"]+)\"\s*,\s*(?P<name>[A-Za-z_]\w*)\s*\)\s*$")
 SOLUTION_START = "<details><summary>Solution</summary>"
 FENCE_RE = re.compile(r"^```python[ \t]*\n(?P<code>.*?)\n?^```[ \t]*$", re.M | re.S)

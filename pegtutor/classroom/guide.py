@@ -123,7 +123,7 @@ def generated_sections(
         prereq.append(f"**{_title(nb, path.stem)}**\n\n{_prerequisites(nb)}\n")
         for ex in found:
             e = exercises[ex.key]
-            kind = e.kind + (" (build it)" if ex.build_it else "")
+            kind = e.kind + (" (build it)" if ex.build_it and e.kind != "assemble" else "")
             table.append(f"| {ex.number} | `{ex.key}` | {kind} | {e.points} | {_cell(e.hint)} |")
     rows.append(
         f"| **course** | {total['n']} | {total['points']} | {total['run']:.0f} s "

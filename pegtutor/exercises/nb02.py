@@ -417,3 +417,15 @@ def _episode_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
         f"{len(env.starts)} starts and agrees with value iteration in {agree:.0%} of the states "
         f"({beside})."
     )
+
+
+def loop_reference(env, n_episodes, alpha, gamma, epsilon, update, seed) -> np.ndarray:
+    """Exercise 02.episode-loop answered by pegtutor: ``q_learning(..., update=update).Q``.
+
+    The stand-in ``yours_or_reference`` uses in ``02_q_learning.ipynb`` until the learner's
+    loop passes (the same signature: ``epsilon`` a function of the episode, ``update`` a
+    ``q_update``); returns the learned table (S, A).
+    """
+    return q_learning(
+        env, n_episodes, alpha=alpha, gamma=gamma, epsilon=epsilon, seed=seed, update=update
+    ).Q

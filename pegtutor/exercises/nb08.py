@@ -257,3 +257,260 @@ def _propagate(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     return judge(
         fn, cases, "propagate_step", unpack=("the next mean", "the next covariance"), rtol=1e-6
     )
+
+
+# -- assemble it: J(psi) from the learner's own step and expected cost ---------------------------
+class _Watched:
+    """A reference function that counts how often the learner's code calls it."""
+
+    def __init__(self, fn, limit: int = 10_000):
+        self.fn, self.calls, self.limit = fn, 0, limit
+
+    def __call__(self, *args):
+        self.calls += 1
+        if self.calls > self.limit:
+            raise RuntimeError(f"called more than {self.limit} times")
+        return self.fn(*args)
+
+
+def predicted_cost_reference(
+    gp, A, b, m0, S0, target, width, T, propagate_step=None, expected_saturating=None
+) -> float:
+    """``J = sum_{t=0}^{T} E[c(x_t)]`` (Eq 3-7) for ``u = A x + b`` by :func:`pegtutor.pilco.rollout`.
+
+    The reference of exercise 08.predicted-cost (the two functions are accepted for the
+    exercise's signature and not used); taught in ``08_pilco.ipynb``.
+    """
+    from pegtutor.pilco import rollout
+    from pegtutor.policies import LinearPolicy
+
+    cost = SaturatingCost(target, width)
+    m0, S0 = np.asarray(m0, float), np.asarray(S0, float)
+    return float(rollout(gp, LinearPolicy(A, b), cost, m0, S0, int(T)).J)
+
+
+def _cost_chain(gp, A, b, m0, S0, target, width, T):
+    """Means, covariances and expected costs of t = 0..T by the references (for the mistakes)."""
+    ms, Ss = [m0], [S0]
+    for _ in range(T):
+        m1, S1 = propagate_reference(gp, A, b, ms[-1], Ss[-1])
+        ms.append(m1)
+        Ss.append(S1)
+    E = [expected_saturating_reference(m, S, target, width) for m, S in zip(ms, Ss, strict=True)]
+    return ms, Ss, np.array(E)
+
+
+@exercise(
+    "08.predicted-cost",
+    hint="m, S = m0, S0; J = expected_saturating(m, S, target, width) (t = 0 counts); then T "
+    "times: m, S = propagate_step(gp, A, b, m, S); J += expected_saturating(m, S, target, width).",
+    kind="assemble",
+)
+def _predicted_cost(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
+    from pegtutor.exercises._mistakes import judge
+
+    if not callable(fn):
+        raise TypeError("give your function predicted_cost itself (no brackets)")
+    cases, watched = [], []
+    for _ in range(3):
+        text, gp, A_, b_, m0, S0 = _propagate_case(rng)
+        T = int(rng.integers(3, 9))
+        target = rng.uniform(-0.5, 0.5, size=len(m0))
+        width = float(rng.uniform(0.3, 0.8))
+        want = predicted_cost_reference(gp, A_, b_, m0, S0, target, width, T)
+        ms, _, E = _cost_chain(gp, A_, b_, m0, S0, target, width, T)
+        at_mean = [1 - np.exp(-np.sum((m - target) ** 2) / width**2) for m in ms]
+        m1, S1 = propagate_reference(gp, A_, b_, m0, S0)
+        E1 = expected_saturating_reference(m1, S1, target, width)
+        mistakes = {
+            "J leaves out E_0: the sum of Eq 3-7 runs over t = 0, ..., T, the start included.": (
+                E[1:].sum()
+            ),
+            "J stops one step short: T steps give the T + 1 states x_0, ..., x_T.": E[:-1].sum(),
+            "that is the average of the E_t; J is their sum (Eq 3-7).": E.mean(),
+            "that sums the cost at the mean, c(mu_t); J sums the expected cost E[c(x_t)] of the "
+            "Gaussian N(mu_t, Sigma_t) (Eq 3-18).": float(np.sum(at_mean)),
+            "after the start that sums the cost at the mean, c(mu_t); J sums the expected cost "
+            "E[c(x_t)] at every step (Eq 3-18).": float(E[0] + np.sum(at_mean[1:])),
+            "every step starts again from (m0, S0): feed each step's (mu, Sigma) into the next.": (
+                E[0] + T * E1
+            ),
+        }
+        step, expect = _Watched(propagate_reference), _Watched(expected_saturating_reference)
+        watched.append((step, expect, T))
+        where = f"{text}, T = {T} steps, width {width:.2f}"
+        cases.append((where, (gp, A_, b_, m0, S0, target, width, T, step, expect), want, mistakes))
+    ok, message = judge(fn, cases, "predicted_cost", rtol=1e-6, atol=1e-9)
+    step, expect, T = watched[0]
+    if step.calls == 0 or expect.calls == 0:
+        return False, (
+            "your predicted_cost must chain the propagate_step and expected_saturating it is "
+            "given (it called them "
+            f"{step.calls} and {expect.calls} times); J is built from those two pieces."
+        )
+    if ok:
+        return True, (
+            "It matches pegtutor.pilco.rollout's J on three random models and policies it had "
+            "never shown you: T steps of your own propagation and T + 1 expected costs."
+        )
+    return ok, message
+
+
+# -- derive a gradient, then check it ------------------------------------------------------------
+def saturating_gradient_reference(m, S, target, width) -> tuple[np.ndarray, np.ndarray]:
+    """``(dE/dm (D,), dE/dS (D, D))`` of ``E = E[1 - exp(-|x - z|^2 / sigma_c^2)]``, ``x ~ N(m, S)``.
+
+    By :class:`pegtutor.costs.SaturatingCost` (symmetric convention for ``dE/dS``); the
+    reference of exercise 08.saturating-gradient, taught in ``08_pilco.ipynb``.
+    """
+    e = SaturatingCost(target, width).expected(
+        np.asarray(m, float), np.asarray(S, float), grad=True
+    )
+    return np.asarray(e.dm, dtype=float), np.asarray(e.dS, dtype=float)
+
+
+def _gradient_parts(m, S, target, width):
+    """The pieces of the closed form: g = E[bump], Q^-1 d, Q^-1 (Q = S + sigma_c^2/2 I)."""
+    D = len(m)
+    Q = S + width**2 / 2 * np.eye(D)
+    Qi = np.linalg.inv(Q)
+    d = m - target
+    g = 1 - expected_saturating_reference(m, S, target, width)
+    return g, Qi @ d, Qi
+
+
+@exercise(
+    "08.saturating-gradient",
+    hint="with Q = S + (sigma_c^2 / 2) I and g = 1 - E (the expected bump): dE/dm = g Q^-1 (m - z), "
+    "dE/dS = (g / 2) (Q^-1 - Q^-1 (m - z)(m - z)^T Q^-1).",
+    kind="implement",
+)
+def _saturating_gradient(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
+    from pegtutor.exercises._mistakes import judge
+
+    if not callable(fn):
+        raise TypeError("give your function saturating_gradient itself (no brackets)")
+    cases = []
+    for _ in range(4):
+        text, m, S, target, width = _saturating_case(rng)
+        want = saturating_gradient_reference(m, S, target, width)
+        g, Qd, _ = _gradient_parts(m, S, target, width)
+        dm, dS = want
+        mistakes = {
+            "the sign of dE/dm is flipped: that is the slope of the bump, E = 1 - bump.": (-dm, dS),
+            "the sign of dE/dS is flipped: more spread lowers E far away and raises it near.": (
+                dm,
+                -dS,
+            ),
+            "dE/dS lacks the factor 1/2 of d|Q|^-1/2 and of the quadratic form.": (dm, 2 * dS),
+            "dE/dS lacks the term of the determinant, (g / 2) Q^-1.": (
+                dm,
+                -g / 2 * np.outer(Qd, Qd),
+            ),
+            "that dE/dm is the slope of the cost at the mean, c(m); the expectation's slope has "
+            "Q^-1 = (S + sigma_c^2/2 I)^-1 in place of 2 / sigma_c^2.": (
+                2 / width**2 * np.exp(-np.sum((m - target) ** 2) / width**2) * (m - target),
+                dS,
+            ),
+        }
+        cases.append((text, (m, S, target, width), want, mistakes))
+    return judge(fn, cases, "saturating_gradient", rtol=1e-6, atol=1e-10, unpack=("dE/dm", "dE/dS"))
+
+
+def _checker_cases(rng: np.random.Generator):
+    """(description, f, grad, x, right) cases for a gradient checker: right and wrong gradients."""
+    from pegtutor.exercises._mistakes import spd
+
+    D = int(rng.integers(2, 5))
+    width = float(rng.uniform(0.3, 0.6))
+    target = rng.uniform(-0.3, 0.3, size=D)
+    S = spd(rng, D, 0.02)
+    m = target + rng.normal(scale=0.3, size=D)
+
+    def f_cost(x):
+        return expected_saturating_reference(x, S, target, width)
+
+    def g_cost(x):
+        return saturating_gradient_reference(x, S, target, width)[0]
+
+    B = rng.normal(size=(D, D))  # not symmetric: the gradient of x B x is (B + B^T) x
+    a = rng.uniform(0.5, 2.0, size=D)
+
+    def f_poly(x):
+        return float(np.sum(np.sin(a * x)) + x @ B @ x)
+
+    def g_poly(x):
+        return a * np.cos(a * x) + (B + B.T) @ x
+
+    k = int(rng.integers(D))
+    perm = np.roll(np.arange(D), 1)
+    one = np.eye(D)[k]
+    x_poly = rng.normal(size=D)
+    wrong = [
+        ("dE/dm with its sign flipped", f_cost, lambda x: -g_cost(x), m),
+        ("dE/dm twice too large", f_cost, lambda x: 2 * g_cost(x), m),
+        (f"dE/dm with component {k} set to zero", f_cost, lambda x: g_cost(x) * (1 - one), m),
+        ("dE/dm with its components in the wrong order", f_cost, lambda x: g_cost(x)[perm], m),
+        (
+            f"dE/dm 5 % too large in component {k}",
+            f_cost,
+            lambda x: g_cost(x) * (1 + 0.05 * one),
+            m,
+        ),
+        (
+            "the gradient of x B x taken as 2 B x",
+            f_poly,
+            lambda x: a * np.cos(a * x) + 2 * B @ x,
+            x_poly,
+        ),
+    ]
+    right = [
+        ("dE/dm of the saturating cost", f_cost, g_cost, m),
+        (
+            "dE/dm far from the target",
+            f_cost,
+            g_cost,
+            target + 1.5 * width * np.ones(D) / np.sqrt(D),
+        ),
+        ("the gradient of sum sin(a x) + x B x", f_poly, g_poly, x_poly),
+    ]
+    return [(*c, True) for c in right] + [(*c, False) for c in wrong]
+
+
+@exercise(
+    "08.gradient-checker",
+    hint="central differences: for each i, (f(x + h e_i) - f(x - h e_i)) / (2 h) with h about "
+    "1e-5; the gradient is right when |fd - grad| <= 1e-4 (|fd| + |grad| + 1e-8) in every "
+    "component, and the verdict is a bool.",
+    kind="assemble",
+)
+def _gradient_checker(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
+    if not callable(fn):
+        raise TypeError("give your function gradient_ok itself (no brackets)")
+    cases = _checker_cases(rng)
+    order = rng.permutation(len(cases))
+    for i in order:
+        what, f, grad, x, right = cases[i]
+        watched = _Watched(f, limit=2000)
+        verdict = fn(watched, grad, x.copy())
+        if not isinstance(verdict, (bool, np.bool_)):
+            return False, f"gradient_ok must return True or False, got {verdict!r}."
+        if watched.calls == 0:
+            return False, "your gradient_ok never evaluates f: it must compare with differences."
+        if bool(verdict) != right:
+            if right:
+                return False, (
+                    f"your checker rejected a right gradient ({what}): differences too one-sided "
+                    "or a step too large or too small? Central differences with h ~ 1e-5 and a "
+                    "relative tolerance of about 1e-4 pass it."
+                )
+            return False, (
+                f"your checker accepted a wrong gradient ({what}): compare every component, "
+                "with a relative tolerance."
+            )
+    n_right = sum(c[-1] for c in cases)
+    return True, (
+        f"It passed the {n_right} right gradients and caught all {len(cases) - n_right} wrong "
+        "ones it was handed (a flipped sign, a factor 2, a missing or misplaced component, a "
+        "5 % error in one component, a missing transpose)."
+    )
