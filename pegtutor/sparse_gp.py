@@ -11,21 +11,23 @@ For one output with kernel k (SE-ARD, Eq 3-8), K_uu = k(Xu, Xu), K_uf = k(Xu, X)
 Q_ff = K_fu K_uu^-1 K_uf, FITC replaces the prior covariance of the training values by
 Q_ff + diag(K_ff - Q_ff): exact on the diagonal, low rank off it.  With
 
-    Lambda = diag(K_ff - Q_ff) + sigma^2 I           (n x n, diagonal)
-    Sigma  = K_uu + K_uf Lambda^-1 K_fu               (M x M)
+    Xi = diag(K_ff - Q_ff) + sigma_n^2 I           (n x n, diagonal)
+    Sigma  = K_uu + K_uf Xi^-1 K_fu               (M x M)
 
-the predictive distribution of f at x* is
+(the diagonal matrix is Xi rather than the Lambda of Snelson & Ghahramani, because the course's
+Lambda is the length-scale matrix; sigma_f^2 and sigma_n^2 are the signal and noise variances,
+as in docs/notation.md), the predictive distribution of f at x* is
 
-    mean(x*) = k_u(x*)^T beta,          beta = Sigma^-1 K_uf Lambda^-1 y        (M,)
-    var(x*)  = alpha^2 - k_u(x*)^T (K_uu^-1 - Sigma^-1) k_u(x*)                  (+ sigma^2).
+    mean(x*) = k_u(x*)^T beta,          beta = Sigma^-1 K_uf Xi^-1 y        (M,)
+    var(x*)  = sigma_f^2 - k_u(x*)^T (K_uu^-1 - Sigma^-1) k_u(x*)                  (+ sigma_n^2).
 
 These have exactly the form of the full GP's Eq 3-9 and 3-10 with the training inputs
-replaced by the pseudo-inputs, beta by the sparse beta and (K + sigma^2 I)^-1 by
+replaced by the pseudo-inputs, beta by the sparse beta and (K + sigma_n^2 I)^-1 by
 K_uu^-1 - Sigma^-1.  So the exact moments at a Gaussian input (Eq 3-16, 3-17) and all their
 derivatives are those of :mod:`pegtutor.moment_matching` with these substitutions: the
 class exposes ``beta_`` and ``Kinv_`` under the same names and
-:func:`pegtutor.moment_matching.moment_match` accepts it.  When Xu = X, Q_ff = K_ff, Lambda =
-sigma^2 I and FITC is the full GP again.
+:func:`pegtutor.moment_matching.moment_match` accepts it.  When Xu = X, Q_ff = K_ff, Xi =
+sigma_n^2 I and FITC is the full GP again.
 
 **How ``fit`` chooses.**  By default (``pseudo_inputs="kmeans"``) the hyperparameters come
 from a full GP (:class:`pegtutor.gp.GaussianProcess`, evidence maximisation) on a seeded random
@@ -75,8 +77,8 @@ __all__ = ["SparseGP", "fitc_evidence", "fitc_factors", "optimise_pseudo_inputs"
 
 def _fitc_core(X, Xu, lengthscales, signal_var, noise_var, ridge):
     """The factors both FITC functions start from: K_uu without its ridge, L = chol(K_uu +
-    ridge alpha^2 I), K_uf, V = L^-1 K_uf, the gap alpha^2 - diag(Q_ff), lambda (the diagonal
-    of Lambda, its gap floored at 0), V Lambda^-1 and LA = chol(I + V Lambda^-1 V^T)."""
+    ridge sigma_f^2 I), K_uf, V = L^-1 K_uf, the gap sigma_f^2 - diag(Q_ff), lambda (the diagonal
+    of Xi, its gap floored at 0), V Xi^-1 and LA = chol(I + V Xi^-1 V^T)."""
     M = Xu.shape[0]
     Kuu0 = se_ard_kernel(Xu, Xu, lengthscales, signal_var)
     Kuu = Kuu0.copy()
@@ -85,11 +87,11 @@ def _fitc_core(X, Xu, lengthscales, signal_var, noise_var, ridge):
     Kuf = se_ard_kernel(Xu, X, lengthscales, signal_var)
     V = solve_triangular(L, Kuf, lower=True)
     gap = signal_var - (V * V).sum(0)
-    lam = np.maximum(gap, 0.0) + noise_var  # diag of Lambda, (n,)
+    lam = np.maximum(gap, 0.0) + noise_var  # diag of Xi, (n,)
     Vl = V / lam
     A = Vl @ V.T
     A[np.diag_indices(M)] += 1.0
-    LA = cholesky_with_jitter(A, what="FITC matrix I + V Lambda^-1 V^T")
+    LA = cholesky_with_jitter(A, what="FITC matrix I + V Xi^-1 V^T")
     return Kuu0, L, Kuf, V, gap, lam, Vl, LA
 
 
@@ -111,14 +113,14 @@ def fitc_factors(
     Xu
         (M, D) pseudo-inputs.
     lengthscales, signal_var, noise_var
-        SE-ARD hyperparameters l (D,), alpha^2, sigma^2.
+        SE-ARD hyperparameters l (D,), sigma_f^2, sigma_n^2.
     ridge
-        K_uu + ridge * alpha^2 I is factorised.
+        K_uu + ridge * sigma_f^2 I is factorised.
 
     Notes
     -----
-    With K_uu = L L^T, V = L^-1 K_uf and A = I + V Lambda^-1 V^T = L^-1 Sigma L^-T, the
-    weights are beta = L^-T A^-1 V Lambda^-1 y and K_uu^-1 - Sigma^-1 = L^-T (I - A^-1) L^-1:
+    With K_uu = L L^T, V = L^-1 K_uf and A = I + V Xi^-1 V^T = L^-1 Sigma L^-T, the
+    weights are beta = L^-T A^-1 V Xi^-1 y and K_uu^-1 - Sigma^-1 = L^-T (I - A^-1) L^-1:
     only M x M matrices are factorised and nothing of size n x n is formed.
     """
     M = Xu.shape[0]
@@ -142,7 +144,7 @@ def fitc_evidence(
 ) -> tuple[float, np.ndarray | None]:
     """FITC's negative log evidence of one output and its gradient with respect to ``Xu``.
 
-    -log p(y) = 1/2 log det C + 1/2 y^T C^-1 y + n/2 log 2 pi,  C = Q_ff + Lambda (module
+    -log p(y) = 1/2 log det C + 1/2 y^T C^-1 y + n/2 log 2 pi,  C = Q_ff + Xi (module
     docstring): the objective the pseudo-inputs are moved on by ``pseudo_inputs="evidence"``
     (Snelson & Ghahramani 2006; Deisenroth's ``train.m``).  The arguments are not checked
     here: this is the inner loop of :func:`optimise_pseudo_inputs`, which checks them.
@@ -156,20 +158,20 @@ def fitc_evidence(
 
     Notes
     -----
-    With V = L^-1 K_uf and A = I + V Lambda^-1 V^T = LA LA^T (:func:`fitc_factors`),
-    log det C = log det A + sum log lambda_i and y^T C^-1 y = y^T Lambda^-1 y - b^T b with
-    b = LA^-1 V Lambda^-1 y.  A change dQ of Q_ff moves C by dQ - diag(dQ) (the diagonal of
-    Lambda absorbs it), so with Gamma = C^-1 - alpha alpha^T (alpha = C^-1 y) and G its
+    With V = L^-1 K_uf and A = I + V Xi^-1 V^T = LA LA^T (:func:`fitc_factors`),
+    log det C = log det A + sum log lambda_i and y^T C^-1 y = y^T Xi^-1 y - b^T b with
+    b = LA^-1 V Xi^-1 y.  A change dQ of Q_ff moves C by dQ - diag(dQ) (the diagonal of
+    Xi absorbs it), so with H = C^-1 - a a^T (a = C^-1 y) and G its
     off-diagonal part, d(-log p) = 1/2 tr(G dQ); with B = K_uu^-1 K_uf and dQ = dK_uf^T B +
     B^T dK_uf - B^T dK_uu B this is tr((B G) dK_uf^T) - 1/2 tr((B G B^T) dK_uu).  Each product
     is O(n M^2); nothing n x n is formed.  Where the floor of ``lambda`` holds (K_ff - Q_ff
-    rounded below 0) Lambda does not move and G keeps that diagonal entry.
+    rounded below 0) Xi does not move and G keeps that diagonal entry.
     """
     n = X.shape[0]
     Kuu0, L, Kuf, V, gap, lam, Vl, LA = _fitc_core(
         X, Xu, lengthscales, signal_var, noise_var, ridge
     )
-    b = solve_triangular(LA, Vl @ y, lower=True)  # LA^-1 V Lambda^-1 y
+    b = solve_triangular(LA, Vl @ y, lower=True)  # LA^-1 V Xi^-1 y
     nlml = 0.5 * (
         np.log(lam).sum()
         + 2.0 * np.log(np.diag(LA)).sum()
@@ -179,10 +181,10 @@ def fitc_evidence(
     )
     if not grad:
         return float(nlml), None
-    # C^-1 = Lambda^-1 - Lambda^-1 V^T A^-1 V Lambda^-1
+    # C^-1 = Xi^-1 - Xi^-1 V^T A^-1 V Xi^-1
     alpha = y / lam - Vl.T @ solve_triangular(LA.T, b, lower=False)  # C^-1 y, (n,)
-    U = solve_triangular(LA, Vl, lower=True)  # LA^-1 V Lambda^-1, (M, n)
-    d = 1.0 / lam - (U * U).sum(0) - alpha**2  # diag of Gamma
+    U = solve_triangular(LA, Vl, lower=True)  # LA^-1 V Xi^-1, (M, n)
+    d = 1.0 / lam - (U * U).sum(0) - alpha**2  # diag of H
     d[gap <= 0.0] = 0.0
     B = solve_triangular(L.T, V, lower=False)  # K_uu^-1 K_uf, (M, n)
     BCinv = B / lam - (B @ U.T) @ U  # B C^-1, (M, n)
@@ -283,7 +285,7 @@ class SparseGP:
         (E, D), (E,), (E,) hyperparameters (read-only arrays).
     beta_, Kinv_
         (E, M) FITC weights and (E, M, M) K_uu^-1 - Sigma^-1: what moment matching needs,
-        in place of the full GP's (K + sigma^2 I)^-1 y and (K + sigma^2 I)^-1.
+        in place of the full GP's (K + sigma_n^2 I)^-1 y and (K + sigma_n^2 I)^-1.
 
     Examples
     --------
@@ -442,7 +444,7 @@ class SparseGP:
     def predict(self, Xs: np.ndarray, noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """FITC predictive mean and variance at ``Xs`` (m, D): each (m, E).
 
-        mean_a = k_u(x*)^T beta_a; var_a = alpha_a^2 - k_u^T Kinv_a k_u (+ sigma_a^2 if
+        mean_a = k_u(x*)^T beta_a; var_a = sigma_f,a^2 - k_u^T Kinv_a k_u (+ sigma_n,a^2 if
         ``noise``), as in the module docstring.
         """
         self._require_data()

@@ -514,3 +514,22 @@ def _gradient_checker(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
         "ones it was handed (a flipped sign, a factor 2, a missing or misplaced component, a "
         "5 % error in one component, a missing transpose)."
     )
+
+
+def gradient_ok_reference(f, grad, x, h: float = 1e-5, tol: float = 1e-4) -> bool:
+    """Whether ``grad(x)`` is the gradient of the scalar ``f`` at ``x`` (D,), by central differences.
+
+    ``(f(x + h e_i) - f(x - h e_i)) / (2 h)`` against ``grad(x)[i]`` in every component, with
+    ``|fd - grad| <= tol (|fd| + |grad|) + 1e-8``.  The reference of exercise
+    08.gradient-checker, taught in ``08_pilco.ipynb``.
+    """
+    x = np.asarray(x, dtype=float)
+    g = np.asarray(grad(x), dtype=float)
+    fd = np.zeros_like(x)
+    for i in range(x.size):
+        e = np.zeros_like(x)
+        e[i] = h
+        fd[i] = (f(x + e) - f(x - e)) / (2 * h)
+    return bool(
+        g.shape == x.shape and np.all(np.abs(fd - g) <= tol * (np.abs(fd) + np.abs(g)) + 1e-8)
+    )

@@ -37,3 +37,313 @@ def _policy_inputs(answer: object) -> tuple[bool, str]:
     if n == 6:
         return False, "6 would keep the raw angle too; the policy reads it only through sin, cos."
     return False, f"{n} is not the number of inputs of the cart-pole's policy."
+
+
+# -- assemble it: PILCO's outer loop on the pendulum ---------------------------------------------
+class _Misordered(BaseException):
+    """Raised by :class:`PilcoPieces` when a loop calls a piece out of order (its message says
+    which); the checker turns it into the diagnosis at once, without running the rest.
+
+    A ``BaseException``, so that a learner's ``except Exception`` cannot swallow it.
+    """
+
+
+class _OutOfTrials(_Misordered):
+    """Raised by :class:`PilcoPieces` when a loop asks for more trials than its budget."""
+
+
+class PilcoPieces:
+    """The pieces of PILCO's outer loop, for the learner to assemble (exercise 11.pilco-loop).
+
+    Wraps a :class:`pegtutor.pilco.PILCO` agent.  Each method is one piece, done by the
+    package and recorded in the agent's history exactly as :meth:`PILCO.run` records it; the
+    loop that calls them in the right order, and the cost function ``J`` that policy search
+    minimises, are the learner's.
+
+    - :meth:`random_trial`: one trial of random commands (the first data);
+    - :meth:`fit_model`: the start distribution from the starts seen, then the GP on all
+      transitions so far;
+    - :meth:`improve_policy`: L-BFGS-B on the learner's ``J`` (value and gradient), from the
+      policy's current parameters, as :func:`pegtutor.pilco.optimise_policy` searches;
+    - :meth:`run_policy`: the model's prediction of the policy, then a real trial with it.
+
+    ``budget`` caps the learned trials (``_OutOfTrials`` beyond it), so a loop that never
+    stops ends.  :attr:`log` lists the pieces called, in order, for the checker's diagnoses.
+
+    Taught in ``11_swing_up.ipynb``.
+    """
+
+    def __init__(self, agent, solved, budget: int):
+        self.agent, self._solved, self.budget = agent, solved, int(budget)
+        self.log: list[str] = []
+        self.fitted_on = -1  # number of trials the current model has seen
+        self.improved_since_trial = False
+
+    @property
+    def horizon(self) -> int:
+        """T, the steps of a trial and of the prediction."""
+        return self.agent.horizon
+
+    @property
+    def trials(self) -> int:
+        """Trials run so far (random ones included)."""
+        return len(self.agent.history)
+
+    @property
+    def learned_trials(self) -> int:
+        """Trials run with a learned policy so far."""
+        return sum(r.kind == "policy" for r in self.agent.history)
+
+    def random_trial(self) -> np.ndarray:
+        """One trial with random commands; returns its states (T + 1, D)."""
+        import time
+
+        self.log.append("random")
+        if self.trials >= self.agent.n_random_trials + self.budget:
+            raise _OutOfTrials
+        t0 = time.perf_counter()
+        states, _, infos = self.agent.run_trial(random=True)
+        self.agent._record("random", states, infos, None, 0, time.perf_counter() - t0)
+        self.improved_since_trial = False
+        return states
+
+    def fit_model(self):
+        """Estimate the start distribution and fit the GP on every transition so far."""
+        self.log.append("fit")
+        if not self.trials:
+            raise _Misordered(
+                "your loop must start with the random trial: there are no data before it."
+            )
+        self.agent.start_distribution()
+        gp = self.agent.fit_model()
+        self.fitted_on = self.trials
+        return gp
+
+    def improve_policy(self, J) -> float:
+        """Minimise ``J(gp, policy, cost, m0, S0, T, angle_dims) -> (J, dJ/dpsi)`` over the
+        policy's parameters (L-BFGS-B, at most ``agent.maxiter`` iterations); returns the J
+        reached.  ``J`` is evaluated at ``policy.params``, which the search sets."""
+        import warnings
+
+        from scipy.optimize import minimize
+
+        from pegtutor.gp import single_threaded_blas
+
+        self.log.append("improve")
+        a = self.agent
+        if a.gp is None or self.fitted_on < 0:
+            raise _Misordered("your loop improves the policy before any model: fit_model() first.")
+        if self.fitted_on != self.trials:
+            raise _Misordered(
+                "your loop improved the policy on a model that had not seen the last trial: "
+                "refit the model (fit_model) after every trial, before improving."
+            )
+        if not callable(J):
+            raise TypeError("improve_policy needs your J function")
+        args = (a.gp, a.policy, a.cost, a.m0, a.start_cov, a.horizon, a.angle_dims)
+        p0 = a.policy.params.copy()
+
+        def objective(p):
+            a.policy.params = p
+            try:
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")
+                    value, grad = J(*args)
+                value, grad = float(value), np.asarray(grad, dtype=float).reshape(p.shape)
+            except (np.linalg.LinAlgError, ValueError, FloatingPointError):
+                return 1e10, np.zeros_like(p)
+            if not (np.isfinite(value) and np.all(np.isfinite(grad))):
+                return 1e10, np.zeros_like(p)
+            return value, grad
+
+        with single_threaded_blas():
+            best = objective(p0)[0]
+            res = minimize(
+                objective, p0, jac=True, method="L-BFGS-B", options={"maxiter": a.maxiter}
+            )
+        a.policy.params = res.x if res.fun < best else p0
+        self.improved_since_trial = True
+        return float(min(res.fun, best))
+
+    def run_policy(self) -> np.ndarray:
+        """Predict the current policy's trial, then run it for real; returns its states."""
+        import time
+
+        self.log.append("run")
+        if self.learned_trials >= self.budget:
+            raise _OutOfTrials
+        if not self.improved_since_trial:
+            raise _Misordered(
+                "your loop ran a policy trial without improving the policy since the last "
+                "trial: fit, improve, then run."
+            )
+        t0 = time.perf_counter()
+        pred = self.agent.predict()
+        self.agent.prediction = pred
+        n_data = len(self.agent.training_set()[0])
+        states, _, infos = self.agent.run_trial()
+        self.agent._record("policy", states, infos, pred, n_data, time.perf_counter() - t0)
+        self.improved_since_trial = False
+        return states
+
+    def solved(self) -> bool:
+        """Whether the last trial held the pendulum upright for its last second."""
+        return bool(self.agent.history) and bool(self._solved(self.agent))
+
+    @property
+    def trials_left(self) -> int:
+        """Learned trials the budget still allows."""
+        return self.budget - self.learned_trials
+
+
+def J_reference(gp, policy, cost, m0, S0, T, angle_dims) -> tuple[float, np.ndarray]:
+    """``(J, dJ/dpsi)`` of the policy's current parameters by :func:`pegtutor.pilco.rollout`.
+
+    The stand-in for the learner's J in ``11_swing_up.ipynb`` (Eq 3-7, 3-19).
+    """
+    from pegtutor.pilco import rollout
+
+    pred = rollout(gp, policy, cost, m0, S0, T, grad=True, angle_dims=angle_dims)
+    return pred.J, pred.dJ
+
+
+def pilco_loop_reference(pieces: PilcoPieces, J) -> list:
+    """PILCO's outer loop from its pieces (exercise 11.pilco-loop answered by pegtutor):
+    the random trial, then fit, improve, run until solved or out of budget; the history."""
+    pieces.random_trial()
+    while pieces.trials_left > 0:
+        pieces.fit_model()
+        pieces.improve_policy(J)
+        pieces.run_policy()
+        if pieces.solved():
+            break
+    return pieces.agent.history
+
+
+#: Seeds of the graded swing-up: the package's loop holds the pendulum after one learned trial
+#: on each (tests/test_exercises_nb11.py runs them); the grade allows two.
+LOOP_SEEDS = (3,)
+LOOP_BUDGET = 2
+
+
+def pendulum_pieces(seed: int, budget: int = LOOP_BUDGET) -> PilcoPieces:
+    """The pieces of exercise 11.pilco-loop on ``pendulum_swingup()``'s settings, seeded."""
+    from pegtutor.benchmarks import pendulum_swingup
+    from pegtutor.pilco import PILCO
+
+    b = pendulum_swingup()
+    agent = PILCO(
+        b.make_env(seed),
+        b.make_policy(seed),
+        b.cost,
+        b.horizon,
+        seed=seed,
+        progress=False,
+        **b.pilco_kwargs,
+    )
+    return PilcoPieces(agent, b.solved, budget)
+
+
+def _diagnose_log(log: list[str]) -> str | None:
+    """What is wrong with the order of the pieces, from the log (None if nothing)."""
+    if not log or log[0] != "random":
+        return "your loop must start with the random trial: there are no data before it."
+    for i, piece in enumerate(log):
+        if piece == "run":
+            before = log[:i]
+            last_run = max([k for k, p in enumerate(before) if p in ("run", "random")], default=-1)
+            since = before[last_run + 1 :]
+            if "improve" not in since:
+                return (
+                    "your loop ran a policy trial without improving the policy since the last "
+                    "trial: fit, improve, then run."
+                )
+            if "fit" not in since:
+                return (
+                    "your loop improved the policy on a model that had not seen the last trial: "
+                    "refit the model (fit_model) after every trial, before improving."
+                )
+    if "run" not in log:
+        return "your loop never runs the improved policy (run_policy): no trial, no outcome."
+    return None
+
+
+@exercise(
+    "11.pilco-loop",
+    kind="assemble",
+    points=5,
+    hint="pieces.random_trial(); then while pieces.trials_left > 0: pieces.fit_model(); "
+    "pieces.improve_policy(J); pieces.run_policy(); stop if pieces.solved(). J chains "
+    "propagate(gp, policy, m, S, dm, dS, angle_dims) and cost.expected(m, S, grad=True).",
+)
+def _pilco_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
+    if not (isinstance(answer, (tuple, list)) and len(answer) == 2):
+        raise TypeError("give the pair (my_pilco, my_J): your loop and your J")
+    loop, J = answer
+    if not (callable(loop) and callable(J)):
+        raise TypeError("give the pair (my_pilco, my_J) of functions (no brackets)")
+    seed = int(rng.choice(LOOP_SEEDS))
+    pieces = pendulum_pieces(seed)
+    # your J first, on a model of the random trial: it must agree with rollout's
+    pieces.random_trial()
+    pieces.fit_model()
+    try:
+        mine = J(*_J_args(pieces))
+    except _Misordered as err:  # your J called the pieces: they are the loop's
+        return False, f"your J must not run the loop's pieces ({err})"
+    ref = J_reference(*_J_args(pieces))
+    if not (isinstance(mine, (tuple, list)) and len(mine) == 2):
+        return False, "your J must return the pair (J, dJ/dpsi)."
+    value, grad = float(mine[0]), np.asarray(mine[1], dtype=float)
+    if not np.isclose(value, ref[0], rtol=1e-6, atol=1e-9):
+        return False, (
+            f"your J gives {value:.6g} where rollout predicts {ref[0]:.6g} for the same policy: "
+            "sum E[c(x_t)] over t = 0..T, each x_t from the last by propagate."
+        )
+    if grad.shape != ref[1].shape or not np.allclose(grad, ref[1], rtol=1e-5, atol=1e-8):
+        return False, (
+            "your J is right but its gradient is not: dJ/dpsi sums, at every t, "
+            "dE/dm dm/dpsi + sum_ij dE/dS_ij dS_ij/dpsi (Eq 3-19), with dm, dS carried "
+            "through propagate from zeros at t = 0."
+        )
+    # then your loop, from scratch, on the same seed
+    pieces = pendulum_pieces(seed)
+    try:
+        loop(pieces, J)
+    except _OutOfTrials:
+        return False, (
+            f"your loop asked for more than the {pieces.budget} learned trials of the budget: "
+            "stop when pieces.trials_left reaches 0 (or when pieces.solved())."
+        )
+    except _Misordered as err:
+        return False, str(err)
+    problem = _diagnose_log(pieces.log)
+    if problem:
+        return False, problem
+    history = pieces.agent.history
+    learned = [r for r in history if r.kind == "policy"]
+    solved_at = next((k for k, r in enumerate(learned, 1) if _held(pieces, r)), None)
+    if solved_at is None:
+        return False, (
+            f"on seed {seed}, {len(learned)} learned trial(s) did not hold the pendulum upright "
+            f"for the last second (pegtutor's loop holds it after 1 on this seed); real costs "
+            f"{', '.join(f'{r.real_cost:.1f}' for r in history)}."
+        )
+    return True, (
+        f"On seed {seed} your loop, with your J, held the pendulum upright after {solved_at} "
+        f"learned trial(s) of the budget of {pieces.budget} (pegtutor's loop: after 1); real "
+        f"costs {', '.join(f'{r.real_cost:.1f}' for r in history)}."
+    )
+
+
+def _J_args(pieces: PilcoPieces) -> tuple:
+    a = pieces.agent
+    return (a.gp, a.policy, a.cost, a.m0, a.start_cov, a.horizon, a.angle_dims)
+
+
+def _held(pieces: PilcoPieces, record) -> bool:
+    """Whether a trial's record held the pendulum within 0.25 rad of upright for its last second."""
+    from pegtutor.benchmarks import upright_error
+
+    states = np.asarray(record.states, dtype=float)[-11:]
+    return bool(np.all(upright_error(states[:, 0], 0.0) <= 0.25))
