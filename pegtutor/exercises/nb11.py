@@ -291,21 +291,9 @@ def _pilco_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
         mine = J(*_J_args(pieces))
     except _Misordered as err:  # your J called the pieces: they are the loop's
         return False, f"your J must not run the loop's pieces ({err})"
-    ref = J_reference(*_J_args(pieces))
-    if not (isinstance(mine, (tuple, list)) and len(mine) == 2):
-        return False, "your J must return the pair (J, dJ/dpsi)."
-    value, grad = float(mine[0]), np.asarray(mine[1], dtype=float)
-    if not np.isclose(value, ref[0], rtol=1e-6, atol=1e-9):
-        return False, (
-            f"your J gives {value:.6g} where rollout predicts {ref[0]:.6g} for the same policy: "
-            "sum E[c(x_t)] over t = 0..T, each x_t from the last by propagate."
-        )
-    if grad.shape != ref[1].shape or not np.allclose(grad, ref[1], rtol=1e-5, atol=1e-8):
-        return False, (
-            "your J is right but its gradient is not: dJ/dpsi sums, at every t, "
-            "dE/dm dm/dpsi + sum_ij dE/dS_ij dS_ij/dpsi (Eq 3-19), with dm, dS carried "
-            "through propagate from zeros at t = 0."
-        )
+    problem = compare_J(mine, J_reference(*_J_args(pieces)))
+    if problem:
+        return False, problem
     # then your loop, from scratch, on the same seed
     pieces = pendulum_pieces(seed)
     try:
@@ -334,6 +322,25 @@ def _pilco_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
         f"learned trial(s) of the budget of {pieces.budget} (pegtutor's loop: after 1); real "
         f"costs {', '.join(f'{r.real_cost:.1f}' for r in history)}."
     )
+
+
+def compare_J(mine, ref) -> str | None:
+    """What is wrong with the learner's ``(J, dJ)`` against rollout's ``ref`` (None if right)."""
+    if not (isinstance(mine, (tuple, list)) and len(mine) == 2):
+        return "your J must return the pair (J, dJ/dpsi)."
+    value, grad = float(mine[0]), np.asarray(mine[1], dtype=float)
+    if not np.isclose(value, ref[0], rtol=1e-6, atol=1e-9):
+        return (
+            f"your J gives {value:.6g} where rollout predicts {ref[0]:.6g} for the same policy: "
+            "sum E[c(x_t)] over t = 0..T, each x_t from the last by propagate."
+        )
+    if grad.shape != ref[1].shape or not np.allclose(grad, ref[1], rtol=1e-5, atol=1e-8):
+        return (
+            "your J is right but its gradient is not: dJ/dpsi sums, at every t, "
+            "dE/dm dm/dpsi + sum_ij dE/dS_ij dS_ij/dpsi (Eq 3-19), with dm, dS carried "
+            "through propagate from zeros at t = 0."
+        )
+    return None
 
 
 def _J_args(pieces: PilcoPieces) -> tuple:
