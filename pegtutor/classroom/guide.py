@@ -38,7 +38,7 @@ SECTION_RE = re.compile(
 )
 WORDS_PER_MINUTE = 150  # technical text with equations (careful reading, not skimming)
 MINUTES_PER_CODE_CELL = 0.5  # read it, run it, look at what it printed or drew
-MINUTES_PER_EXERCISE = {"compute": 6, "concept": 4, "implement": 20}
+MINUTES_PER_EXERCISE = {"compute": 6, "concept": 4, "implement": 20, "assemble": 40}
 
 
 def _title(nb: nbformat.NotebookNode, fallback: str) -> str:
@@ -60,7 +60,8 @@ def estimate_minutes(nb: nbformat.NotebookNode) -> tuple[int, int]:
 
     Reading: the Markdown's words (solutions excluded) at ``WORDS_PER_MINUTE``, plus
     ``MINUTES_PER_CODE_CELL`` for each code cell.  Working: ``MINUTES_PER_EXERCISE`` by kind
-    (a by-hand computation, a conceptual choice, a function to write), summed.  Rounded up to
+    (a by-hand computation, a conceptual choice, a function to write, a whole algorithm to
+    assemble and debug), summed.  Rounded up to
     5 minutes.  These are planning figures, to be corrected with a class's own timings.
     """
     from pegtutor.exercises import registry

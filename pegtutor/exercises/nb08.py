@@ -370,19 +370,18 @@ def saturating_gradient_reference(m, S, target, width) -> tuple[np.ndarray, np.n
 
 
 def _gradient_parts(m, S, target, width):
-    """The pieces of the closed form: g = E[bump], Q^-1 d, Q^-1 (Q = S + sigma_c^2/2 I)."""
+    """The pieces of the closed form: g = E[bump], S_c^-1 d, S_c^-1 (S_c = S + sigma_c^2/2 I)."""
     D = len(m)
-    Q = S + width**2 / 2 * np.eye(D)
-    Qi = np.linalg.inv(Q)
+    Sc_inv = np.linalg.inv(S + width**2 / 2 * np.eye(D))
     d = m - target
     g = 1 - expected_saturating_reference(m, S, target, width)
-    return g, Qi @ d, Qi
+    return g, Sc_inv @ d, Sc_inv
 
 
 @exercise(
     "08.saturating-gradient",
-    hint="with Q = S + (sigma_c^2 / 2) I and g = 1 - E (the expected bump): dE/dm = g Q^-1 (m - z), "
-    "dE/dS = (g / 2) (Q^-1 - Q^-1 (m - z)(m - z)^T Q^-1).",
+    hint="with S_c = S + (sigma_c^2 / 2) I and g = 1 - E (the expected bump): dE/dm = "
+    "g S_c^-1 (m - z), dE/dS = (g / 2) (S_c^-1 - S_c^-1 (m - z)(m - z)^T S_c^-1).",
     kind="implement",
 )
 def _saturating_gradient(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
@@ -402,13 +401,13 @@ def _saturating_gradient(fn: object, rng: np.random.Generator) -> tuple[bool, st
                 dm,
                 -dS,
             ),
-            "dE/dS lacks the factor 1/2 of d|Q|^-1/2 and of the quadratic form.": (dm, 2 * dS),
-            "dE/dS lacks the term of the determinant, (g / 2) Q^-1.": (
+            "dE/dS lacks the factor 1/2 of d|S_c|^-1/2 and of the quadratic form.": (dm, 2 * dS),
+            "dE/dS lacks the term of the determinant, (g / 2) S_c^-1.": (
                 dm,
                 -g / 2 * np.outer(Qd, Qd),
             ),
             "that dE/dm is the slope of the cost at the mean, c(m); the expectation's slope has "
-            "Q^-1 = (S + sigma_c^2/2 I)^-1 in place of 2 / sigma_c^2.": (
+            "S_c^-1 = (S + sigma_c^2/2 I)^-1 in place of 2 / sigma_c^2.": (
                 2 / width**2 * np.exp(-np.sum((m - target) ** 2) / width**2) * (m - target),
                 dS,
             ),
