@@ -44,7 +44,9 @@ __all__ = [
     "student_edition",
 ]
 
-EXERCISE_RE = re.compile(r"^# Exercise (?P<number>\d\d\.\d+)(?P<build> \((?:build|assemble) it\))?:")
+EXERCISE_RE = re.compile(
+    r"^# Exercise (?P<number>\d\d\.\d+)(?P<build> \((?:build|assemble) it\))?:"
+)
 CHECK_RE = re.compile(r"^check\(\s*\"(?P<key>\d\d\.[^\"]+)\"\s*,\s*(?P<name>[A-Za-z_]\w*)\s*\)\s*$")
 SOLUTION_START = "<details><summary>Solution</summary>"
 FENCE_RE = re.compile(r"^```python[ \t]*\n(?P<code>.*?)\n?^```[ \t]*$", re.M | re.S)
