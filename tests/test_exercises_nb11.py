@@ -47,8 +47,10 @@ def _J(kind="right"):
     return my_J
 
 
-def _loop(kind="right"):
-    def my_pilco(pieces, J):
+def _loop(kind="right", J=nb11.J_reference):
+    """PILCO's outer loop from its pieces, as the docstring says, or out of order."""
+
+    def my_pilco(pieces):
         if kind != "no-random":
             pieces.random_trial()
         while pieces.trials_left > 0:
@@ -118,7 +120,7 @@ def test_wrong_Js_are_named(fitted_pieces, kind, diagnosis):
 def test_loops_out_of_order_are_stopped_at_once(kind, diagnosis):
     pieces = nb11.pendulum_pieces(3, budget=1)
     with pytest.raises(nb11._Misordered, match=diagnosis):
-        _loop(kind)(pieces, nb11.J_reference)
+        _loop(kind)(pieces)
     assert pieces.learned_trials == 0  # stopped before any learned trial ran
 
 
@@ -135,9 +137,20 @@ def test_stale_model_and_budget_are_refused(fitted_pieces):
         pieces.run_policy()  # a second learned trial is beyond the budget
 
 
+def test_pieces_refuse_a_wrong_J_at_the_first_search_and_pegtutors_own(fitted_pieces):
+    pieces = fitted_pieces
+    pieces.J_checked = False  # as on a fresh agent's first search
+    with pytest.raises(nb11._Misordered, match="its gradient is not"):
+        pieces.improve_policy(_J("no-dS"))
+    pieces.own_J = True  # as the checker sets it
+    with pytest.raises(nb11._Misordered, match="your own J"):
+        pieces.improve_policy(nb11.J_reference)
+    pieces.own_J = False
+
+
 def test_pilco_loop_refuses_answers_of_the_wrong_form_quickly():
-    ok, message = _verdict("11.pilco-loop", _loop(), np.random.default_rng(0))
-    assert ok is False and "pair (my_pilco, my_J)" in message
+    ok, message = _verdict("11.pilco-loop", (_loop(), _J()), np.random.default_rng(0))
+    assert ok is False and "give your function my_pilco" in message
 
 
 @pytest.mark.slow
@@ -160,5 +173,5 @@ def test_pilco_loop_accepts_an_independent_loop_and_J_and_the_seeds_hold():
         agent.run(1)
         assert b.solved(agent)
     # ... and so does a loop with a J written from the docstrings, graded on the outcome
-    ok, message = _verdict("11.pilco-loop", (_loop(), _J()), np.random.default_rng(0))
+    ok, message = _verdict("11.pilco-loop", _loop(J=_J()), np.random.default_rng(0))
     assert ok is True and "held the pendulum upright" in message, message

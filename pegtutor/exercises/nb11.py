@@ -78,6 +78,8 @@ class PilcoPieces:
         self.log: list[str] = []
         self.fitted_on = -1  # number of trials the current model has seen
         self.improved_since_trial = False
+        self.J_checked = False  # the learner's J is compared with rollout's once
+        self.own_J = False  # set by the checker: a J from pegtutor is refused
 
     @property
     def horizon(self) -> int:
@@ -140,8 +142,16 @@ class PilcoPieces:
             )
         if not callable(J):
             raise TypeError("improve_policy needs your J function")
+        if self.own_J and getattr(J, "__module__", "").startswith("pegtutor"):
+            raise _Misordered("improve the policy with your own J, not pegtutor's.")
         args = (a.gp, a.policy, a.cost, a.m0, a.start_cov, a.horizon, a.angle_dims)
         p0 = a.policy.params.copy()
+        if not self.J_checked:  # your J beside rollout's, once, at the first search start
+            problem = compare_J(J(*args), J_reference(*args))
+            a.policy.params = p0
+            if problem:
+                raise _Misordered(problem)
+            self.J_checked = True
 
         def objective(p):
             a.policy.params = p
@@ -207,9 +217,11 @@ def J_reference(gp, policy, cost, m0, S0, T, angle_dims) -> tuple[float, np.ndar
     return pred.J, pred.dJ
 
 
-def pilco_loop_reference(pieces: PilcoPieces, J) -> list:
+def pilco_loop_reference(pieces: PilcoPieces, J=None) -> list:
     """PILCO's outer loop from its pieces (exercise 11.pilco-loop answered by pegtutor):
-    the random trial, then fit, improve, run until solved or out of budget; the history."""
+    the random trial, then fit, improve (with ``J``, default :func:`J_reference`), run until
+    solved or out of budget; returns the history."""
+    J = J_reference if J is None else J
     pieces.random_trial()
     while pieces.trials_left > 0:
         pieces.fit_model()
@@ -273,31 +285,17 @@ def _diagnose_log(log: list[str]) -> str | None:
     kind="assemble",
     points=5,
     hint="pieces.random_trial(); then while pieces.trials_left > 0: pieces.fit_model(); "
-    "pieces.improve_policy(J); pieces.run_policy(); stop if pieces.solved(). J chains "
+    "pieces.improve_policy(my_J); pieces.run_policy(); stop if pieces.solved(). my_J chains "
     "propagate(gp, policy, m, S, dm, dS, angle_dims) and cost.expected(m, S, grad=True).",
 )
-def _pilco_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
-    if not (isinstance(answer, (tuple, list)) and len(answer) == 2):
-        raise TypeError("give the pair (my_pilco, my_J): your loop and your J")
-    loop, J = answer
-    if not (callable(loop) and callable(J)):
-        raise TypeError("give the pair (my_pilco, my_J) of functions (no brackets)")
+def _pilco_loop(loop: object, rng: np.random.Generator) -> tuple[bool, str]:
+    if not callable(loop):
+        raise TypeError("give your function my_pilco itself (no brackets)")
     seed = int(rng.choice(LOOP_SEEDS))
     pieces = pendulum_pieces(seed)
-    # your J first, on a model of the random trial: it must agree with rollout's
-    pieces.random_trial()
-    pieces.fit_model()
+    pieces.own_J = True
     try:
-        mine = J(*_J_args(pieces))
-    except _Misordered as err:  # your J called the pieces: they are the loop's
-        return False, f"your J must not run the loop's pieces ({err})"
-    problem = compare_J(mine, J_reference(*_J_args(pieces)))
-    if problem:
-        return False, problem
-    # then your loop, from scratch, on the same seed
-    pieces = pendulum_pieces(seed)
-    try:
-        loop(pieces, J)
+        loop(pieces)
     except _OutOfTrials:
         return False, (
             f"your loop asked for more than the {pieces.budget} learned trials of the budget: "
@@ -318,8 +316,8 @@ def _pilco_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
             f"{', '.join(f'{r.real_cost:.1f}' for r in history)}."
         )
     return True, (
-        f"On seed {seed} your loop, with your J, held the pendulum upright after {solved_at} "
-        f"learned trial(s) of the budget of {pieces.budget} (pegtutor's loop: after 1); real "
+        f"On seed {seed} your loop, with your J (equal to rollout's), held the pendulum upright "
+        f"after {solved_at} learned trial(s) of the budget of {pieces.budget} (pegtutor's loop: after 1); real "
         f"costs {', '.join(f'{r.real_cost:.1f}' for r in history)}."
     )
 
