@@ -210,3 +210,18 @@ def test_episode_loop_bounds_a_loop_that_never_resets_and_refuses_the_package():
 
     ok, message = _verdict("02.episode-loop", handed_back, np.random.default_rng(0))
     assert ok is False and "hands the episodes to pegtutor" in message
+
+
+def test_episode_loop_budget_leaves_room_for_pegtutors_own_loop():
+    from pegtutor.exercises.nb02 import (
+        LOOP_SETTINGS,
+        LOOP_STEP_BUDGET,
+        GradedGrid,
+        loop_epsilon,
+    )
+
+    s = LOOP_SETTINGS
+    for seed in (0, 1, 2):
+        env = GradedGrid(PegGridEnv(s["size"]), budget=10**9, package_may_step=True)
+        run = q_learning(env, s["n_episodes"], s["alpha"], s["gamma"], loop_epsilon, seed=seed)
+        assert 3 * run.total_steps < LOOP_STEP_BUDGET < 10 * run.total_steps

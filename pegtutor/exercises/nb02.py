@@ -330,6 +330,8 @@ def loop_outcome(grid: PegGridEnv, Q: np.ndarray, Q_star: np.ndarray) -> tuple[i
 #: The settings of exercise 02.episode-loop: episodes, alpha, gamma and the epsilon schedule.
 #: alpha = 1 is safe here because the grid does not slip: each target is exact given the table.
 LOOP_SETTINGS = {"size": 10, "n_episodes": 500, "alpha": 1.0, "gamma": 0.95}
+#: Steps the graded loop may take (pegtutor's takes about 15 000 on this task: see the tests).
+LOOP_STEP_BUDGET = 75_000
 
 
 def loop_epsilon(k: int) -> float:
@@ -354,11 +356,8 @@ def _episode_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     seed = int(rng.integers(1_000_000))
     n, alpha, gamma = LOOP_SETTINGS["n_episodes"], LOOP_SETTINGS["alpha"], LOOP_SETTINGS["gamma"]
     _, Q_star = value_iteration(PegGridEnv(size).to_mdp(gamma), tol=1e-10)
-    # the package's own loop on the same task, for the comparison (and the step budget)
-    ref_env = GradedGrid(PegGridEnv(size), budget=10**9, package_may_step=True)
-    ref = q_learning(ref_env, n, alpha=alpha, gamma=gamma, epsilon=loop_epsilon, seed=seed)
-    ref_reached, ref_agree = loop_outcome(ref_env.grid, ref.Q, Q_star)
-    env = GradedGrid(PegGridEnv(size), budget=5 * ref.total_steps)
+    # pegtutor's loop takes about 15 000 steps on this task: five times that is the budget
+    env = GradedGrid(PegGridEnv(size), budget=LOOP_STEP_BUDGET)
     update = _WatchedUpdate(env.goal_state)
     where = f"{size} x {size} grid, {len(env.starts)} starts, {n} episodes, seed {seed}"
     try:
@@ -374,7 +373,7 @@ def _episode_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
             )
         return False, (
             f"on the {where}: the episodes never end; your loop took over {env.budget} steps "
-            f"(pegtutor's took {ref.total_steps}). Stop an episode when terminated or truncated."
+            "(pegtutor's takes about 15 000). Stop an episode when terminated or truncated."
         )
     if update.calls == 0:
         return False, "your loop never calls update(...): each step must update the table."
@@ -400,6 +399,10 @@ def _episode_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     if Q.shape != (env.n_states, env.n_moves) or not np.all(np.isfinite(Q)):
         return False, f"Q must be a finite ({env.n_states}, {env.n_moves}) table, got {Q.shape}."
     reached, agree = loop_outcome(env.grid, Q, Q_star)
+    # the package's own loop on the same task and seed, for the comparison
+    ref_env = GradedGrid(PegGridEnv(size), budget=10**9, package_may_step=True)
+    ref = q_learning(ref_env, n, alpha=alpha, gamma=gamma, epsilon=loop_epsilon, seed=seed)
+    ref_reached, ref_agree = loop_outcome(ref_env.grid, ref.Q, Q_star)
     beside = (
         f"pegtutor's q_learning, same settings: {ref_reached} of {len(env.starts)} starts, "
         f"{ref_agree:.0%} agreement"
