@@ -368,3 +368,37 @@ def test_gradient_checker_must_evaluate_f_and_return_a_bool():
     assert ok is False and "never evaluates f" in message
     ok, message = _verdict("08.gradient-checker", lambda f, g, x: f(x), np.random.default_rng(0))
     assert ok is False and "True or False" in message
+
+
+# ---- 08.debug-width: a PILCO that does not learn, diagnosed from its model's prediction ----
+
+
+def test_the_broken_setup_predicts_a_flat_cost_and_never_moves_its_policy():
+    from pegtutor.exercises.nb08 import DEBUG_WIDTH, debug_agent
+
+    agent = debug_agent(DEBUG_WIDTH, seed=0)
+    history = agent.run(1)
+    assert np.allclose(agent.prediction.cost_means, 1.0, atol=1e-6)  # J is flat ...
+    assert np.allclose(agent.policy.params, 0.0)  # ... so the search never moves psi
+    assert not history[-1].success
+
+
+@pytest.mark.parametrize(
+    ("answer", "diagnosis"),
+    [
+        ({"cause": "horizon", "width": 0.25}, "time enough"),
+        ({"cause": "saturation", "width": 0.25}, "never saturates"),
+        ({"cause": "width", "width": 0.03}, "still too narrow"),
+    ],
+)
+def test_debug_width_names_the_wrong_causes_and_fixes(answer, diagnosis):
+    ok, message = _verdict("08.debug-width", answer, np.random.default_rng(0))
+    assert ok is False and diagnosis in message
+
+
+def test_debug_width_is_graded_on_the_fixed_run():
+    ok, message = _verdict(
+        "08.debug-width", {"cause": "width", "width": 0.25}, np.random.default_rng(0)
+    )
+    assert ok is True and "from the target" in message, message
+    assert not is_correct("08.debug-width", {"cause": "width"})

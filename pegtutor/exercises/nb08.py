@@ -532,3 +532,83 @@ def gradient_ok_reference(f, grad, x, h: float = 1e-5, tol: float = 1e-4) -> boo
     return bool(
         g.shape == x.shape and np.all(np.abs(fd - g) <= tol * (np.abs(fd) + np.abs(g)) + 1e-8)
     )
+
+
+# -- debug it: a PILCO that does not learn -----------------------------------------------------
+#: The broken set-up of exercise 08.debug-width: the puck of section 5 with a cost far too narrow.
+DEBUG_WIDTH = 0.02
+DEBUG_CAUSES = ("width", "horizon", "saturation")
+
+
+def debug_agent(width: float, seed: int):
+    """The puck agent of exercise 08.debug-width (section 5's settings) with cost ``width``."""
+    from pegtutor.pilco import PILCO
+    from pegtutor.policies import LinearPolicy
+    from pegtutor.puck import PuckEnv
+
+    puck = PuckEnv()
+    return PILCO(
+        puck,
+        LinearPolicy.zeros(4, 2, u_max=1.0),
+        SaturatingCost(puck.target, width=width),
+        horizon=30,
+        seed=seed,
+        restarts=0,
+        maxiter=50,
+        gp_restarts=0,
+        progress=False,
+    )
+
+
+@exercise(
+    "08.debug-width",
+    hint="look at the model's prediction of the broken run: agent.prediction.cost_means is 1 "
+    "at every step, so J(psi) is flat and its gradient zero. Which setting makes E[c(x_t)] = 1 "
+    "wherever the predicted puck is? Give {'cause': one of 'width', 'horizon', 'saturation', "
+    "'width': the cost width you would use}.",
+    kind="concept",
+    points=3,
+)
+def _debug_width(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
+    import warnings
+
+    if not isinstance(answer, dict) or set(answer) != {"cause", "width"}:
+        raise TypeError("give a dict {'cause': ..., 'width': ...}")
+    cause = str(answer["cause"]).strip().lower()
+    if cause not in DEBUG_CAUSES:
+        raise ValueError(f"the cause must be one of {DEBUG_CAUSES}, got {answer['cause']!r}")
+    if cause == "horizon":
+        return False, (
+            "30 steps (3 s) is time enough: the fixed run reaches the target within them. The "
+            "prediction's cost is 1 at every step, even where the predicted puck is near the "
+            "target: that is the cost's shape, not the horizon."
+        )
+    if cause == "saturation":
+        return False, (
+            "the policy never saturates: its parameters stay at zero (there is no gradient to "
+            "move them). The predicted cost is 1 at every step: look at the cost's width."
+        )
+    width = float(answer["width"])
+    if not 0.05 <= width <= 2.0:
+        return (
+            False,
+            f"a width of {width} m is {'still too narrow' if width < 0.05 else 'wider than the table'}.",
+        )
+    seed = int(rng.integers(3))
+    agent = debug_agent(width, seed)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        history = agent.run(1)
+    final = np.asarray(history[-1].states, dtype=float)[-1]
+    d = float(np.linalg.norm(final[:2] - agent.env.target))
+    if not history[-1].success:
+        return False, (
+            f"right cause, but with width {width:g} m the learned trial (seed {seed}) ends "
+            f"{d:.2f} m from the target: a width of a few tenths of a metre gives the search "
+            "a slope from the start."
+        )
+    return True, (
+        f"A width of {DEBUG_WIDTH} m makes every predicted state's expected cost 1: J is flat, "
+        f"its gradient zero, and the policy never leaves psi = 0. With {width:g} m the learned "
+        f"trial (seed {seed}) stops the puck {d:.3f} m from the target."
+    )
