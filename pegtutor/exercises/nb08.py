@@ -553,9 +553,9 @@ def debug_agent(width: float, seed: int):
         SaturatingCost(puck.target, width=width),
         horizon=30,
         seed=seed,
-        restarts=0,
-        maxiter=50,
-        gp_restarts=0,
+        n_restarts=0,
+        max_iter=50,
+        gp_n_restarts=0,
         progress=False,
     )
 

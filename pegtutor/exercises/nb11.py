@@ -105,7 +105,7 @@ class PilcoPieces:
             raise _OutOfTrials
         t0 = time.perf_counter()
         states, _, infos = self.agent.run_trial(random=True)
-        self.agent._record("random", states, infos, None, 0, time.perf_counter() - t0)
+        self.agent.record_trial("random", states, infos, None, 0, time.perf_counter() - t0)
         self.improved_since_trial = False
         return states
 
@@ -123,7 +123,7 @@ class PilcoPieces:
 
     def improve_policy(self, J) -> float:
         """Minimise ``J(gp, policy, cost, m0, S0, T, angle_dims) -> (J, dJ/dpsi)`` over the
-        policy's parameters (L-BFGS-B, at most ``agent.maxiter`` iterations); returns the J
+        policy's parameters (L-BFGS-B, at most ``agent.max_iter`` iterations); returns the J
         reached.  ``J`` is evaluated at ``policy.params``, which the search sets."""
         import warnings
 
@@ -169,7 +169,7 @@ class PilcoPieces:
         with single_threaded_blas():
             best = objective(p0)[0]
             res = minimize(
-                objective, p0, jac=True, method="L-BFGS-B", options={"maxiter": a.maxiter}
+                objective, p0, jac=True, method="L-BFGS-B", options={"maxiter": a.max_iter}
             )
         a.policy.params = res.x if res.fun < best else p0
         self.improved_since_trial = True
@@ -192,7 +192,7 @@ class PilcoPieces:
         self.agent.prediction = pred
         n_data = len(self.agent.training_set()[0])
         states, _, infos = self.agent.run_trial()
-        self.agent._record("policy", states, infos, pred, n_data, time.perf_counter() - t0)
+        self.agent.record_trial("policy", states, infos, pred, n_data, time.perf_counter() - t0)
         self.improved_since_trial = False
         return states
 

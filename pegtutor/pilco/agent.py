@@ -303,7 +303,7 @@ class PILCO:
         while sum(r.kind == "random" for r in self.history) < self.n_random_trials:
             t0 = time.perf_counter()
             states, _, infos = self.run_trial(random=True)
-            self._record("random", states, infos, None, 0, time.perf_counter() - t0)
+            self.record_trial("random", states, infos, None, 0, time.perf_counter() - t0)
         if self.history:  # the planning distribution is known as soon as a start was seen
             self.start_distribution()
         for _ in range(int(n_trials)):
@@ -315,7 +315,7 @@ class PILCO:
             pred = self.predict()
             self.prediction = pred
             states, _, infos = self.run_trial()
-            self._record("policy", states, infos, pred, n_data, time.perf_counter() - t0)
+            self.record_trial("policy", states, infos, pred, n_data, time.perf_counter() - t0)
         return self.history
 
     # -- the start distribution ----------------------------------------------------------------
@@ -474,7 +474,23 @@ class PILCO:
         self.trial_of = np.concatenate([self.trial_of, np.full(len(actions), trial)])
         return states, actions, infos
 
-    def _record(self, kind, states, infos, pred, n_data, seconds) -> TrialRecord:
+    def record_trial(
+        self,
+        kind: str,
+        states: np.ndarray,
+        infos: list[dict],
+        pred: object | None,
+        n_data: int,
+        seconds: float,
+    ) -> TrialRecord:
+        """Append one trial to ``history`` and return its :class:`TrialRecord`.
+
+        ``kind`` is ``"random"`` or ``"policy"``; ``states`` (T+1, D) and ``infos`` are what the
+        trial visited; ``pred`` is the rollout that predicted it (None for a random trial) and
+        ``n_data`` the number of transitions the model had when it did.  The real cost counts a
+        trial that ended early at its last state for the remaining steps.  :meth:`run` calls it
+        after each trial; a loop of the learner's own (notebook 11) calls it the same way.
+        """
         rec = TrialRecord(
             trial=len(self.history),
             kind=kind,
