@@ -30,7 +30,12 @@ notebook), its ``kind`` and its ``points``:
   it never showed, compares with the package's implementation and names what is wrong.
 
 ``check`` prints whether the answer is right and, if not, a hint; it never raises, whatever
-the answer, so a notebook with unanswered exercises still runs top to bottom.  ``grade``
+the answer, so a notebook with unanswered exercises still runs top to bottom.  The learner's
+code runs under a time limit (``TIME_LIMIT`` seconds by default, ``time_limit=`` to change it),
+and an answer that calls ``exit()`` or is interrupted gets a verdict too (``_limits``).  A key
+that names no exercise is said as such: ``check`` prints it, ``grade`` scores it 0 with that
+sentence, and ``is_correct`` raises ``KeyError`` (a misspelt key in a notebook's code is a
+bug to fix, not a wrong answer).  ``grade``
 scores an answer for the classroom tools on hidden cases (a seed the learner never sees).
 The checkers live here, one file per notebook (``nb00.py``, ``nb01.py``, ...), and are
 unit-tested with the rest of the package (``tests/test_exercises*.py``).
@@ -48,8 +53,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pegtutor.exercises._limits import Stopped, run_learner
+
 __all__ = [
     "KINDS",
+    "TIME_LIMIT",
     "Exercise",
     "check",
     "exercise",
@@ -61,6 +69,7 @@ __all__ = [
 
 KINDS = ("compute", "concept", "implement")
 DEFAULT_POINTS = {"compute": 1, "concept": 1, "implement": 3}
+TIME_LIMIT = 10.0  # seconds the checking of one answer may take (the learner's code included)
 
 
 @dataclass(frozen=True)
@@ -148,7 +157,19 @@ def _describe_error(err: BaseException) -> str:
     return f"{type(err).__name__}: {text}" if text else type(err).__name__
 
 
-def _verdict(key: str, answer: object, rng: np.random.Generator) -> tuple[bool | None, str]:
+def _check_time_limit(time_limit: float | None) -> float | None:
+    if time_limit is None:
+        return None
+    if isinstance(time_limit, bool) or not isinstance(time_limit, (int, float)):
+        raise ValueError(f"time_limit must be a number of seconds or None, got {time_limit!r}")
+    if not time_limit > 0 or time_limit == float("inf"):
+        raise ValueError(f"time_limit must be positive and finite, got {time_limit!r}")
+    return float(time_limit)
+
+
+def _verdict(
+    key: str, answer: object, rng: np.random.Generator, time_limit: float | None = TIME_LIMIT
+) -> tuple[bool | None, str]:
     """``(True | False | None, message)``: right, wrong, or not answered.  Never raises."""
     try:
         exercises = registry()
@@ -160,7 +181,9 @@ def _verdict(key: str, answer: object, rng: np.random.Generator) -> tuple[bool |
     if answer is None or answer is Ellipsis:
         return None, "Not answered yet: replace None with your answer and run the cell again."
     try:
-        ok, message = ex.checker(answer, rng)
+        ok, message = run_learner(lambda: ex.checker(answer, rng), time_limit)
+    except Stopped as err:
+        ok, message = False, str(err)
     except NotImplementedError:
         name = getattr(answer, "__name__", "your function")
         return None, f"Not written yet: replace the `raise NotImplementedError` in {name}."
@@ -176,35 +199,58 @@ def _verdict(key: str, answer: object, rng: np.random.Generator) -> tuple[bool |
     return False, f"Not yet. {message}{hint}".rstrip()
 
 
-def is_correct(key: str, answer: object, seed: int | None = None) -> bool:
-    """Whether ``answer`` solves exercise ``key`` (no printing, never raises).
+def is_correct(
+    key: str, answer: object, seed: int | None = None, *, time_limit: float | None = TIME_LIMIT
+) -> bool:
+    """Whether ``answer`` solves exercise ``key`` (no printing).
 
     ``seed`` fixes the cases an ``implement`` exercise is tried on; ``None`` draws fresh ones.
+    ``time_limit`` is the seconds the check may take (``None``: no limit); an answer that
+    runs longer is not correct.  Whatever the answer, this returns a bool; but a ``key`` that
+    names no exercise raises ``KeyError`` (with the known keys), so that a misspelt key is not
+    taken for a wrong answer.
     """
-    return _verdict(key, answer, np.random.default_rng(seed))[0] is True
+    time_limit = _check_time_limit(time_limit)
+    try:
+        known = registry()
+    except Exception:  # a broken checker module: _verdict says so; here it is not correct
+        return False
+    if key not in known:
+        raise KeyError(f"there is no exercise called {key!r}; known: {', '.join(known)}")
+    return _verdict(key, answer, np.random.default_rng(seed), time_limit)[0] is True
 
 
-def check(key: str, answer: object) -> None:
+def check(key: str, answer: object, *, time_limit: float | None = TIME_LIMIT) -> None:
     """Check the learner's ``answer`` to exercise ``key`` and print the verdict (with a hint).
 
-    Never raises: a wrong key, an answer of the wrong kind, or a function that crashes all
+    Never raises: a wrong key, an answer of the wrong kind, a function that crashes, runs
+    past ``time_limit`` seconds (``None``: no limit), calls ``exit()`` or is interrupted all
     end in a printed sentence.  ``implement`` exercises are tried on fresh random cases.
     """
     try:
-        print(f"[{key}] {_verdict(key, answer, np.random.default_rng())[1]}")
+        limit = _check_time_limit(time_limit)
+        print(f"[{key}] {_verdict(key, answer, np.random.default_rng(), limit)[1]}")
     except Exception as err:  # printing itself failed (an answer whose repr raises, say)
         print(f"[{key}] the answer could not be checked ({_describe_error(err)}).")
 
 
-def grade(key: str, answer: object, seed: int) -> tuple[int, str]:
+def grade(
+    key: str, answer: object, seed: int, *, time_limit: float | None = TIME_LIMIT
+) -> tuple[int, str]:
     """Score ``answer`` for the classroom tools: ``(points earned, feedback)``; never raises.
 
-    All or nothing: the exercise's points when it is right, 0 otherwise.  ``seed`` draws the
-    hidden cases of an ``implement`` exercise (the grader's own, never shown to learners).
+    All or nothing: the exercise's points when it is right, 0 otherwise (an unknown ``key``
+    included, with a sentence that says so).  ``seed`` draws the hidden cases of an
+    ``implement`` exercise (the grader's own, never shown to learners); ``time_limit`` as in
+    :func:`check`.
     """
     try:
-        ex = registry()[key]
-        ok, message = _verdict(key, answer, np.random.default_rng(seed))
+        exercises = registry()
+        if key not in exercises:
+            return 0, f"there is no exercise called {key!r}"
+        ex = exercises[key]
+        limit = _check_time_limit(time_limit)
+        ok, message = _verdict(key, answer, np.random.default_rng(seed), limit)
     except Exception as err:
         return 0, f"could not be graded ({_describe_error(err)})"
     return (ex.points if ok is True else 0), message
@@ -215,7 +261,7 @@ def yours_or_reference(key: str, yours: Callable, reference: Callable) -> Callab
 
     Used right after a "build it" exercise, so the rest of the notebook runs the learner's
     code once it is right and still runs (on the package's code) before it is.  Prints which
-    one is used.
+    one is used.  A ``key`` that names no exercise raises ``KeyError`` (see :func:`is_correct`).
     """
     name = getattr(reference, "__qualname__", "the package's function")
     if is_correct(key, yours):
