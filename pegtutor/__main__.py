@@ -148,6 +148,13 @@ def _add_classroom(sub) -> None:
     g.add_argument("--cell-timeout", type=int, default=300, help="seconds per cell (300)")
     g.add_argument("--notebook-timeout", type=int, default=1200, help="seconds per notebook (1200)")
     g.add_argument("--checkers", nargs="+", default=[], help="files of your own checkers")
+    g.add_argument(
+        "--sandbox",
+        choices=("auto", "bwrap", "none"),
+        default="auto",
+        help="run each kernel in a bubblewrap sandbox: auto (when bwrap works, the default), "
+        "bwrap (required), none (student code runs with your rights)",
+    )
     gd = tools.add_parser(
         "guide",
         help="rewrite the generated tables of docs/teaching.md",
@@ -178,8 +185,16 @@ def _classroom(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
                 cell_timeout=args.cell_timeout,
                 notebook_timeout=args.notebook_timeout,
                 checkers=args.checkers,
+                sandbox=args.sandbox,
             )
             print(f"grades written to {result.grades_csv} and {result.summary_csv}")
+            if result.sandbox == "none":
+                print(f"WARNING: {room.grading.NO_SANDBOX}", file=sys.stderr)
+            else:
+                print(f"sandbox: every kernel ran in {result.sandbox} (docs/teaching.md)")
+            for student, sub in result.submissions.items():
+                for name, why in sub.problems.items():
+                    print(f"  {student}: {name or 'folder'} not graded: {why}")
             for student, seconds in result.seconds.items():
                 print(f"  {student}: graded in {seconds:.1f} s")
         else:

@@ -31,7 +31,9 @@ import re
 import secrets
 import shutil
 import sys
+import tempfile
 import time
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -48,12 +50,24 @@ from pegtutor.classroom.editions import (
 )
 from pegtutor.classroom.kernel import RESULT_PREFIX, fresh_registry
 
-__all__ = ["GRADE_COLUMNS", "SUMMARY_COLUMNS", "GradingResult", "grade_submissions"]
+__all__ = [
+    "GRADE_COLUMNS",
+    "MAX_OUTPUT_BYTES",
+    "NO_SANDBOX",
+    "SUMMARY_COLUMNS",
+    "GradingResult",
+    "SubmissionResult",
+    "cap_outputs",
+    "grade_one",
+    "grade_submissions",
+]
 
 ASSIGNMENT = "pegtutor"
 GRADE_COLUMNS = ("student", "notebook", "exercise", "points", "max_points", "feedback")
 SUMMARY_COLUMNS = ("student", "notebooks", "points", "max_points", "percent", "seconds")
 STUDENT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.@-]*$")
+MAX_OUTPUT_BYTES = 2**20  # each stored output of a graded notebook (a figure fits, 10 MB not)
+MAX_NOTEBOOK_BYTES = 64 * 2**20  # a handed-in file larger than this is not read
 
 
 def hidden_code(ex: ExerciseCell, seed: int, points: int, checkers: Sequence[str]) -> str:
@@ -156,7 +170,7 @@ def _timed_execute_class():
     return TimedExecute
 
 
-def _config(root: Path, cell_timeout: int, notebook_timeout: int):
+def _config(root: Path, cell_timeout: int, notebook_timeout: int, sandbox=None):
     from nbconvert.preprocessors import ClearMetadataPreprocessor
     from nbgrader.preprocessors import (
         AssignLatePenalties,
@@ -193,8 +207,13 @@ def _config(root: Path, cell_timeout: int, notebook_timeout: int):
     c.Execute.raise_on_iopub_timeout = False
     c.TimedExecute.timeout = int(cell_timeout)
     c.TimedExecute.notebook_timeout = int(notebook_timeout)
+    if sandbox is not None:  # every kernel in bubblewrap (pegtutor.classroom.sandbox)
+        from pegtutor.classroom.sandbox import kernel_manager_class
+
+        c.TimedExecute.kernel_manager_class = kernel_manager_class(sandbox)
     c.Autograde.autograde_preprocessors = [
         timed,
+        _capped_output_class(MAX_OUTPUT_BYTES),
         IgnorePattern,
         ClearMetadataPreprocessor,
         LimitOutput,
@@ -245,6 +264,42 @@ def _as_submission(nb: nbformat.NotebookNode, where: str) -> nbformat.NotebookNo
 
 
 @dataclass(frozen=True)
+class SubmissionResult:
+    """What grading one student's submission gave, before it was merged into the class's.
+
+    Attributes
+    ----------
+    student : str
+        The student's id (the name of the submission's folder).
+    rows : list of dict
+        Its rows of ``grades.csv`` (``GRADE_COLUMNS``): one per exercise of each notebook
+        handed in, with the points and the feedback sentence, or 0 points and the reason the
+        notebook could not be graded; one row with an empty ``exercise`` for a file that is
+        not graded at all (not a course notebook, or no notebook handed in).
+    problems : dict
+        ``file name -> reason`` for each file that could not be graded (empty if none).
+    seconds : float
+        Wall time of the student's grading.
+    notebook_seconds : dict
+        ``notebook -> seconds`` its execution took.
+    """
+
+    student: str
+    rows: list
+    problems: dict
+    seconds: float
+    notebook_seconds: dict
+
+    @property
+    def points(self) -> tuple[int, int]:
+        """``(points earned, points possible)`` over its rows."""
+        return (
+            sum(int(r["points"]) for r in self.rows),
+            sum(int(r["max_points"]) for r in self.rows),
+        )
+
+
+@dataclass(frozen=True)
 class GradingResult:
     """Where a grading run wrote its results, and its totals.
 
@@ -261,6 +316,10 @@ class GradingResult:
     notebook_seconds : dict
         ``student -> notebook -> seconds`` the notebook's execution took (also in
         ``DIR/times.json``).
+    submissions : dict
+        ``student -> SubmissionResult``: each submission's own result.
+    sandbox : str
+        How student code ran: ``"bubblewrap"``, or ``"none"`` (with the teacher's rights).
     """
 
     grades_csv: Path
@@ -269,6 +328,8 @@ class GradingResult:
     seconds: dict
     seed: int
     notebook_seconds: dict
+    submissions: dict
+    sandbox: str
 
 
 def _feedback(cell: nbformat.NotebookNode) -> str:
@@ -299,6 +360,283 @@ def _csv_text(rows: list[dict], columns: Sequence[str]) -> str:
     return buf.getvalue()
 
 
+NO_SANDBOX = (
+    "no sandbox: bubblewrap (`bwrap`, Debian package `bubblewrap`) is not installed or cannot "
+    "make a sandbox here, so the students' code runs with YOUR rights: it can read, change or "
+    "delete your files and use the network. Install bubblewrap, or grade on a machine or "
+    "account that holds nothing else (docs/teaching.md, 'Student code and your computer')."
+)
+SANDBOXES = ("auto", "bwrap", "none")
+
+
+def _read_submission(path: Path) -> tuple[nbformat.NotebookNode | None, str | None]:
+    """``(notebook, None)``, or ``(None, why it cannot be graded)``; never raises."""
+    if path.is_symlink():
+        return None, "is a symbolic link, not a notebook file"
+    try:
+        size = path.stat().st_size
+        if size > MAX_NOTEBOOK_BYTES:
+            return None, f"is {size} bytes, more than the {MAX_NOTEBOOK_BYTES} a notebook may be"
+        raw = path.read_bytes()
+    except OSError as err:
+        return None, f"could not be read ({err.strerror or err})"
+    if not raw.strip():
+        return None, "is empty, not a notebook"
+    try:
+        data = json.loads(raw.decode("utf-8"))
+    except (UnicodeDecodeError, ValueError) as err:
+        return None, f"is not a notebook: not valid JSON ({str(err)[:120]})"
+    if not isinstance(data, dict) or not ({"cells", "worksheets"} & set(data)):
+        return None, "is JSON but not a notebook (no cells)"
+    version = data.get("nbformat")
+    if version not in (3, 4):
+        return None, (
+            f"is a notebook of nbformat version {version!r}; only versions 3 and 4 can be "
+            "graded (open it in Jupyter and save it again)"
+        )
+    try:
+        nb = nbformat.reads(raw.decode("utf-8"), as_version=4)
+        nbformat.writes(nb)  # what the grader writes must be writable
+    except Exception as err:  # a damaged notebook: any of nbformat's errors
+        return None, f"is not a valid notebook ({type(err).__name__}: {str(err)[:160]})"
+    return nb, None
+
+
+def _row(student, notebook, exercise, points, max_points, feedback) -> dict:
+    values = (student, notebook, exercise, points, max_points, feedback)
+    return dict(zip(GRADE_COLUMNS, values, strict=True))
+
+
+def _cap(text: str, limit: int) -> str:
+    data = text.encode("utf-8", "replace")
+    if len(data) <= limit:
+        return text
+    kept = data[:limit].decode("utf-8", "ignore")
+    return kept + f"\n[... {len(data) - limit} more bytes of output not kept (limit {limit})]\n"
+
+
+def cap_outputs(nb: nbformat.NotebookNode, limit: int = MAX_OUTPUT_BYTES) -> int:
+    """Cut every output of ``nb`` to at most ``limit`` bytes, in place; how many were cut.
+
+    A stream's text or an error's message is cut at ``limit`` bytes (and says so); a rich
+    output (a figure, HTML) of more than ``limit`` bytes is replaced by a sentence.  nbgrader's
+    own limit counts lines, and one line of 10 MB is one line.
+    """
+    cut = 0
+    for cell in nb.cells:
+        for out in cell.get("outputs", []):
+            if out.get("output_type") == "stream":
+                text = out.get("text", "")
+                out["text"] = _cap(text, limit)
+                cut += out["text"] is not text
+            elif out.get("output_type") == "error":
+                before = (out.get("evalue", ""), list(out.get("traceback", [])))
+                out["evalue"] = _cap(str(before[0]), limit)
+                lines, left = [], limit
+                for line in before[1]:
+                    if left <= 0:
+                        lines.append("[... traceback not kept]")
+                        break
+                    lines.append(_cap(str(line), left))
+                    left -= len(str(line).encode("utf-8", "replace"))
+                out["traceback"] = lines
+                cut += (out["evalue"], lines) != before
+            elif "data" in out:
+                for mime, value in list(out["data"].items()):
+                    size = len(json.dumps(value).encode())
+                    if size > limit:
+                        del out["data"][mime]
+                        out["data"]["text/plain"] = (
+                            f"[an output of {size} bytes ({mime}) not kept: limit {limit}]"
+                        )
+                        cut += 1
+    return cut
+
+
+def _capped_output_class(limit: int):
+    from nbconvert.preprocessors import Preprocessor
+
+    class CapOutputBytes(Preprocessor):
+        """Cut each stored output to ``limit`` bytes (:func:`cap_outputs`)."""
+
+        def preprocess(self, nb, resources):
+            cap_outputs(nb, limit)
+            return nb, resources
+
+    return CapOutputBytes
+
+
+def _failure_reason(log: str, student: str) -> str:
+    lines = [ln.strip() for ln in (log or "").splitlines() if ln.strip()]
+    if any("DeadKernelError" in ln or "Kernel died" in ln for ln in lines):
+        why = "its kernel died (a cell called os._exit, ran out of memory or killed the kernel)"
+    elif any("UnresponsiveKernelError" in ln or "became unresponsive" in ln for ln in lines):
+        why = "its kernel stopped answering and could not be interrupted"
+    else:
+        errors = [ln for ln in lines if re.match(r"^[\w.]+(Error|Exception): ", ln)]
+        why = (errors or lines or ["no log"])[-1]
+    return f"nbgrader could not grade this notebook: {why} (see logs/{student}.log)"[:300]
+
+
+def _autograde(
+    template: dict,
+    student: str,
+    notebooks: dict[str, nbformat.NotebookNode],
+    settings: dict,
+) -> tuple[dict, str]:
+    """Grade ``notebooks`` (``file name -> notebook``) of ``student`` in a scratch course.
+
+    The scratch course is a fresh folder with a copy of the sources and of the gradebook as
+    ``generate_assignment`` left them, so nothing the submission does reaches another
+    student's grading; it is deleted afterwards.  Returns ``(graded, log)``: ``graded`` maps a
+    notebook's stem to ``(scores, cells, seconds, autograded notebook)`` (``scores``:
+    ``grade_id -> (points, max)``; ``cells``: ``grade_id -> graded cell``), or to the reason
+    it could not be graded (a string).
+    """
+    scratch = Path(tempfile.mkdtemp(prefix="pegtutor-grading-"))
+    try:
+        shutil.copytree(template["source"], scratch / "source")
+        (scratch / "gradebook.db").write_bytes(template["gradebook"])
+        dest = scratch / "submitted" / student / ASSIGNMENT
+        for name, nb in notebooks.items():
+            write_notebook(dest / name, nb)
+        sandbox = None
+        if settings["bwrap"] is not None:
+            from pegtutor.classroom.sandbox import Sandbox, make_socket_dir
+
+            sandbox = Sandbox(
+                settings["bwrap"], make_socket_dir(scratch), hide=tuple(settings["hide"])
+            )
+        config = _config(
+            scratch.resolve(),
+            settings["cell_timeout"],
+            settings["notebook_timeout"],
+            sandbox=sandbox,
+        )
+        api = _api(config)
+        timed = api_timed_class(api)
+        result = api.autograde(ASSIGNMENT, student, force=True, create=True)
+        log = result.get("log") or ""
+        if not result["success"]:
+            return {Path(name).stem: _failure_reason(log, student) for name in notebooks}, log
+        graded = {}
+        for name in notebooks:
+            path = scratch / "autograded" / student / ASSIGNMENT / name
+            try:
+                nb = nbformat.read(path, as_version=4)
+                scores = _scores(scratch, student, path.stem)
+            except Exception as err:  # the submission damaged its own scratch copy
+                graded[path.stem] = f"its graded copy could not be read back ({err})"[:300]
+                continue
+            cells = {
+                c.metadata.get("nbgrader", {}).get("grade_id"): c
+                for c in nb.cells
+                if c.metadata.get("nbgrader", {}).get("grade")
+            }
+            seconds = timed.measured.get(path.stem, timed.measured.get(name))
+            graded[path.stem] = (scores, cells, seconds, nb)
+        return graded, log
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def grade_one(
+    student: str,
+    folder: Path,
+    layout: dict[str, list[ExerciseCell]],
+    worth: dict[str, int],
+    template: dict,
+    settings: dict,
+    out: Path,
+) -> SubmissionResult:
+    """Grade one student's folder on its own (:func:`_autograde`) and return its result.
+
+    A file that cannot be graded (not JSON, not a notebook, another nbformat version), a
+    notebook whose kernel dies, or a folder with no notebook costs that file's exercises (0
+    points, the reason as feedback), never another notebook's or student's.  When grading the
+    whole submission fails, each notebook is graded again on its own.  The graded notebooks
+    are copied to ``out/nbgrader/autograded/STUDENT/``; the log goes to ``out/logs/``.
+    """
+    t0 = time.perf_counter()
+    rows, problems, ready = [], {}, {}
+    handed = sorted(p for p in folder.iterdir() if p.suffix == ".ipynb")
+    for path in handed:
+        if path.stem not in layout:
+            problems[path.name] = "is not a notebook of the course with exercises: not graded"
+            continue
+        nb, why = _read_submission(path)
+        if why is None:
+            try:
+                nb = _as_submission(nb, f"{student}/{path.name}")
+            except ValueError:
+                pass  # a broken layout: nbgrader re-adds the graded cells where it can
+            ready[path.name] = nb
+        else:
+            problems[path.name] = why
+    graded, logs = {}, []
+    if ready:
+        graded, log = _autograde(template, student, ready, settings)
+        logs.append(log)
+        failed = [n for n in ready if isinstance(graded.get(Path(n).stem), str)]
+        if len(ready) > 1 and failed:  # find which notebook it was: each one alone
+            for name in failed:
+                alone, log = _autograde(template, student, {name: ready[name]}, settings)
+                logs.append(f"---- {name} graded alone\n{log}")
+                graded.update(alone)
+    write_text(out / "logs" / f"{student}.log", "\n".join(logs))
+    notebook_seconds = {}
+    for path in handed:
+        if path.stem not in layout:
+            continue
+        outcome = graded.get(path.stem, problems.get(path.name))
+        if isinstance(outcome, str):
+            problems.setdefault(path.name, outcome)
+            reason = outcome if outcome.startswith("nbgrader") else f"{path.name} {outcome}"
+            rows += [
+                _row(student, path.stem, ex.key, 0, worth[ex.key], reason)
+                for ex in layout[path.stem]
+            ]
+            continue
+        scores, cells, seconds, nb = outcome
+        if seconds is not None:
+            notebook_seconds[path.stem] = seconds
+        write_notebook(out / "nbgrader" / "autograded" / student / ASSIGNMENT / path.name, nb)
+        for ex in layout[path.stem]:
+            points, max_points = scores.get(ex.grade_id, (0, worth[ex.key]))
+            cell = cells.get(ex.grade_id)
+            feedback = "graded cell missing" if cell is None else _feedback(cell)
+            rows.append(_row(student, path.stem, ex.key, points, max_points, feedback))
+    for name, why in problems.items():
+        if Path(name).stem not in layout:
+            rows.append(_row(student, Path(name).stem, "", 0, 0, f"{name} {why}"))
+    if not handed:
+        why = "no notebook handed in (the folder holds no .ipynb file)"
+        problems[""] = why
+        rows.append(_row(student, "", "", 0, 0, why))
+    return SubmissionResult(
+        student, rows, problems, round(time.perf_counter() - t0, 1), notebook_seconds
+    )
+
+
+def _merge(root: Path, result: SubmissionResult, layout: dict[str, list[ExerciseCell]]) -> None:
+    """Record one finished submission's points in the class's gradebook (``root``)."""
+    from nbgrader.api import Gradebook
+
+    scored = {
+        (r["notebook"], r["exercise"]): int(r["points"]) for r in result.rows if r["exercise"]
+    }
+    with Gradebook(f"sqlite:///{root.resolve() / 'gradebook.db'}", ASSIGNMENT) as gb:
+        gb.update_or_create_student(result.student)
+        gb.add_submission(ASSIGNMENT, result.student)
+        for notebook, exercises in layout.items():
+            for ex in exercises:
+                if (notebook, ex.key) in scored:
+                    grade = gb.find_grade(ex.grade_id, notebook, ASSIGNMENT, result.student)
+                    grade.auto_score = scored[(notebook, ex.key)]
+                    grade.needs_manual_grade = False
+        gb.db.commit()
+
+
 def grade_submissions(
     submissions: str | Path,
     out: str | Path,
@@ -308,8 +646,13 @@ def grade_submissions(
     cell_timeout: int = 300,
     notebook_timeout: int = 1200,
     checkers: Sequence[str | Path] = (),
+    sandbox: str = "auto",
 ) -> GradingResult:
     """Grade every student's notebooks in ``submissions`` and write ``out/grades.csv``.
+
+    Each student is graded on their own (:func:`grade_one`): in a scratch copy of the course
+    with a scratch gradebook, merged into the class's gradebook once that student is done,
+    and, with bubblewrap, with every kernel in a sandbox (``pegtutor.classroom.sandbox``).
 
     Parameters
     ----------
@@ -317,10 +660,10 @@ def grade_submissions(
         One folder per student (the folder's name is the student's id), holding any of the
         course's notebooks under their file names (``02_q_learning.ipynb``, ...).
     out : path
-        Output folder: ``grades.csv``, ``summary.csv``, ``grading.json`` (seed and limits),
-        ``times.json`` (seconds per notebook), ``logs/STUDENT.log`` (nbgrader's log) and
-        ``nbgrader/`` (nbgrader's course folder: gradebook, and every graded notebook
-        with its outputs under ``autograded/STUDENT/pegtutor/``).
+        Output folder: ``grades.csv``, ``summary.csv``, ``grading.json`` (seed, limits and
+        sandbox), ``times.json`` (seconds per notebook), ``logs/STUDENT.log`` (nbgrader's log)
+        and ``nbgrader/`` (nbgrader's course folder: the class's gradebook, and every graded
+        notebook with its outputs under ``autograded/STUDENT/pegtutor/``).
     notebooks : path, optional
         The self-study notebooks the exercises come from (default: the course's).
     seed : int, optional
@@ -330,6 +673,11 @@ def grade_submissions(
         Seconds a cell, and a whole notebook, may run.
     checkers : sequence of path
         Python files with ``@exercise`` checkers of a teacher's own exercises.
+    sandbox : {"auto", "bwrap", "none"}
+        ``"bwrap"``: every kernel in a bubblewrap sandbox (``ValueError`` if bubblewrap cannot
+        make one here); ``"none"``: no sandbox; ``"auto"`` (default): bubblewrap when it
+        works.  Without a sandbox a ``UserWarning`` (:data:`NO_SANDBOX`) says that student
+        code runs with the teacher's rights.
 
     Returns
     -------
@@ -349,10 +697,22 @@ def grade_submissions(
     for name, value in (("cell_timeout", cell_timeout), ("notebook_timeout", notebook_timeout)):
         if isinstance(value, bool) or not isinstance(value, int) or value < 1:
             raise ValueError(f"{name} must be a positive number of seconds, got {value!r}")
+    if sandbox not in SANDBOXES:
+        raise ValueError(f"sandbox must be one of {SANDBOXES}, got {sandbox!r}")
     checkers = [str(Path(c).resolve()) for c in checkers]
     for path in checkers:
         if not Path(path).is_file():
             raise ValueError(f"checkers: no such file {path}")
+    from pegtutor.classroom.sandbox import find_bwrap
+
+    bwrap = None if sandbox == "none" else find_bwrap()
+    if sandbox == "bwrap" and bwrap is None:
+        raise ValueError(
+            "sandbox='bwrap' but bubblewrap cannot make a sandbox here: install it "
+            "(`apt-get install bubblewrap`; it needs `prlimit` too) or choose sandbox='none'"
+        )
+    if bwrap is None:
+        warnings.warn(NO_SANDBOX, UserWarning, stacklevel=2)
     if seed is None:
         seed = secrets.randbelow(2**31)
     exercises = fresh_registry(checkers)
@@ -377,89 +737,62 @@ def grade_submissions(
     result = api.generate_assignment(ASSIGNMENT, force=True, create=True)
     if not result["success"]:
         raise RuntimeError(f"nbgrader generate_assignment failed:\n{result['log']}")
+    template = {"source": root / "source", "gradebook": (root / "gradebook.db").read_bytes()}
+    used = "bubblewrap" if bwrap else "none"
     write_text(
         out / "grading.json",
         json.dumps(
-            {"seed": seed, "cell_timeout": cell_timeout, "notebook_timeout": notebook_timeout},
+            {
+                "seed": seed,
+                "cell_timeout": cell_timeout,
+                "notebook_timeout": notebook_timeout,
+                "sandbox": used,
+            },
             indent=2,
         )
         + "\n",
     )
-
-    rows, summary, seconds, notebook_seconds = [], [], {}, {}
-    timed = api_timed_class(api)
+    settings = {
+        "bwrap": bwrap,
+        "cell_timeout": cell_timeout,
+        "notebook_timeout": notebook_timeout,
+        # what a sandboxed kernel must not see: every grading output and every submission
+        "hide": [str(out.resolve()), str(submissions.resolve())],
+    }
+    results = {}
     for student in students:
-        handed_in = sorted(p for p in (submissions / student).glob("*.ipynb") if p.stem in layout)
-        dest = root / "submitted" / student / ASSIGNMENT
-        dest.mkdir(parents=True, exist_ok=True)
-        for path in handed_in:
-            nb = nbformat.read(path, as_version=4)
-            try:
-                nb = _as_submission(nb, f"{student}/{path.name}")
-            except ValueError:
-                pass  # a broken layout: nbgrader re-adds the graded cells where it can
-            write_notebook(dest / path.name, nb)
-        t0 = time.perf_counter()
-        timed.measured.clear()
-        failed = None
-        if handed_in:
-            result = api.autograde(ASSIGNMENT, student, force=True, create=True)
-            write_text(out / "logs" / f"{student}.log", result.get("log") or "")
-            if not result["success"]:  # one broken submission must not stop the class's run
-                lines = [ln.strip() for ln in (result.get("log") or "").splitlines() if ln.strip()]
-                errors = [ln for ln in lines if re.match(r"^[\w.]+(Error|Exception): ", ln)]
-                why = (errors or lines or ["no log"])[-1]
-                failed = f"nbgrader could not grade this submission ({why}; see logs/{student}.log)"
-                failed = failed[:300]
-        seconds[student] = round(time.perf_counter() - t0, 1)
-        notebook_seconds[student] = dict(timed.measured)
-        got = total = 0
-        for path in handed_in:
-            graded = root / "autograded" / student / ASSIGNMENT / path.name
-            cells, scores = {}, {}
-            if failed is None:
-                nb = nbformat.read(graded, as_version=4)
-                cells = {
-                    c.metadata.get("nbgrader", {}).get("grade_id"): c
-                    for c in nb.cells
-                    if c.metadata.get("nbgrader", {}).get("grade")
-                }
-                scores = _scores(root, student, path.stem)
-            for ex in layout[path.stem]:
-                points, max_points = scores.get(ex.grade_id, (0, exercises[ex.key].points))
-                cell = cells.get(ex.grade_id)
-                if failed is not None:
-                    feedback = failed
-                elif cell is None:
-                    feedback = "graded cell missing"
-                else:
-                    feedback = _feedback(cell)
-                rows.append(
-                    {
-                        "student": student,
-                        "notebook": path.stem,
-                        "exercise": ex.key,
-                        "points": points,
-                        "max_points": max_points,
-                        "feedback": feedback,
-                    }
-                )
-                got += points
-                total += max_points
+        results[student] = grade_one(
+            student, submissions / student, layout, worth, template, settings, out
+        )
+        _merge(root, results[student], layout)
+    rows = [row for r in results.values() for row in r.rows]
+    summary = []
+    for student, r in results.items():
+        got, total = r.points
         summary.append(
             {
                 "student": student,
-                "notebooks": len(handed_in),
+                "notebooks": len({row["notebook"] for row in r.rows if row["exercise"]}),
                 "points": got,
                 "max_points": total,
                 "percent": round(100 * got / total, 1) if total else 0.0,
-                "seconds": seconds[student],
+                "seconds": r.seconds,
             }
         )
+    notebook_seconds = {s: r.notebook_seconds for s, r in results.items()}
     grades_csv = write_text(out / "grades.csv", _csv_text(rows, GRADE_COLUMNS))
     summary_csv = write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
     write_text(out / "times.json", json.dumps(notebook_seconds, indent=2, sort_keys=True) + "\n")
-    return GradingResult(grades_csv, summary_csv, rows, seconds, seed, notebook_seconds)
+    return GradingResult(
+        grades_csv,
+        summary_csv,
+        rows,
+        {s: r.seconds for s, r in results.items()},
+        seed,
+        notebook_seconds,
+        results,
+        used,
+    )
 
 
 def _scores(root: Path, student: str, notebook: str) -> dict[str, tuple[int, int]]:
