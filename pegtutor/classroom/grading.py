@@ -35,7 +35,7 @@ import tempfile
 import time
 import warnings
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from queue import Empty
 
@@ -49,6 +49,7 @@ from pegtutor.classroom.editions import (
     nbgrader_source,
 )
 from pegtutor.classroom.kernel import RESULT_PREFIX, fresh_registry
+from pegtutor.storage import atomic_write
 
 __all__ = [
     "GRADE_COLUMNS",
@@ -282,6 +283,9 @@ class SubmissionResult:
         Wall time of the student's grading.
     notebook_seconds : dict
         ``notebook -> seconds`` its execution took.
+    graded : dict
+        ``file name -> notebook``: each graded notebook with its outputs (outputs cut to
+        ``MAX_OUTPUT_BYTES``).
     """
 
     student: str
@@ -289,6 +293,7 @@ class SubmissionResult:
     problems: dict
     seconds: float
     notebook_seconds: dict
+    graded: dict = field(default_factory=dict, repr=False)
 
     @property
     def points(self) -> tuple[int, int]:
@@ -555,7 +560,7 @@ def grade_one(
     notebook whose kernel dies, or a folder with no notebook costs that file's exercises (0
     points, the reason as feedback), never another notebook's or student's.  When grading the
     whole submission fails, each notebook is graded again on its own.  The graded notebooks
-    are copied to ``out/nbgrader/autograded/STUDENT/``; the log goes to ``out/logs/``.
+    are kept in the result (``graded``); the log goes to ``out/logs/STUDENT.log``.
     """
     t0 = time.perf_counter()
     rows, problems, ready = [], {}, {}
@@ -584,7 +589,7 @@ def grade_one(
                 logs.append(f"---- {name} graded alone\n{log}")
                 graded.update(alone)
     write_text(out / "logs" / f"{student}.log", "\n".join(logs))
-    notebook_seconds = {}
+    notebook_seconds, kept = {}, {}
     for path in handed:
         if path.stem not in layout:
             continue
@@ -600,7 +605,7 @@ def grade_one(
         scores, cells, seconds, nb = outcome
         if seconds is not None:
             notebook_seconds[path.stem] = seconds
-        write_notebook(out / "nbgrader" / "autograded" / student / ASSIGNMENT / path.name, nb)
+        kept[path.name] = nb
         for ex in layout[path.stem]:
             points, max_points = scores.get(ex.grade_id, (0, worth[ex.key]))
             cell = cells.get(ex.grade_id)
@@ -614,12 +619,15 @@ def grade_one(
         problems[""] = why
         rows.append(_row(student, "", "", 0, 0, why))
     return SubmissionResult(
-        student, rows, problems, round(time.perf_counter() - t0, 1), notebook_seconds
+        student, rows, problems, round(time.perf_counter() - t0, 1), notebook_seconds, kept
     )
 
 
 def _merge(root: Path, result: SubmissionResult, layout: dict[str, list[ExerciseCell]]) -> None:
-    """Record one finished submission's points in the class's gradebook (``root``)."""
+    """Record one finished submission in the class's course folder ``root``: its points in
+    the gradebook, its graded notebooks under ``autograded/STUDENT/``."""
+    for name, nb in result.graded.items():
+        write_notebook(root / "autograded" / result.student / ASSIGNMENT / name, nb)
     from nbgrader.api import Gradebook
 
     scored = {
@@ -759,12 +767,16 @@ def grade_submissions(
         # what a sandboxed kernel must not see: every grading output and every submission
         "hide": [str(out.resolve()), str(submissions.resolve())],
     }
-    results = {}
-    for student in students:
-        results[student] = grade_one(
-            student, submissions / student, layout, worth, template, settings, out
-        )
-        _merge(root, results[student], layout)
+    results = {
+        student: grade_one(student, submissions / student, layout, worth, template, settings, out)
+        for student in students
+    }
+    # the class's gradebook is written once every submission is done, from the gradebook
+    # generate_assignment left: nothing a submission did to this folder while it ran stays
+    shutil.rmtree(root / "autograded", ignore_errors=True)
+    atomic_write(root / "gradebook.db", template["gradebook"])
+    for result in results.values():
+        _merge(root, result, layout)
     rows = [row for r in results.values() for row in r.rows]
     summary = []
     for student, r in results.items():
