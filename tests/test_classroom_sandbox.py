@@ -12,6 +12,7 @@ The sandbox tests need bubblewrap (``bwrap``; Debian's ``bubblewrap``, installed
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import socket
@@ -27,7 +28,7 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 from pegtutor.classroom import write_solutions_edition, write_student_edition
 from pegtutor.classroom.editions import find_exercises
 from pegtutor.classroom.grading import MAX_OUTPUT_BYTES, NO_SANDBOX, cap_outputs
-from pegtutor.classroom.sandbox import find_bwrap
+from pegtutor.classroom.sandbox import UIDS, find_bwrap
 from tests.conftest import in_ci
 from tests.test_classroom import CHECKERS, _read, _solution, fixture_notebook
 
@@ -117,10 +118,10 @@ def test_hostile_submissions_in_the_sandbox_cost_only_their_own_grade(tmp_path, 
     from pegtutor.classroom import grade_submissions, sandbox
 
     # smaller tmpfs for the disk-filling student: the limit, not the machine's memory, stops it
-    small = 64 * 2**20
+    small, original = 64 * 2**20, sandbox.Sandbox
 
     def small_sandbox(*args, **kwargs):
-        return sandbox.Sandbox(*args, work_bytes=small, tmp_bytes=small, **kwargs)
+        return original(*args, work_bytes=small, tmp_bytes=small, **kwargs)
 
     monkeypatch.setattr(sandbox, "Sandbox", small_sandbox)
     course, checkers, teacher = _course(tmp_path)
@@ -271,9 +272,11 @@ for folder in [".", "/tmp"]:
     assert not reached and precious_text == "the teacher's own file\n" and not planted
     assert not Path("/etc/pegtutor-planted").exists()
     assert nbformat.read(subs / "good" / "99_fixture.ipynb", as_version=4) == fixture
-    # no process of the sandbox is left (the fork bomb's children included)
-    leftover = subprocess.run(["pgrep", "-u", "65534"], capture_output=True, text=True)
-    assert leftover.stdout.strip() == "", leftover.stdout
+    # no process of a sandbox is left (the fork bomb's children included): as root, every
+    # sandbox has a uid of its own in UIDS; otherwise, none is in the grader's process group
+    if os.geteuid() == 0:
+        uids = subprocess.run(["ps", "-eo", "uid="], capture_output=True, text=True).stdout
+        assert not [u for u in uids.split() if int(u) >= UIDS[0]], "processes left running"
 
     got = _points(_read(out / "grades.csv"))
     for student in ["good", *hostile]:  # every attack failed: full marks, as if alone
@@ -418,7 +421,7 @@ def test_a_sandboxed_kernel_sees_a_read_only_system_and_no_network(tmp_path):
     _needs_bwrap()
     import sys
 
-    from pegtutor.classroom.sandbox import Sandbox, make_socket_dir, sandbox_command
+    from pegtutor.classroom.sandbox import UIDS, Sandbox, make_socket_dir, sandbox_command
 
     work = tmp_path / "work"
     work.mkdir()
@@ -426,7 +429,8 @@ def test_a_sandboxed_kernel_sees_a_read_only_system_and_no_network(tmp_path):
     hidden = tmp_path / "hidden"
     hidden.mkdir()
     (hidden / "secret.txt").write_text("others' answers")
-    box = Sandbox(find_bwrap(), make_socket_dir(tmp_path), hide=(str(hidden),), work_bytes=2**20)
+    box = Sandbox(find_bwrap(), "", hide=(str(hidden),), work_bytes=2**20)
+    box = dataclasses.replace(box, socket_dir=make_socket_dir(tmp_path, box.uid))
     probe = f"""
 import json, os, socket
 seen = {{"uid": os.getuid(), "cwd": os.getcwd(), "files": sorted(os.listdir("."))}}
@@ -459,5 +463,5 @@ print(json.dumps(seen))
     assert seen["fill_work"] == "OSError"  # ENOSPC at the working folder's size
     assert seen["connect"] == "OSError" and seen["interfaces"] == ["lo"]
     if os.geteuid() == 0:
-        assert seen["uid"] == 65534  # a root grader's kernel runs as nobody
+        assert seen["uid"] == box.uid >= UIDS[0]  # a root grader's kernel runs as no one
     assert not (work / "big").exists()  # the host's folder never saw the writes

@@ -6,8 +6,8 @@ The command line (``python -m pegtutor classroom ...``) is a thin layer over the
   gets it, solutions removed (``editions.student_edition``);
 - :func:`write_solutions_edition` (``classroom solutions --out DIR``): the teacher's answer key;
 - :func:`grade_submissions` (``classroom grade SUBMISSIONS --out DIR``): nbgrader executes and
-  scores every student's notebooks and ``DIR/grades.csv`` gets one row per exercise
-  (``grading``);
+  scores every student's notebooks, each student on their own and, with bubblewrap, every
+  kernel in a sandbox (``grading``, ``sandbox``); ``DIR/grades.csv`` gets one row per exercise;
 - ``guide.update_guide`` (``classroom guide``): the generated tables of ``docs/teaching.md``.
 
 The self-study notebooks in ``notebooks/`` are never changed.  How a teacher uses all this is

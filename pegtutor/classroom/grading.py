@@ -15,8 +15,18 @@ What this module adds on top: the sources generated from the course's own notebo
 limit for a whole notebook as well as for a cell (:class:`TimedExecute`), submissions taken
 from one folder per student (self-study copies are accepted too: their exercise cells are
 found by their first line), and the results as ``grades.csv`` (one row per exercise) and
-``summary.csv`` (one row per student), with the feedback of every exercise.  Every file is
-written atomically.  Taught nowhere; described in ``docs/teaching.md``.
+``summary.csv`` (one row per student), with the feedback of every exercise.
+
+One submission cannot break another's grading: each student is graded in a scratch course
+folder with a scratch copy of the gradebook (:func:`grade_one`), and the class's gradebook,
+graded notebooks and tables are written from the students' own results
+(:class:`SubmissionResult`) once all are done.  A handed-in file is read without trusting it
+(not JSON, another nbformat version, a symbolic link: a row with the reason); a notebook whose
+kernel dies costs its own exercises (the student's other notebooks are graded again alone);
+stored outputs are cut by bytes (:func:`cap_outputs`).  With bubblewrap every kernel runs in a
+sandbox (``pegtutor.classroom.sandbox``); without it a warning says that student code runs
+with the teacher's rights.  Every file is written atomically.  Taught nowhere; described in
+``docs/teaching.md``.
 """
 
 from __future__ import annotations
@@ -507,10 +517,14 @@ def _autograde(
             write_notebook(dest / name, nb)
         sandbox = None
         if settings["bwrap"] is not None:
-            from pegtutor.classroom.sandbox import Sandbox, make_socket_dir
+            from pegtutor.classroom.sandbox import Sandbox, _fresh_uid, make_socket_dir
 
+            uid = _fresh_uid()
             sandbox = Sandbox(
-                settings["bwrap"], make_socket_dir(scratch), hide=tuple(settings["hide"])
+                settings["bwrap"],
+                make_socket_dir(scratch, uid),
+                hide=tuple(settings["hide"]),
+                uid=uid,
             )
         config = _config(
             scratch.resolve(),

@@ -19,10 +19,11 @@ read, change and delete whatever the teacher can, and use the network.  With bub
 The kernel talks to the grader over Unix sockets (``transport = "ipc"``) in one folder shared
 with the grader, ``socket_dir``, the only place on disk it can write (each file capped at
 ``max_file_bytes``).  When the grader runs as root, the kernel does not: bubblewrap sets up
-the mounts as root and ``setpriv`` then runs the kernel as ``nobody`` (uid 65534, no
-capabilities), since the process limit does not apply to root; the folders of Python and the
-course that ``nobody`` could not reach (a ``/root`` of mode 700, say) are shown to it
-read-only on an empty folder.  Otherwise bubblewrap runs unprivileged in a user namespace of
+the mounts as root and ``setpriv`` then runs the kernel as a user of its own (a uid of
+nobody's, drawn for this sandbox, no groups, no capabilities), since the process limit does not
+apply to root and counts every process of a uid: a fork bomb in one sandbox must not use up
+another's processes; the folders of Python and the course that such a user could not reach (a
+``/root`` of mode 700, say) are shown to it read-only on an empty folder.  Otherwise bubblewrap runs unprivileged in a user namespace of
 its own.
 
 :class:`SandboxedKernelManager` (from :func:`kernel_manager_class`) is the kernel manager
@@ -33,17 +34,28 @@ computer"); taught nowhere.
 from __future__ import annotations
 
 import os
+import secrets
 import shutil
 import stat
 import subprocess
 import sys
 import uuid
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
-__all__ = ["NOBODY", "Sandbox", "find_bwrap", "kernel_manager_class", "sandbox_command"]
+__all__ = [
+    "Sandbox",
+    "find_bwrap",
+    "kernel_manager_class",
+    "make_socket_dir",
+    "sandbox_command",
+]
 
-NOBODY = 65534  # the uid and gid a root grader's kernels run as
+UIDS = (10**6, 2**31 - 2)  # a root grader's kernels run as a uid drawn from these (no one's)
+
+
+def _fresh_uid() -> int:
+    return UIDS[0] + secrets.randbelow(UIDS[1] - UIDS[0])
 
 
 def find_bwrap() -> str | None:
@@ -83,6 +95,8 @@ class Sandbox:
         Processes (threads included) the kernel may have at once.
     max_file_bytes : int
         Largest file it may write.
+    uid : int
+        The user a root grader's kernel runs as (drawn afresh for each sandbox).
     """
 
     bwrap: str
@@ -92,9 +106,10 @@ class Sandbox:
     tmp_bytes: int = 512 * 2**20
     max_processes: int = 256
     max_file_bytes: int = 256 * 2**20
+    uid: int = field(default_factory=_fresh_uid)
 
 
-def _unreachable_by_nobody(path: Path) -> Path | None:
+def _unreachable_by_others(path: Path) -> Path | None:
     """The outermost folder on the way to ``path`` that others may not enter, or None."""
     for parent in [*reversed(path.parents), path]:
         try:
@@ -112,6 +127,13 @@ def _python_paths() -> list[Path]:
         if entry and os.path.isdir(entry):
             found.add(Path(os.path.realpath(entry)))
     return sorted(found)
+
+
+def _matplotlib_cache() -> Path:
+    """The grader's matplotlib cache folder (as ``matplotlib.get_cachedir`` finds it)."""
+    if os.environ.get("MPLCONFIGDIR"):
+        return Path(os.environ["MPLCONFIGDIR"])
+    return Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "matplotlib"
 
 
 def sandbox_command(sandbox: Sandbox, cmd: list[str], cwd: str) -> list[str]:
@@ -135,8 +157,8 @@ def sandbox_command(sandbox: Sandbox, cmd: list[str], cwd: str) -> list[str]:
     for folder in sandbox.hide:
         if os.path.isdir(folder):
             args += ["--perms", "0555", "--size", "65536", "--tmpfs", os.path.realpath(folder)]
-    if root:  # show nobody the folders of Python it could not reach
-        blocked = {b for p in _python_paths() if (b := _unreachable_by_nobody(p)) is not None}
+    if root:  # show the kernel's user the folders of Python it could not reach
+        blocked = {b for p in _python_paths() if (b := _unreachable_by_others(p)) is not None}
         for folder in sorted(blocked, key=lambda p: len(p.parts)):
             if not any(folder != other and other in folder.parents for other in blocked):
                 args += ["--perms", "0755", "--size", "65536", "--tmpfs", str(folder)]
@@ -155,6 +177,13 @@ def sandbox_command(sandbox: Sandbox, cmd: list[str], cwd: str) -> list[str]:
     args += ["--perms", "01777", "--size", str(sandbox.work_bytes), "--tmpfs", work]
     for entry in sorted(os.listdir(work)):  # the handed-in files, read-only
         args += ["--ro-bind", os.path.join(work, entry), os.path.join(work, entry)]
+    # matplotlib's font list, read-only in a writable cache folder: without it every kernel
+    # would spend seconds rebuilding it
+    mpl = "/tmp/.cache/matplotlib"
+    args += ["--perms", "01777", "--dir", "/tmp/.cache", "--perms", "01777", "--dir", mpl]
+    args += ["--setenv", "MPLCONFIGDIR", mpl]
+    for font_list in sorted(_matplotlib_cache().glob("fontlist-*.json")):
+        args += ["--ro-bind", str(font_list), f"{mpl}/{font_list.name}"]
     socket_dir = os.path.realpath(sandbox.socket_dir)
     args += ["--bind", socket_dir, socket_dir, "--chdir", work, "--setenv", "HOME", "/tmp"]
     # (ipykernel exits when its parent is pid 1, as bubblewrap is in its pid namespace;
@@ -163,8 +192,8 @@ def sandbox_command(sandbox: Sandbox, cmd: list[str], cwd: str) -> list[str]:
     if root:
         args += [
             "setpriv",
-            f"--reuid={NOBODY}",
-            f"--regid={NOBODY}",
+            f"--reuid={sandbox.uid}",
+            f"--regid={sandbox.uid}",
             "--clear-groups",
             "--bounding-set=-all",
             "--no-new-privs",
@@ -197,8 +226,8 @@ def kernel_manager_class(sandbox: Sandbox):
 
         def write_connection_file(self, **kwargs):
             super().write_connection_file(**kwargs)
-            if os.geteuid() == 0:  # the kernel runs as nobody: let it read its connection file
-                os.chown(self.connection_file, NOBODY, NOBODY)
+            if os.geteuid() == 0:  # the kernel runs as sandbox.uid: let it read this file
+                os.chown(self.connection_file, sandbox.uid, sandbox.uid)
 
         def format_kernel_cmd(self, extra_arguments=None):
             cmd = super().format_kernel_cmd(extra_arguments)
@@ -208,10 +237,11 @@ def kernel_manager_class(sandbox: Sandbox):
     return SandboxedKernelManager
 
 
-def make_socket_dir(parent: str | os.PathLike) -> str:
-    """A fresh folder for a kernel's sockets under ``parent``, writable by the kernel."""
+def make_socket_dir(parent: str | os.PathLike, uid: int) -> str:
+    """A fresh folder for a kernel's sockets under ``parent``, writable by the kernel (whose
+    user, when the grader is root, is ``uid``)."""
     path = Path(parent) / "sockets"
     path.mkdir(parents=True, exist_ok=True)
     if os.geteuid() == 0:
-        os.chown(path, NOBODY, NOBODY)
+        os.chown(path, uid, uid)
     return str(path)
