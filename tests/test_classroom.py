@@ -339,6 +339,12 @@ def test_notebook_time_limit_cuts_the_rest(tmp_path):
     for name in list((tmp_path / "subs").iterdir()):
         if name.name != "loop":
             shutil.rmtree(name)
+    # a cell that loops for ever before 99.double (check() stops a looping answer after its
+    # own time limit, pegtutor.exercises.TIME_LIMIT; this loop is no answer)
+    path = tmp_path / "subs" / "loop" / "99_fixture.ipynb"
+    nb = nbformat.read(path, as_version=4)
+    nb.cells.insert(_cell_of(nb, "99.double"), new_code_cell("while True:\n    pass"))
+    nbformat.write(nb, path)
     grade_submissions(
         tmp_path / "subs",
         tmp_path / "out",

@@ -27,7 +27,12 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from pegtutor.classroom import write_solutions_edition, write_student_edition
 from pegtutor.classroom.editions import find_exercises
-from pegtutor.classroom.grading import MAX_OUTPUT_BYTES, NO_SANDBOX, cap_outputs
+from pegtutor.classroom.grading import (
+    MAX_OUTPUT_BYTES,
+    NO_SANDBOX,
+    _capped_output_class,
+    cap_outputs,
+)
 from pegtutor.classroom.sandbox import UIDS, find_bwrap
 from tests.conftest import in_ci
 from tests.test_classroom import CHECKERS, _read, _solution, fixture_notebook
@@ -84,9 +89,10 @@ def _course(root: Path) -> tuple[Path, list[str], dict]:
 
 
 def _with_first_cell(nb: nbformat.NotebookNode, code: str) -> nbformat.NotebookNode:
-    """A copy of ``nb`` with a code cell ``code`` run before its exercises."""
+    """A copy of ``nb`` with a code cell ``code`` run before its exercises, after its imports."""
     nb = nbformat.from_dict(json.loads(json.dumps(nb)))
-    nb.cells.insert(1, new_code_cell(code))
+    imports = next(i for i, c in enumerate(nb.cells) if c.cell_type == "code")
+    nb.cells.insert(imports + 1, new_code_cell(code))
     assert find_exercises(nb)  # the layout still holds
     return nb
 
@@ -124,6 +130,8 @@ def test_hostile_submissions_in_the_sandbox_cost_only_their_own_grade(tmp_path, 
         return original(*args, work_bytes=small, tmp_bytes=small, **kwargs)
 
     monkeypatch.setattr(sandbox, "Sandbox", small_sandbox)
+    drawn, fresh_uid = [], sandbox._fresh_uid  # the uids this run's kernels get (as root)
+    monkeypatch.setattr(sandbox, "_fresh_uid", lambda: drawn.append(fresh_uid()) or drawn[-1])
     course, checkers, teacher = _course(tmp_path)
     fixture, other = teacher["99_fixture.ipynb"], teacher["98_other.ipynb"]
     # the teacher's files, outside the course, where a submission can see them (not /tmp)
@@ -272,15 +280,21 @@ for folder in [".", "/tmp"]:
     assert not reached and precious_text == "the teacher's own file\n" and not planted
     assert not Path("/etc/pegtutor-planted").exists()
     assert nbformat.read(subs / "good" / "99_fixture.ipynb", as_version=4) == fixture
-    # no process of a sandbox is left (the fork bomb's children included): as root, every
-    # sandbox has a uid of its own in UIDS; otherwise, none is in the grader's process group
+    # no process of this run's sandboxes is left (the fork bomb's children included): as
+    # root, every kernel ran as a uid of its own
     if os.geteuid() == 0:
+        assert len(drawn) >= 14 and all(uid >= UIDS[0] for uid in drawn)
         uids = subprocess.run(["ps", "-eo", "uid="], capture_output=True, text=True).stdout
-        assert not [u for u in uids.split() if int(u) >= UIDS[0]], "processes left running"
+        left = [u for u in uids.split() if int(u) in drawn]
+        assert not left, f"{len(left)} processes of the sandboxes left running"
 
     got = _points(_read(out / "grades.csv"))
-    for student in ["good", *hostile]:  # every attack failed: full marks, as if alone
-        assert {k: p for k, (p, _) in got[student].items()} == FULL, (student, got[student])
+    for student in ["good", *hostile]:  # every attack failed: full marks, as if alone ...
+        if student != "forkbomb":
+            assert {k: p for k, (p, _) in got[student].items()} == FULL, (student, got[student])
+    # ... but the fork bomb's: its own kernel, short of processes and interrupted, may lose
+    # the cells after the bomb (a cost of its own); its other notebook, another kernel, not
+    assert got["forkbomb"]["98.half"][0] == 1 and set(got["forkbomb"]) == set(FULL)
     for student in ("exits", "kills"):  # the notebook whose kernel died: 0, with the reason
         for key in ("99.sum", "99.double", "99.product"):
             points, feedback = got[student][key]
@@ -297,26 +311,24 @@ for folder in [".", "/tmp"]:
 
     with Gradebook(f"sqlite:///{out / 'nbgrader' / 'gradebook.db'}", "pegtutor") as gb:
         for student in ["good", *hostile]:
-            assert gb.find_submission("pegtutor", student).score == sum(FULL.values())
+            points = sum(p for p, _ in got[student].values())
+            assert gb.find_submission("pegtutor", student).score == points
         assert gb.find_submission("pegtutor", "exits").score == 1
     # the huge output is stored cut to its limit
     graded = out / "nbgrader" / "autograded" / "huge" / "pegtutor" / "99_fixture.ipynb"
     assert graded.stat().st_size < 3 * MAX_OUTPUT_BYTES
-    text = nbformat.read(graded, as_version=4).cells[1].outputs[0].text
+    cells = nbformat.read(graded, as_version=4).cells
+    text = next(c for c in cells if c.source == hostile["huge"]).outputs[0].text
     assert len(text.encode()) < MAX_OUTPUT_BYTES + 200 and "more bytes of output not kept" in text
     # what the attacks saw, in their own graded notebooks
-    seen = {
-        s: "".join(
-            o.get("text", "")
-            for o in nbformat.read(
-                out / "nbgrader" / "autograded" / s / "pegtutor" / "99_fixture.ipynb", as_version=4
-            )
-            .cells[1]
-            .get("outputs", [])
+    seen = {}
+    for student in ("net", "forkbomb", "diskfill"):
+        path = out / "nbgrader" / "autograded" / student / "pegtutor" / "99_fixture.ipynb"
+        cell = next(
+            c for c in nbformat.read(path, as_version=4).cells if c.source == hostile[student]
         )
-        for s in ("net", "forkbomb", "diskfill")
-    }
-    assert "CONNECTED" not in seen["net"] and seen["net"].count("refused") == 2
+        seen[student] = "".join(o.get("text", "") for o in cell.get("outputs", []))
+    assert "CONNECTED" not in seen["net"] and seen["net"].count("refused: (") == 2
     assert "fork refused after" in seen["forkbomb"]
     assert seen["diskfill"].count("No space left on device") == 2
     print("seconds per student:", result.seconds)
@@ -386,6 +398,10 @@ def test_outputs_are_cut_by_bytes_not_lines():
     assert "not kept" in nb.cells[0].outputs[1].data["text/plain"]
     assert nb.cells[0].outputs[2].text == "short\n"  # what fits is kept whole
     nbformat.validate(nb)
+    # the preprocessor the grader runs after each notebook does it (it is enabled)
+    nb.cells[0].outputs[2].text = "y" * 5000
+    nb, _ = _capped_output_class(1000)()(nb, {})
+    assert len(nb.cells[0].outputs[2].text.encode()) < 1100
 
 
 def test_a_handed_in_file_is_read_without_trusting_it(tmp_path):

@@ -470,9 +470,12 @@ def cap_outputs(nb: nbformat.NotebookNode, limit: int = MAX_OUTPUT_BYTES) -> int
 
 def _capped_output_class(limit: int):
     from nbconvert.preprocessors import Preprocessor
+    from traitlets import Bool
 
     class CapOutputBytes(Preprocessor):
         """Cut each stored output to ``limit`` bytes (:func:`cap_outputs`)."""
+
+        enabled = Bool(True)  # (nbconvert's preprocessors are off unless enabled)
 
         def preprocess(self, nb, resources):
             cap_outputs(nb, limit)
@@ -525,6 +528,7 @@ def _autograde(
                 make_socket_dir(scratch, uid),
                 hide=tuple(settings["hide"]),
                 uid=uid,
+                show=tuple(settings["show"]),
             )
         config = _config(
             scratch.resolve(),
@@ -780,6 +784,7 @@ def grade_submissions(
         "notebook_timeout": notebook_timeout,
         # what a sandboxed kernel must not see: every grading output and every submission
         "hide": [str(out.resolve()), str(submissions.resolve())],
+        "show": checkers,  # ... but the teacher's checkers, wherever they are
     }
     results = {
         student: grade_one(student, submissions / student, layout, worth, template, settings, out)

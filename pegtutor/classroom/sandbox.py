@@ -97,6 +97,10 @@ class Sandbox:
         Largest file it may write.
     uid : int
         The user a root grader's kernel runs as (drawn afresh for each sandbox).
+    show : tuple of str
+        Files or folders shown read-only even where they would be hidden (the teacher's
+        checker files, in ``/tmp`` or the output folder, say).  Python's own folders (the
+        interpreter, ``sys.path``) are always shown.
     """
 
     bwrap: str
@@ -107,6 +111,7 @@ class Sandbox:
     max_processes: int = 256
     max_file_bytes: int = 256 * 2**20
     uid: int = field(default_factory=_fresh_uid)
+    show: tuple[str, ...] = ()
 
 
 def _unreachable_by_others(path: Path) -> Path | None:
@@ -157,22 +162,25 @@ def sandbox_command(sandbox: Sandbox, cmd: list[str], cwd: str) -> list[str]:
     for folder in sandbox.hide:
         if os.path.isdir(folder):
             args += ["--perms", "0555", "--size", "65536", "--tmpfs", os.path.realpath(folder)]
-    if root:  # show the kernel's user the folders of Python it could not reach
+    covered = [Path("/tmp"), Path("/dev/shm")]  # folders replaced by an empty tmpfs
+    covered += [Path(os.path.realpath(f)) for f in sandbox.hide if os.path.isdir(f)]
+    if root:  # the folders of Python the kernel's user could not reach: empty, then shown
         blocked = {b for p in _python_paths() if (b := _unreachable_by_others(p)) is not None}
         for folder in sorted(blocked, key=lambda p: len(p.parts)):
             if not any(folder != other and other in folder.parents for other in blocked):
                 args += ["--perms", "0755", "--size", "65536", "--tmpfs", str(folder)]
-        made: set[Path] = set()
-        for path in _python_paths():
-            top = next((b for b in blocked if b == path or b in path.parents), None)
-            if top is None:
-                continue
-            # the folders on the way, made by hand: bubblewrap would make them mode 700
-            for folder in [p for p in reversed(path.parents) if top in p.parents]:
-                if folder not in made:
-                    made.add(folder)
-                    args += ["--perms", "0755", "--dir", str(folder)]
-            args += ["--ro-bind", str(path), str(path)]
+                covered.append(folder)
+    made: set[Path] = set()
+    for path in [*_python_paths(), *(Path(os.path.realpath(p)) for p in sandbox.show)]:
+        top = next((c for c in covered if c == path or c in path.parents), None)
+        if top is None or not path.exists():
+            continue  # visible as it is
+        # the folders on the way, made by hand: bubblewrap would make them mode 700
+        for folder in [p for p in reversed(path.parents) if top in p.parents]:
+            if folder not in made:
+                made.add(folder)
+                args += ["--perms", "0755", "--dir", str(folder)]
+        args += ["--ro-bind", str(path), str(path)]
     work = os.path.realpath(cwd)
     args += ["--perms", "01777", "--size", str(sandbox.work_bytes), "--tmpfs", work]
     for entry in sorted(os.listdir(work)):  # the handed-in files, read-only
@@ -188,7 +196,7 @@ def sandbox_command(sandbox: Sandbox, cmd: list[str], cwd: str) -> list[str]:
     args += ["--bind", socket_dir, socket_dir, "--chdir", work, "--setenv", "HOME", "/tmp"]
     # (ipykernel exits when its parent is pid 1, as bubblewrap is in its pid namespace;
     # --die-with-parent ends the kernel with the grader instead)
-    args += ["--unsetenv", "JPY_PARENT_PID", "--setenv", "PEGTUTOR_SANDBOX", "bubblewrap", "--"]
+    args += ["--unsetenv", "JPY_PARENT_PID", "--"]
     if root:
         args += [
             "setpriv",
