@@ -568,6 +568,7 @@ def debug_agent(width: float, seed: int):
     "'width': the cost width you would use}.",
     kind="concept",
     points=3,
+    time_limit=120.0,  # it re-runs the puck with the learner's width
 )
 def _debug_width(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     import warnings
