@@ -224,6 +224,30 @@ def _work_arrays(k: int, n: int) -> tuple[np.ndarray, np.ndarray]:
     return arrays
 
 
+def _pair_derivative_sums(ps, r, c, ZaAZb, za, zb, sum_A, Az, Mzz) -> None:
+    """sum(A), sum_ij A_ij z_ij and sum_ij A_ij z_ij z_ij^T of the pairs ``ps`` (into their
+    rows of ``sum_A``, ``Az``, ``Mzz``) from A's row sums ``r``, column sums ``c`` and
+    ``ZaAZb`` = Za^T A Zb, with z_ij = za_i + zb_j."""
+    sum_A[ps] = r.sum(1)
+    zaT, zbT = za.transpose(0, 2, 1), zb.transpose(0, 2, 1)
+    Az[ps] = (zaT @ r[:, :, None])[:, :, 0] + (zbT @ c[:, :, None])[:, :, 0]
+    Mzz[ps] = (
+        (zaT * r[:, None, :]) @ za + (zbT * c[:, None, :]) @ zb + ZaAZb + ZaAZb.transpose(0, 2, 1)
+    )
+
+
+def compiled_default() -> bool:
+    """Whether moment matching takes the compiled path (:mod:`pegtutor.mm_kernels`): yes unless
+    the environment variable ``PEGTUTOR_MOMENT_MATCH`` is ``numpy`` (the NumPy path below, the
+    one the course reads, is then used; both give the same numbers up to rounding)."""
+    import os
+
+    choice = os.environ.get("PEGTUTOR_MOMENT_MATCH", "compiled").strip().lower()
+    if choice not in {"compiled", "numpy"}:
+        raise ValueError(f"PEGTUTOR_MOMENT_MATCH must be 'compiled' or 'numpy'; got {choice!r}")
+    return choice == "compiled"
+
+
 def _moment_match(
     gp: GaussianProcess,
     X: np.ndarray,
@@ -233,12 +257,17 @@ def _moment_match(
     grad: bool,
     gain: bool = False,
     cross: bool = True,
+    compiled: bool | None = None,
 ) -> MomentMatch:
     """The computation of :func:`moment_match` on checked arguments (``X`` the GP's inputs,
     or a sparse GP's pseudo-inputs).  ``gain`` with ``grad``: also the derivatives of the
     gain ``K`` (they share every intermediate with those of the cross-covariance); ``cross``
     False: not those of the cross-covariance (``dcross_*`` None: long-term prediction with
-    angles carries the gain's instead, :func:`pegtutor.pilco.propagate`)."""
+    angles carries the gain's instead, :func:`pegtutor.pilco.propagate`).  ``compiled``: the
+    output pairs' n x n sums by :mod:`pegtutor.mm_kernels` (True) or by NumPy (False); None:
+    :func:`compiled_default`."""
+    if compiled is None:
+        compiled = compiled_default()
     n, D = X.shape
     beta = gp.beta_  # (E, n)
     E = beta.shape[0]
@@ -285,8 +314,21 @@ def _moment_match(
         Mzz = np.empty((len(ia), D, D))  # sum_ij A_ij z_ij z_ij^T
     sum_A = np.empty(len(ia))  # sum_ij W_ij Q_ij, W = beta_a beta_b^T - delta_ab Kinv_a
 
+    if compiled:  # the same sums from one compiled loop (pegtutor.mm_kernels)
+        from pegtutor.mm_kernels import pair_sums
+
+        r_all, c_all = np.empty((len(ia), n)), np.empty((len(ia), n))
+        ZaAZb_all = np.empty((len(ia), D, D))
+        rightT = np.ascontiguousarray(right.transpose(0, 2, 1))
+
     def pairs(ps: np.ndarray) -> None:  # the sums of the output pairs ps, into their rows
         a, b = ia[ps], ib[ps]
+        if compiled:
+            pair_sums(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r_all, c_all, ZaAZb_all)
+            if grad:
+                r, c, ZaAZb = r_all[ps], c_all[ps], ZaAZb_all[ps]
+                _pair_derivative_sums(ps, r, c, ZaAZb, Za[ps], Zb[ps], sum_A, Az, Mzz)
+            return
         Q, H = _work_arrays(len(a), n)  # (k, n, n) each
         np.matmul(left[ps], right[ps].transpose(0, 2, 1), out=Q)
         np.exp(Q, out=Q)
@@ -310,15 +352,7 @@ def _moment_match(
             r[k] -= h
             c[k] -= h
             ZaAZb[k] -= za[k].T @ (H[k] @ za[k])
-        sum_A[ps] = r.sum(1)
-        zaT, zbT = za.transpose(0, 2, 1), zb.transpose(0, 2, 1)
-        Az[ps] = (zaT @ r[:, :, None])[:, :, 0] + (zbT @ c[:, :, None])[:, :, 0]
-        Mzz[ps] = (
-            (zaT * r[:, None, :]) @ za
-            + (zbT * c[:, None, :]) @ zb
-            + ZaAZb
-            + ZaAZb.transpose(0, 2, 1)
-        )
+        _pair_derivative_sums(ps, r, c, ZaAZb, za, zb, sum_A, Az, Mzz)
 
     # the pairs are independent: each thread takes a batch of them (every t-th), or one batch
     # takes all when they are too small to share (pegtutor.parallel.thread_map)

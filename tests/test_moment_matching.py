@@ -168,9 +168,11 @@ def test_derivatives_with_respect_to_S_are_symmetric_and_grad_keeps_values():
     np.testing.assert_allclose(mm.dcov_dm, np.swapaxes(mm.dcov_dm, 0, 1), atol=0)
 
 
-def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit(monkeypatch):
+@pytest.mark.parametrize("path", ["numpy", "compiled"])
+def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit(monkeypatch, path):
     """Above THREADS_FROM_N the pairs are shared among threads, below it they go in one batch;
-    the numbers must not move."""
+    the numbers must not move (on either path of the pairs' sums)."""
+    monkeypatch.setenv("PEGTUTOR_MOMENT_MATCH", path)
     pairs_seen = []
     real = mm_module.thread_map
 
@@ -202,7 +204,8 @@ def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit
     monkeypatch.setattr(mm_module, "KEEP_WORK_ARRAYS_UP_TO", 50**2)  # too large to keep
     with thread_limit(2):
         unkept = mm_module._moment_match(gp, gp.X_, m, S, True, True, True)
-    assert mm_module._LOCAL.arrays is None  # let go, not held between calls
+    if path == "numpy":  # the compiled path keeps no n x n arrays
+        assert mm_module._LOCAL.arrays is None  # let go, not held between calls
     np.testing.assert_array_equal(unkept.dcov_dS, results[1, True].dcov_dS)
     pairs = [(results[1, g], results[2, g]) for g in (False, True)] + [(before, after)]
     for one, two in [*pairs, (results[1, True], results["batch"])]:
