@@ -115,24 +115,16 @@ def exp_array(x, out):
 
 
 @_jit
-def exp_range(x, out, j0, n):
-    for j in range(j0, n):
-        out[j] = exp1(x[j])
-
-
-@_jit
-def row_sum(v, j0, n):  # sum of v[j0:n], four partial sums in a fixed order
+def row_sum(v):  # sum of v, four partial sums in a fixed order
+    n = v.size
     s0 = s1 = s2 = s3 = 0.0
-    j = j0
-    while j + 4 <= n:
+    for j in range(n // 4):
+        s0 += v[4 * j]
+        s1 += v[4 * j + 1]
+        s2 += v[4 * j + 2]
+        s3 += v[4 * j + 3]
+    for j in range(4 * (n // 4), n):
         s0 += v[j]
-        s1 += v[j + 1]
-        s2 += v[j + 2]
-        s3 += v[j + 3]
-        j += 4
-    while j < n:
-        s0 += v[j]
-        j += 1
     return (s0 + s1) + (s2 + s3)
 
 
@@ -148,46 +140,53 @@ def one_pair(p, a, b, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb):
     M = np.zeros((D, D))  # sum_i A_ii Za_i Za_i^T (diagonal pair)
     Lp, RT, ba, bb, Ka, za, zb = left[p], rightT[p], beta[a], beta[b], Kinv[a], Z[a], Z[b]
     for i in range(n):
+        # row i of A from column j0 on (a diagonal pair: the upper triangle), in views that
+        # start at 0, so that the loops below run from 0 and are vectorised
         j0 = i if own else 0
-        for j in range(j0, n):  # log Q_ij
-            row[j] = Lp[i, 0] * RT[0, j]
+        L = n - j0
+        v, qv, bbv, csv = row[j0:], q[j0:], bb[j0:], cs[j0:]
+        l0, RT0 = Lp[i, 0], RT[0, j0:]
+        for t in range(L):  # log Q_ij
+            v[t] = l0 * RT0[t]
         for d in range(1, m):
-            ld = Lp[i, d]
-            for j in range(j0, n):
-                row[j] += ld * RT[d, j]
-        exp_array(row[j0:], q[j0:])  # a loop of its own: vectorised
+            ld, RTd = Lp[i, d], RT[d, j0:]
+            for t in range(L):
+                v[t] += ld * RTd[t]
+        exp_array(v, qv)
         bi = ba[i]
         if own:
-            for j in range(j0, n):
-                row[j] = (bi * bb[j] - Ka[i, j]) * q[j]
+            Kv = Ka[i, j0:]
+            for t in range(L):
+                v[t] = (bi * bbv[t] - Kv[t]) * qv[t]
         else:
-            for j in range(j0, n):
-                row[j] = (bi * bb[j]) * q[j]
-        for j in range(j0, n):  # row of A: into the sums
-            cs[j] += row[j]
+            for t in range(L):
+                v[t] = (bi * bbv[t]) * qv[t]
+        for t in range(L):  # row of A: into the sums
+            csv[t] += v[t]
         if own:  # A_ii once; the strict upper triangle stands for both halves
-            rs[i] = row_sum(row, i + 1, n)
+            strict = v[1:]
+            rs[i] = row_sum(strict)
             if grad:
-                Aii = row[i]
+                Aii = v[0]
                 for e in range(D):
                     for f in range(D):
                         M[e, f] += Aii * (za[i, e] * za[i, f])
                 for e in range(D):
-                    zie = za[i, e]
-                    for j in range(i + 1, n):
-                        Sz[e, j] += zie * row[j]
+                    zie, Sze = za[i, e], Sz[e, i + 1 :]
+                    for t in range(L - 1):
+                        Sze[t] += zie * strict[t]
         else:
-            rs[i] = row_sum(row, 0, n)
+            rs[i] = row_sum(v)
             if grad:
                 for e in range(D):
-                    zie = za[i, e]
-                    for j in range(n):
-                        Sz[e, j] += zie * row[j]
+                    zie, Sze = za[i, e], Sz[e]
+                    for t in range(n):
+                        Sze[t] += zie * v[t]
     if own:  # full row sums = column sums of the upper part + strict row sums
         for i in range(n):
             rs[i] += cs[i]
             cs[i] = rs[i]
-    sum_A[p] = row_sum(rs, 0, n)
+    sum_A[p] = row_sum(rs)
     if not grad:
         return
     r[p] = rs
