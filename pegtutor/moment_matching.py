@@ -48,6 +48,12 @@ batches, each a few stacked (k, n, n) numpy calls; for a GP of at least ``THREAD
 points each thread takes a batch (:func:`pegtutor.parallel.thread_map`), with the same
 numbers, bit for bit, as one batch of all of them.
 
+Two paths compute each pair's n x n sums: the NumPy code below (``pairs`` in
+:func:`_moment_match`), the one ``07_moment_matching.ipynb`` reads, and by default the same
+sums from compiled loops, :mod:`pegtutor.mm_kernels` (numba; no n x n array is stored, half of
+a diagonal pair's matrix is computed).  They agree to rounding (``tests/test_mm_kernels.py``);
+the environment variable ``PEGTUTOR_MOMENT_MATCH=numpy`` selects the NumPy path everywhere.
+
 Taught in ``07_moment_matching.ipynb``.
 """
 
