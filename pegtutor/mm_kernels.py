@@ -13,23 +13,25 @@ column sums c = A^T 1 and the D x D matrix Za^T A Zb.  The NumPy path of
 memory, takes its exp and multiplies; here one compiled loop makes each row of A and adds it
 into the sums at once, Q never stored.  Two things make it fast:
 
-- ``exp`` is written out (:func:`_exp`: Cody-Waite reduction by ln 2, a degree-13 Taylor
+- ``exp`` is written out (``exp1``: Cody-Waite reduction by ln 2, a degree-13 Taylor
   polynomial, the power of two put into the exponent bits) so that the compiler turns a row of
-  them into AVX2 vector code; the C library's ``exp``, which numpy calls for float64 on AVX2,
-  is one value at a time and was two thirds of the time.  It agrees with it to within 2 ulp
-  (``tests/test_mm_kernels.py``).
+  them into AVX2 vector code, about twice as fast as the C library's ``exp`` that numpy calls
+  for float64 on AVX2 one value at a time (the largest part of the time).  It agrees with it
+  within 1 ulp (``tests/test_mm_kernels.py``).
+- every loop over a row runs over a view that starts at 0 (a loop from a runtime start keeps
+  numba's negative-index checks in it, and the vectoriser out: twice the time).
 - a diagonal pair (a, a) has a symmetric Q (and A): only its upper triangle is computed, half
   the exponentials of that pair (four of the ten pairs for E = 4).
 
 Reproducibility.  Compiled without ``fastmath``: no reassociation of sums and no fused
-multiply-adds, so each sum is taken in the order the loops write and every operation is an
-IEEE float64 one; the exponential is the polynomial above, not the C library's.  The numbers
+multiply-adds (the generated code has none), so each sum is taken in the order the loops
+write and every operation is an IEEE float64 one; the exponential is the polynomial above, not the C library's.  The numbers
 are therefore the same on any x86-64 CPU numba compiles for (AVX2 or AVX-512 vector widths
 change how many lanes run at once, not what each computes), and the same for any number of
 threads (each pair's sums are made by one thread, in one order).  They differ from the NumPy
 path's by rounding (a few 1e-16 relative in each term; ``tests/test_mm_kernels.py`` bounds it).
 
-Compiling takes a few seconds (tens on a loaded machine), which every process would pay (a
+Compiling takes a few seconds (45 s on a loaded machine), which every process would pay (a
 notebook's kernel, each worker of ``--jobs``), so the kernels are cached on disk by numba
 (``cache=True``: in ``pegtutor/__pycache__``, keyed by the source, the argument types and the
 CPU; numba compiles afresh if the entry is missing, stale or unreadable).  Unlike
