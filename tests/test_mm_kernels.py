@@ -115,7 +115,7 @@ def test_compiled_equals_the_oracle_on_a_sparse_gp():
     rng = np.random.default_rng(3)
     X = rng.uniform(-2, 2, size=(300, 6))
     Y = np.sin(X @ rng.standard_normal((6, 4))) + 0.01 * rng.standard_normal((300, 4))
-    sgp = SparseGP(n_pseudo=40, seed=0, pseudo_maxiter=20, n_restarts=0).fit(X, Y)
+    sgp = SparseGP(n_pseudo=40, seed=0, pseudo_max_iter=20, n_restarts=0).fit(X, Y)
     m, S = input_gaussian(6, 4)
     check(sgp, sgp.Xu_, m, S)
 
