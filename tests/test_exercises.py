@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from pegtutor.exercises import check, exercise, grade, is_correct, registry, yours_or_reference
-from pegtutor.exercises.diagnose import compare, first_disagreement
+from pegtutor.exercises.diagnose import across_cases, compare, first_disagreement
 from pegtutor.scene import default_scene
 
 
@@ -133,10 +133,23 @@ def test_compare_diagnoses_the_usual_mistakes():
     assert "shape (3,)" in compare(np.ones(3), want)
     assert "transpose" in compare(want.T, want)
     assert "wrong sign" in compare(-want, want)
-    assert "0.5 times" in compare(0.5 * want, want)
+    assert "constant factor" not in compare(0.5 * want, want)  # one case: any error is a factor
+    assert compare(0.865, 1.0) == "the result is 0.865; the right value is 1."
     assert "non-finite" in compare(want * np.nan, want)
     assert "up to 1" in compare(want + np.eye(2), want)
     assert "number or an array" in compare("x", want)
     calls = [("x = 1", (1.0,)), ("x = 2", (2.0,))]
     assert first_disagreement(lambda x: x * x, lambda x: x * x, calls) is None
     assert first_disagreement(lambda x: 2 * x, lambda x: x * x, calls).startswith("on x = 1")
+
+
+def test_a_constant_factor_or_offset_is_named_only_when_two_cases_share_it():
+    a, b = np.array([1.0, -2.0]), np.array([[3.0, 0.5], [0.25, 4.0]])
+    assert across_cases([(0.5 * a, a)]) is None  # a single case says nothing
+    assert "0.5 times" in across_cases([(0.5 * a, a), (0.5 * b, b)], "Q")
+    assert across_cases([(0.5 * a, a), (0.7 * b, b)]) is None
+    assert "0.1 more" in across_cases([(a + 0.1, a), (b + 0.1, b), (2.1, 2.0)])
+    assert "0.25 less" in across_cases([(-1.25, -1.0), (2.75, 3.0)])
+    # F - 1 on two cases: an offset, never a factor
+    message = across_cases([(0.8 - 1, 0.8), (-3.0 - 1, -3.0)], "F")
+    assert "added constant" in message and "factor" not in message

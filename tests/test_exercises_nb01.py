@@ -38,9 +38,9 @@ def _loop_sweep(P, R, gamma, V):
     return out
 
 
-def test_sweep_accepts_the_reference_and_an_independent_loop():
+def test_sweep_refuses_the_reference_and_accepts_an_independent_loop():
     for seed in range(3):
-        assert is_correct("01.sweep", bellman_sweep, seed=seed)
+        assert not is_correct("01.sweep", bellman_sweep, seed=seed)
         assert is_correct("01.sweep", _loop_sweep, seed=seed)
     assert is_correct("01.sweep", lambda P, R, g, V: np.max(R + g * P @ V, axis=1), seed=7)
 

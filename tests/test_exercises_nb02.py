@@ -56,15 +56,27 @@ def test_q_update_reference_matches_a_hand_computation():
     assert q_update(Q.copy(), 0, 0, -1.0, 1, False, True, 0.5, 0.9)[0, 0] == 0.25
 
 
-def test_q_update_accepts_the_reference_and_an_independent_version():
+def test_q_update_refuses_the_reference_and_accepts_an_independent_version():
     for seed in range(3):
-        assert is_correct("02.q-update", q_update, seed=seed)
+        assert not is_correct("02.q-update", q_update, seed=seed)
         assert is_correct("02.q-update", _by_hand, seed=seed)
 
     def in_place_returning_none(Q, s, a, r, s2, terminated, truncated, alpha, gamma):
-        q_update(Q, s, a, r, s2, terminated, truncated, alpha, gamma)
+        Q[...] = _by_hand(Q, s, a, r, s2, terminated, truncated, alpha, gamma)
 
+    def new_table(Q, s, a, r, s2, terminated, truncated, alpha, gamma):
+        return _by_hand(Q.copy(), s, a, r, s2, terminated, truncated, alpha, gamma)
+
+    def both_but_different(Q, s, a, r, s2, terminated, truncated, alpha, gamma):
+        right = _by_hand(Q.copy(), s, a, r, s2, terminated, truncated, alpha, gamma)
+        Q[s, a] += 1.0
+        return right
+
+    # the contract: update the caller's Q in place, or return a new table (q_learning's)
     assert is_correct("02.q-update", in_place_returning_none, seed=0)
+    assert is_correct("02.q-update", new_table, seed=0)
+    ok, message = _verdict("02.q-update", both_but_different, np.random.default_rng(0))
+    assert not ok and "changed the caller's Q in place into something else" in message
 
 
 @pytest.mark.parametrize(

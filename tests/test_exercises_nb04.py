@@ -58,9 +58,9 @@ def test_shaping_reward_reference_by_hand():
     assert shaping_reward(Phi, 0.9, 0, 2, True) == pytest.approx(3.0)  # Phi(goal) ignored
 
 
-def test_shaping_reward_accepts_the_reference_and_an_independent_version():
+def test_shaping_reward_refuses_the_reference_and_accepts_an_independent_version():
     for seed in range(3):
-        assert is_correct("04.shaping-reward", shaping_reward, seed=seed)
+        assert not is_correct("04.shaping-reward", shaping_reward, seed=seed)
         assert is_correct("04.shaping-reward", _by_hand, seed=seed)
 
 

@@ -82,7 +82,7 @@ def mm_variance(X, beta, Kinv, lengthscales, signal_var, noise_var, m, S):
 def _monte_carlo_case():
     from pegtutor.exercises.nb07 import _mm_case
 
-    return _mm_case(np.random.default_rng(5))
+    return _mm_case(np.random.default_rng(5), 7, 2)
 
 
 def test_mm_solutions_agree_with_monte_carlo():

@@ -136,7 +136,7 @@ def test_propagate_solution_agrees_with_monte_carlo():
     from pegtutor.pilco import simulate_gp
     from pegtutor.policies import LinearPolicy
 
-    _, gp, A_, b_, m, S_ = _propagate_case(np.random.default_rng(1))
+    _, gp, A_, b_, m, S_ = _propagate_case(np.random.default_rng(1), 4, 2, 20)
     m1, S1 = propagate_step(gp, A_, b_, m, S_)
     x = simulate_gp(gp, LinearPolicy(A_, b_), m, S_, horizon=1, n_particles=20_000, seed=0)[-1]
     assert np.allclose(m1, x.mean(0), atol=4 * np.sqrt(np.diag(S1).max() / len(x)))

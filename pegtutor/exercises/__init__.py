@@ -27,7 +27,16 @@ notebook), its ``kind`` and its ``points``:
 - ``"compute"``: a number, array or list worked out by hand or with a few lines of code;
 - ``"concept"``: a choice or a short answer that shows a reading of the idea;
 - ``"implement"``: a function the learner writes; the checker calls it on fresh random cases
-  it never showed, compares with the package's implementation and names what is wrong.
+  it never showed, compares with the package's implementation and names what is wrong;
+- ``"written"``: a short explanation in words, graded by the teacher with the rubric kept in
+  the registry (``check`` has nothing to check; the classroom edition makes it an nbgrader
+  manually graded cell).
+
+An ``implement`` exercise also says, as data, which package functions compute its answer
+(``refuses``: calling any of them from the learner's function scores 0, see
+:mod:`pegtutor.exercises.guard`), what the learner may build on (``may_call``), which
+arguments the contract updates in place (``in_place``; every other array argument must come
+back unchanged) and which function :func:`yours_or_reference` falls back to (``reference``).
 
 ``check`` prints whether the answer is right and, if not, a hint; it never raises, whatever
 the answer, so a notebook with unanswered exercises still runs top to bottom.  ``grade``
@@ -48,6 +57,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from pegtutor.exercises.guard import Refused, guarded
+
 __all__ = [
     "KINDS",
     "Exercise",
@@ -56,11 +67,12 @@ __all__ = [
     "grade",
     "is_correct",
     "registry",
+    "written",
     "yours_or_reference",
 ]
 
-KINDS = ("compute", "concept", "implement")
-DEFAULT_POINTS = {"compute": 1, "concept": 1, "implement": 3}
+KINDS = ("compute", "concept", "implement", "written")
+DEFAULT_POINTS = {"compute": 1, "concept": 1, "implement": 3, "written": 2}
 
 
 @dataclass(frozen=True)
@@ -82,6 +94,19 @@ class Exercise:
     checker : callable
         ``checker(answer, rng=None) -> (correct, message)``; ``rng`` draws the test cases of
         an ``implement`` exercise (fresh ones when ``None``; the other kinds ignore it).
+    reference : str
+        ``implement``: import path of the package's function that :func:`yours_or_reference`
+        falls back to (``""`` when there is none).
+    refuses : tuple of str
+        ``implement``: import paths of the package functions that compute the answer; the
+        learner's function must not call them (:mod:`pegtutor.exercises.guard`).
+    may_call : tuple of str
+        ``implement``: what the learner may build on (told in the refusal's message).
+    in_place : dict
+        ``implement``: ``argument name -> position`` of the arguments the contract updates in
+        place (exempt from the unchanged-inputs rule; the checker checks the update).
+    question, rubric : str
+        ``written``: the question as the notebook prints it, and the teacher's rubric.
     """
 
     key: str
@@ -90,12 +115,28 @@ class Exercise:
     points: int
     hint: str
     checker: Callable[[object, np.random.Generator], tuple[bool, str]]
+    reference: str = ""
+    refuses: tuple[str, ...] = ()
+    may_call: tuple[str, ...] = ()
+    in_place: tuple[tuple[str, int], ...] = ()
+    question: str = ""
+    rubric: str = ""
 
 
 _REGISTRY: dict[str, Exercise] = {}
 
 
-def exercise(key: str, hint: str = "", kind: str = "compute", points: int | None = None):
+def exercise(
+    key: str,
+    hint: str = "",
+    kind: str = "compute",
+    points: int | None = None,
+    *,
+    reference: str = "",
+    refuses: tuple[str, ...] = (),
+    may_call: tuple[str, ...] = (),
+    in_place: dict[str, int] | None = None,
+):
     """Register a checker as exercise ``key``.
 
     The checker is ``fn(answer) -> bool | (bool, message)``, or, for ``kind="implement"``,
@@ -103,11 +144,14 @@ def exercise(key: str, hint: str = "", kind: str = "compute", points: int | None
     ``numpy.random.Generator`` that draws the cases the learner's function is tried on.  It
     may raise ``TypeError`` or ``ValueError`` for answers of the wrong kind; the learner sees
     the message, not a traceback.  ``points`` defaults to 1 (3 for ``implement``).
+    ``reference``, ``refuses``, ``may_call`` and ``in_place`` are the data of an
+    ``implement`` exercise described in :class:`Exercise` (every course exercise refuses at
+    least one function; ``tests/test_exercises.py`` checks that).  (``written`` questions are registered with
+    :func:`written`.)
     """
-    if not (isinstance(key, str) and len(key) > 3 and key[:2].isdigit() and key[2] == "."):
-        raise ValueError(f"key must read 'NN.name' (NN the notebook's number), got {key!r}")
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    _check_key(key)
+    if kind not in KINDS or kind == "written":
+        raise ValueError(f"kind must be one of {KINDS[:-1]} (written: use written()), got {kind!r}")
     if points is None:
         points = DEFAULT_POINTS[kind]
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
@@ -126,12 +170,64 @@ def exercise(key: str, hint: str = "", kind: str = "compute", points: int | None
                 return bool(result[0]), str(result[1])
             return bool(result), ""
 
-        if key in _REGISTRY:
-            raise ValueError(f"exercise {key!r} is registered twice")
-        _REGISTRY[key] = Exercise(key, key[:2], kind, points, hint, checker)
+        _add(
+            Exercise(
+                key,
+                key[:2],
+                kind,
+                points,
+                hint,
+                checker,
+                reference=reference,
+                refuses=tuple(refuses),
+                may_call=tuple(may_call),
+                in_place=tuple((in_place or {}).items()),
+            )
+        )
         return fn
 
     return register
+
+
+def _check_key(key: str) -> None:
+    if not (isinstance(key, str) and len(key) > 3 and key[:2].isdigit() and key[2] == "."):
+        raise ValueError(f"key must read 'NN.name' (NN the notebook's number), got {key!r}")
+
+
+def _add(ex: Exercise) -> None:
+    if ex.key in _REGISTRY:
+        raise ValueError(f"exercise {ex.key!r} is registered twice")
+    _REGISTRY[ex.key] = ex
+
+
+def _not_checked(answer: object) -> tuple[bool, str]:
+    return False, "a written answer is graded by your teacher; check has nothing to say."
+
+
+def written(key: str, question: str, rubric: str, points: int = DEFAULT_POINTS["written"]) -> None:
+    """Register written question ``key``: an explanation in words, graded by hand.
+
+    ``question`` is printed in the notebook (in the Markdown cell that starts
+    ``**Written question NN.k**``); ``rubric`` says what earns the ``points`` (shown in the
+    teacher's edition only).
+    """
+    _check_key(key)
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise ValueError(f"points must be a positive integer, got {points!r}")
+    if not question.strip() or not rubric.strip():
+        raise ValueError(f"written question {key!r} needs a question and a rubric")
+    _add(
+        Exercise(
+            key,
+            key[:2],
+            "written",
+            points,
+            "",
+            lambda answer, rng=None: _not_checked(answer),
+            question=question.strip(),
+            rubric=rubric.strip(),
+        )
+    )
 
 
 def registry() -> dict[str, Exercise]:
@@ -159,8 +255,14 @@ def _verdict(key: str, answer: object, rng: np.random.Generator) -> tuple[bool |
     ex = exercises[key]
     if answer is None or answer is Ellipsis:
         return None, "Not answered yet: replace None with your answer and run the cell again."
+    if ex.kind == "written":
+        return None, "A written answer: your teacher grades it with the course's rubric."
+    if ex.kind == "implement" and callable(answer):
+        answer = guarded(answer, ex.refuses, ex.may_call, dict(ex.in_place))
     try:
         ok, message = ex.checker(answer, rng)
+    except Refused as err:
+        ok, message = False, str(err)
     except NotImplementedError:
         name = getattr(answer, "__name__", "your function")
         return None, f"Not written yet: replace the `raise NotImplementedError` in {name}."
@@ -210,13 +312,21 @@ def grade(key: str, answer: object, seed: int) -> tuple[int, str]:
     return (ex.points if ok is True else 0), message
 
 
-def yours_or_reference(key: str, yours: Callable, reference: Callable) -> Callable:
-    """The learner's function if it passes exercise ``key``, else the package's ``reference``.
+def yours_or_reference(key: str, yours: Callable, reference: Callable | None = None) -> Callable:
+    """The learner's function if it passes exercise ``key``, else the package's reference.
 
     Used right after a "build it" exercise, so the rest of the notebook runs the learner's
     code once it is right and still runs (on the package's code) before it is.  Prints which
-    one is used.
+    one is used.  ``reference`` defaults to the exercise's registered ``reference`` (an
+    import path resolved here, so the notebook never imports the answer itself).
     """
+    if reference is None:
+        from pegtutor.exercises.guard import resolve
+
+        path = registry()[key].reference
+        if not path:
+            raise ValueError(f"exercise {key!r} has no registered reference: pass one")
+        reference = resolve(path)
     name = getattr(reference, "__qualname__", "the package's function")
     if is_correct(key, yours):
         print(f"Using your {getattr(yours, '__name__', 'function')} from here on.")

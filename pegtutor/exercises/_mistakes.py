@@ -12,7 +12,7 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from pegtutor.exercises.diagnose import compare
+from pegtutor.exercises.diagnose import across_cases, compare
 
 
 def _close(got: object, want: object, rtol: float, atol: float) -> bool:
@@ -38,18 +38,12 @@ def judge(
     With ``unpack`` the function returns a tuple and each part (named by ``unpack``) is
     compared separately.  Returns ``(True, "")`` or ``(False, what is wrong on which case)``.
     """
-    n = 0
-    for description, args, want, mistakes in cases:
-        n += 1
+    cases = list(cases)
+    for k, (description, args, want, mistakes) in enumerate(cases):
         got = yours(*(a.copy() if isinstance(a, np.ndarray) else a for a in args))
-        if got is None:
-            return False, f"your {name} returns None: it must return its result."
-        if unpack is not None:
-            if not isinstance(got, (tuple, list)) or len(got) != len(unpack):
-                return False, f"your {name} must return {len(unpack)} things: {', '.join(unpack)}."
-            parts = list(zip(unpack, got, want, strict=True))
-        else:
-            parts = [(name, got, want)]
+        parts = _parts(got, want, name, unpack)
+        if isinstance(parts, str):
+            return False, f"on {description}: {parts}"
         if all(_close(g, w, rtol, atol) for _, g, w in parts):
             continue
         for diagnosis, wrong in mistakes.items():
@@ -61,11 +55,43 @@ def judge(
                 _close(m, w, rtol, atol) for (_, _, w), m in zip(parts, wrong_parts, strict=True)
             ):
                 return False, f"on {description}: {diagnosis}"
-        for part, g, w in parts:
+        for i, (part, g, w) in enumerate(parts):
             problem = compare(g, w, part, rtol, atol)
             if problem:
-                return False, f"on {description}: {problem}"
-    return True, f"It agrees with pegtutor on {n} random cases it had never shown you."
+                later = _wrong_later(yours, cases[k + 1 :], name, unpack, i, rtol, atol)
+                pattern = across_cases([(g, w), *later], part)
+                return False, f"on {description}: {problem}" + (
+                    f" And {pattern}" if pattern else ""
+                )
+    return True, f"It agrees with pegtutor on {len(cases)} random cases it had never shown you."
+
+
+def _parts(got, want, name, unpack):
+    """``[(part name, yours, right), ...]``, or a sentence when ``got`` has the wrong form."""
+    if got is None:
+        return f"your {name} returns None: it must return its result."
+    if unpack is None:
+        return [(name, got, want)]
+    if not isinstance(got, tuple | list) or len(got) != len(unpack):
+        return f"your {name} must return {len(unpack)} things: {', '.join(unpack)}."
+    return list(zip(unpack, got, want, strict=True))
+
+
+def _wrong_later(yours, cases, name, unpack, i, rtol, atol):
+    """``(yours, right)`` of part ``i`` on the later cases the function also gets wrong."""
+    pairs = []
+    for _, args, want, _ in cases:
+        try:
+            got = yours(*(a.copy() if isinstance(a, np.ndarray) else a for a in args))
+        except Exception:  # the first wrong case is what the learner is told about
+            break
+        parts = _parts(got, want, name, unpack)
+        if isinstance(parts, str):
+            break
+        _, g, w = parts[i]
+        if not _close(g, w, rtol, atol):
+            pairs.append((g, w))
+    return pairs
 
 
 def spd(rng: np.random.Generator, d: int, scale: float = 1.0) -> np.ndarray:

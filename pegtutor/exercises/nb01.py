@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pegtutor.exercises import exercise
-from pegtutor.exercises.diagnose import compare
+from pegtutor.exercises.diagnose import across_cases, compare, later_pairs
 from pegtutor.grid import PegGridEnv
 from pegtutor.mdp import bellman_sweep, policy_evaluation, random_mdp, value_iteration_history
 
@@ -90,32 +90,29 @@ _WRONG_SWEEPS = (
 )
 
 
+# The sizes a sweep is tried on: random MDPs of two sizes, the notebook's 15 x 15 grid
+# (S = 225, A = 4) and a smaller grid; a loop hard-coded to one of them fails on the others.
+SWEEP_SIZES = ((3, 2), (9, 3))
+NOTEBOOK_GRID = 15
+
+
 def _sweep_cases(rng: np.random.Generator):
-    for k in range(3):
-        S, A = int(rng.integers(4, 9)), int(rng.integers(2, 5))
+    for k, (S, A) in enumerate(SWEEP_SIZES):
         gamma = float(rng.uniform(0.5, 0.95))
         mdp = random_mdp(S, A, gamma=gamma, seed=int(rng.integers(2**31)))
         V = rng.normal(0.0, 3.0, size=S)
         yield (
             f"a random MDP with S = {S}, A = {A}, gamma = {gamma:.3f} (case {k + 1})",
-            (
-                mdp.P,
-                mdp.R,
-                gamma,
-                V,
-            ),
+            (mdp.P, mdp.R, gamma, V),
         )
-    grid = PegGridEnv(int(rng.integers(5, 8))).to_mdp(0.9)
-    V = rng.normal(-5.0, 2.0, size=grid.n_states)
-    yield (
-        f"PegGridEnv({grid.n_states**0.5:.0f}) with gamma = 0.9 and a random V",
-        (
-            grid.P,
-            grid.R,
-            0.9,
-            V,
-        ),
-    )
+    for size in (NOTEBOOK_GRID, int(rng.integers(5, 8))):
+        grid = PegGridEnv(size).to_mdp(0.9)
+        V = rng.normal(-5.0, 2.0, size=grid.n_states)
+        yield (
+            f"PegGridEnv({size}) (S = {grid.n_states}, A = {grid.n_actions}) with gamma = 0.9 "
+            "and a random V",
+            (grid.P, grid.R, 0.9, V),
+        )
 
 
 @exercise(
@@ -123,13 +120,20 @@ def _sweep_cases(rng: np.random.Generator):
     hint="Q = R + gamma * P @ V is the look-ahead (S, A) of Eq 3-4 with V in place of V^pi; "
     "a sweep keeps its best action in every state: Q.max(axis=1).",
     kind="implement",
+    reference="pegtutor.mdp.bellman_sweep",
+    refuses=(
+        "pegtutor.mdp.bellman_sweep",
+        "pegtutor.mdp.bellman_backup",
+        "pegtutor.mdp.value_iteration",
+        "pegtutor.mdp.value_iteration_history",
+    ),
 )
 def _sweep(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(answer):
         raise TypeError("give the function vi_sweep(P, R, gamma, V) itself")
-    for description, (P, R, g, V) in _sweep_cases(rng):
-        V_given = V.copy()
-        got = answer(P.copy(), R.copy(), g, V_given)
+    cases = list(_sweep_cases(rng))
+    for k, (description, (P, R, g, V)) in enumerate(cases):
+        got = answer(P, R, g, V)
         want = bellman_sweep(P, R, g, V)
         got_arr = np.asarray(got, dtype=float) if got is not None else None
         if got_arr is None:
@@ -145,12 +149,9 @@ def _sweep(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
                     return False, f"On {description}: {message}"
         problem = compare(got_arr, want, "V_new")
         if problem:
-            return False, f"On {description}: {problem}"
-        if not np.array_equal(V_given, V):
-            return False, (
-                f"on {description}: right values, but your function wrote into V; leave "
-                "the argument alone and return a new array."
-            )
+            later = later_pairs(answer, bellman_sweep, cases[k + 1 :], "V_new")
+            pattern = across_cases([(got_arr, want), *later], "V_new")
+            return False, f"On {description}: {problem}" + (f" And {pattern}" if pattern else "")
     return True, (
         "That is one sweep of value iteration (Eq 3-3 as an update); the cell below "
         "iterates it on the grid."

@@ -158,16 +158,23 @@ _WRONG_UPDATES = {
 }
 
 
+# Table sizes (S, A) the update is tried on: the notebook's 10 x 10 grid and two others.
+UPDATE_SIZES = ((100, 4), (6, 2), (13, 5))
+
+
 def _update_cases(rng: np.random.Generator):
     """(description, args) cases: an ordinary step, a terminal one, a truncated one, a loop."""
-    S, A = int(rng.integers(5, 9)), int(rng.integers(2, 5))
-    for what in (
-        "an ordinary step",
-        "a step into a terminal state",
-        "a truncated step",
-        "a step that stays in the same state",
-        "another ordinary step",
+    for k, what in enumerate(
+        (
+            "an ordinary step",
+            "a step into a terminal state",
+            "a truncated step",
+            "a step that stays in the same state",
+            "another ordinary step",
+            "another step into a terminal state",
+        )
     ):
+        S, A = UPDATE_SIZES[k % len(UPDATE_SIZES)]
         Q = rng.normal(-4.0, 3.0, size=(S, A))
         s, a, s2 = int(rng.integers(S)), int(rng.integers(A)), int(rng.integers(S))
         if what.startswith("a step that stays"):
@@ -176,7 +183,7 @@ def _update_cases(rng: np.random.Generator):
             s2 = (s + 1) % S
         r = float(np.round(rng.normal(-1.0, 1.0), 3))
         alpha, gamma = float(rng.uniform(0.1, 0.9)), float(rng.uniform(0.5, 0.99))
-        terminated, truncated = what == "a step into a terminal state", what == "a truncated step"
+        terminated, truncated = "terminal" in what, what == "a truncated step"
         text = (
             f"{what} (s={s}, a={a}, r={r}, s'={s2}, terminated={terminated}, "
             f"truncated={truncated}, alpha={alpha:.3f}, gamma={gamma:.3f}, Q of shape {S} x {A})"
@@ -184,21 +191,31 @@ def _update_cases(rng: np.random.Generator):
         yield text, (Q, s, a, r, s2, terminated, truncated, alpha, gamma)
 
 
+def _reference_update(Q, *rest):
+    return q_update(Q.copy(), *rest)
+
+
 @exercise(
     "02.q-update",
     hint="target = r if terminated else r + gamma * Q[s_next].max() (truncated or not); then "
     "Q[s, a] += alpha * (target - Q[s, a]); return Q.",
     kind="implement",
+    reference="pegtutor.qlearning.q_update",
+    refuses=("pegtutor.qlearning.q_update",),
+    in_place={"Q": 0},
 )
 def _q_update(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
+    """The contract is q_learning's ``update``: Q may be updated in place (it is exempt from the
+    unchanged-inputs rule), and what the function returns, or else the table it updated, must
+    be the update; a table changed in place must hold the update too."""
     if not callable(answer):
         raise TypeError("give the function q_update itself")
     for description, args in _update_cases(rng):
         Q = args[0]
         mine = Q.copy()
         returned = answer(mine, *args[1:])
+        want = _reference_update(Q, *args[1:])
         got = mine if returned is None else np.asarray(returned, dtype=float)
-        want = q_update(Q.copy(), *args[1:])
         if got.shape == want.shape and not np.allclose(got, want, atol=1e-9):
             s, a = args[1], args[2]
             others = np.ones(want.shape, dtype=bool)
@@ -214,6 +231,12 @@ def _q_update(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
         problem = compare(got, want, "the updated Q")
         if problem:
             return False, f"On {description}: {problem}"
+        if not np.array_equal(mine, Q) and not np.allclose(mine, want, atol=1e-9):
+            return False, (
+                f"On {description}: you return the right table, but you also changed the "
+                "caller's Q in place into something else. The contract lets you update Q in "
+                "place (then return it) or return a new table, not both with different values."
+            )
     return True, (
         "Terminal steps use r alone, truncated ones still bootstrap. The cell below lets "
         "q_learning learn with your update."

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pegtutor.exercises import exercise
-from pegtutor.exercises.diagnose import compare
+from pegtutor.exercises.diagnose import across_cases, compare, later_pairs
 from pegtutor.guidance import shaping_reward
 
 
@@ -149,23 +149,30 @@ _WRONG_SHAPING = (
 )
 
 
+# Numbers of states the potential is tried on: the notebook's 20 x 20 grid and two others.
+SHAPING_SIZES = (400, 7, 31)
+
+
 def _shaping_cases(rng: np.random.Generator):
-    S = int(rng.integers(6, 11))
     gamma = float(rng.uniform(0.6, 0.99))
-    Phi = rng.normal(-5.0, 3.0, size=S)  # the terminal state's potential need not be 0 here
-    for what in (
-        "an ordinary step",
-        "a step into a terminal state",
-        "another ordinary step",
-        "a step that stays in the same cell",
-        "another step into a terminal state",
+    for k, what in enumerate(
+        (
+            "an ordinary step",
+            "a step into a terminal state",
+            "another ordinary step",
+            "a step that stays in the same cell",
+            "another step into a terminal state",
+            "a last ordinary step",
+        )
     ):
+        S = SHAPING_SIZES[k % len(SHAPING_SIZES)]
+        Phi = rng.normal(-5.0, 3.0, size=S)  # the terminal state's potential need not be 0 here
         s, s2 = (int(v) for v in rng.choice(S, size=2, replace=False))
         if what.startswith("a step that stays"):
             s2 = s
         done = "terminal" in what
         yield (
-            f"{what} (s={s}, s'={s2}, terminated={done}, gamma={gamma:.3f}, Phi of {S} states)",
+            f"{what} (s={s}, s'={s2}, terminated={done}, gamma={gamma:.3f}, Phi of S = {S} states)",
             (Phi, gamma, s, s2, done),
         )
 
@@ -175,12 +182,15 @@ def _shaping_cases(rng: np.random.Generator):
     hint="F = gamma * Phi[s_next] - Phi[s], with gamma * Phi[s_next] replaced by 0 when the "
     "step is terminal.",
     kind="implement",
+    reference="pegtutor.guidance.shaping_reward",
+    refuses=("pegtutor.guidance.shaping_reward",),
 )
 def _shaping_reward(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(answer):
         raise TypeError("give the function shaping_bonus itself")
-    for description, (Phi, g, s, s2, done) in _shaping_cases(rng):
-        got = answer(Phi.copy(), g, s, s2, done)
+    cases = list(_shaping_cases(rng))
+    for k, (description, (Phi, g, s, s2, done)) in enumerate(cases):
+        got = answer(Phi, g, s, s2, done)
         want = shaping_reward(Phi, g, s, s2, done)
         try:
             value = float(got)
@@ -192,7 +202,9 @@ def _shaping_reward(answer: object, rng: np.random.Generator) -> tuple[bool, str
                     return False, f"On {description}: {message}"
         problem = compare(value, want, "F")
         if problem:
-            return False, f"On {description}: {problem}"
+            later = later_pairs(answer, shaping_reward, cases[k + 1 :], "F")
+            pattern = across_cases([(value, want), *later], "F")
+            return False, f"On {description}: {problem}" + (f" And {pattern}" if pattern else "")
     return True, (
         "That is the potential-based shaping reward; the cell below lets Q-learning learn "
         "with it and checks Wiewiora's equivalence with your F."

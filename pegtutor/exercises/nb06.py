@@ -86,14 +86,19 @@ def gp_predict_reference(
     return mean[:, 0], var[:, 0]
 
 
-def _gp_case(rng: np.random.Generator):
-    n, D, m = int(rng.integers(5, 12)), int(rng.integers(1, 4)), int(rng.integers(3, 7))
+# (n training points, D inputs, m test inputs) the checkers try: the notebook's 1-D data with
+# 300 test inputs (and a single one, as its last cell asks), and two sizes in more dimensions.
+GP_SIZES = ((6, 1, 300), (7, 2, 1), (12, 3, 5), (5, 1, 1))
+EVIDENCE_SIZES = ((20, 1), (7, 2), (12, 3))
+
+
+def _gp_case(rng: np.random.Generator, n: int, D: int, m: int = 1):
     X = rng.uniform(-2, 2, size=(n, D))
     y = np.sin(X @ rng.normal(size=D)) + 0.1 * rng.normal(size=n)
     Xs = rng.uniform(-3, 3, size=(m, D))
     ell = rng.uniform(0.6, 2.0, size=D)
     a2, s2 = float(rng.uniform(0.5, 2.0)), float(rng.uniform(0.01, 0.2))
-    return f"{n} points in {D}-D, {m} test inputs", X, y, Xs, ell, a2, s2
+    return f"n = {n} points in D = {D}, m = {m} test input(s)", X, y, Xs, ell, a2, s2
 
 
 @exercise(
@@ -101,6 +106,20 @@ def _gp_case(rng: np.random.Generator):
     hint="factorise K + sigma_n^2 I = L L^T once (np.linalg.cholesky), beta by two triangular "
     "solves (scipy.linalg.cho_solve), mean k_*^T beta, variance sigma_f^2 - |L^-1 k_*|^2.",
     kind="implement",
+    reference="pegtutor.exercises.nb06.gp_predict_reference",
+    refuses=(
+        "pegtutor.exercises.nb06.gp_predict_reference",
+        "pegtutor.gp.GaussianProcess.predict",
+        "pegtutor.gp.GaussianProcess.sample_posterior",
+        "pegtutor.gp.GaussianProcess._compute_factors",
+        "pegtutor.gp.se_ard_kernel: the exercise asks you to write the kernel (Eq 3-8) too",
+        "pegtutor.moment_matching.moment_match",
+        "pegtutor.moment_matching._moment_match",
+        "numpy.linalg.inv: the text asks for a Cholesky factor and triangular solves, never an explicit inverse",
+        "numpy.linalg.pinv: the text asks for a Cholesky factor and triangular solves, never an explicit inverse",
+        "scipy.linalg.inv: the text asks for a Cholesky factor and triangular solves, never an explicit inverse",
+    ),
+    may_call=("numpy.linalg.cholesky", "scipy.linalg.cho_solve", "scipy.linalg.solve_triangular"),
 )
 def _gp_predict(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -108,8 +127,8 @@ def _gp_predict(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):
         raise TypeError("give your function gp_predict itself (no brackets)")
     cases = []
-    for _ in range(3):
-        text, X, y, Xs, ell, a2, s2 = _gp_case(rng)
+    for n, D, m in GP_SIZES:
+        text, X, y, Xs, ell, a2, s2 = _gp_case(rng, n, D, m)
         mean, var = gp_predict_reference(X, y, Xs, ell, a2, s2)
         no_noise = gp_predict_reference(X, y, Xs, ell, a2, 1e-9 * a2)
         sqrt_ell = gp_predict_reference(X, y, Xs, np.sqrt(ell), a2, s2)
@@ -132,6 +151,13 @@ def _gp_predict(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     hint="with L = cholesky(K + sigma_n^2 I): -1/2 y^T beta - sum(log diag L) - n/2 log(2 pi); "
     "log|K + sigma_n^2 I| = 2 sum(log diag L).",
     kind="implement",
+    reference="pegtutor.gp.log_evidence",
+    refuses=(
+        "pegtutor.gp.log_evidence",
+        "pegtutor.gp.GaussianProcess.log_marginal_likelihood",
+        "pegtutor.gp.GaussianProcess._compute_factors",
+    ),
+    may_call=("pegtutor.gp.se_ard_kernel", "numpy.linalg.cholesky", "scipy.linalg.cho_solve"),
 )
 def _log_evidence(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -140,8 +166,9 @@ def _log_evidence(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):
         raise TypeError("give your function log_evidence itself (no brackets)")
     cases = []
-    for _ in range(3):
-        text, X, y, _, ell, a2, s2 = _gp_case(rng)
+    for n, D in EVIDENCE_SIZES:
+        text, X, y, _, ell, a2, s2 = _gp_case(rng, n, D)
+        text = f"n = {n} points in D = {D}"
         n = len(y)
         want = log_evidence(X, y, ell, a2, s2)
         Ky = se_ard_kernel(X, X, ell, a2) + s2 * np.eye(n)

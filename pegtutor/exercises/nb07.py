@@ -41,11 +41,26 @@ def _correlation(answer: object) -> tuple[bool, str]:
     return False, f"{value:.3f} is not the correlation of x and y."
 
 
+# Numbers of draws of x: the notebook's 4000 and two others.  The answer is an estimate from
+# the draws; rtol = 2e-3 accepts either normalisation of the spread of the means (ddof 0 or
+# 1 differ by a relative 1/N <= 1e-3 here) and still rejects a missing noise variance (2.6 %
+# of the total on this GP) or a missing term.
+TOTAL_VARIANCE_DRAWS = (4000, 1000, 10000)
+TOTAL_VARIANCE_RTOL = 2e-3
+
+
 @exercise(
     "07.total-variance",
     hint="Var[y] = Var_x[m_f(x)] + E_x[var(x)]: with mu, var = gp.predict(x), the spread of "
     "the means plus the mean of the variances (predict's var already holds the noise).",
-    kind="compute",
+    kind="implement",
+    points=1,
+    refuses=(
+        "pegtutor.moment_matching.moment_match",
+        "pegtutor.moment_matching._moment_match",
+        "pegtutor.pilco._moment_match",
+    ),
+    may_call=("gp.predict (pegtutor.gp.GaussianProcess.predict)",),
 )
 def _total_variance(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -55,9 +70,9 @@ def _total_variance(answer: object, rng: np.random.Generator) -> tuple[bool, str
         raise TypeError("give a function total_variance(gp, x) that returns a number")
     gp = fig_3_2_gp()
     cases = []
-    for _ in range(2):
+    for N in TOTAL_VARIANCE_DRAWS:
         m, s = float(rng.uniform(-2, 2)), float(rng.uniform(0.2, 0.8))
-        x = m + s * rng.standard_normal((4000, 1))
+        x = m + s * rng.standard_normal((N, 1))
         mu, var = gp.predict(x)
         _, var_f = gp.predict(x, noise=False)
         want = float(mu.var() + var.mean())
@@ -67,8 +82,8 @@ def _total_variance(answer: object, rng: np.random.Generator) -> tuple[bool, str
             "the noise is missing: predict(x) (noise=True) gives var_f + sigma_n^2.": mu.var()
             + var_f.mean(),
         }
-        cases.append((f"4000 draws of x ~ N({m:.2f}, {s:.2f}^2)", (gp, x), want, mistakes))
-    ok, message = judge(answer, cases, "total_variance", rtol=1e-8)
+        cases.append((f"N = {N} draws of x ~ N({m:.2f}, {s:.2f}^2)", (gp, x), want, mistakes))
+    ok, message = judge(answer, cases, "total_variance", rtol=TOTAL_VARIANCE_RTOL, atol=0.0)
     if ok:
         message = "The law of total variance, on draws it had never shown you."
     return ok, message
@@ -113,11 +128,14 @@ def mm_variance_reference(X, beta, Kinv, lengthscales, signal_var, noise_var, m,
     return float(moment_match(gp, m, S, noise=True).cov[0, 0])
 
 
-def _mm_case(rng: np.random.Generator):
+# (n training points, D inputs): the notebook's Fig 3-2 GP (20 points in 1-D) and two others.
+MM_SIZES = ((20, 1), (6, 2), (9, 3))
+
+
+def _mm_case(rng: np.random.Generator, n: int, D: int):
     from pegtutor.exercises._mistakes import spd
     from pegtutor.gp import se_ard_kernel
 
-    n, D = int(rng.integers(5, 10)), int(rng.integers(1, 4))
     X = rng.uniform(-2, 2, size=(n, D))
     ell = rng.uniform(0.7, 2.0, size=D)
     a2, s2 = float(rng.uniform(0.5, 2.0)), float(rng.uniform(0.02, 0.2))
@@ -127,7 +145,7 @@ def _mm_case(rng: np.random.Generator):
     beta = Kinv @ y
     m = rng.uniform(-1.5, 1.5, size=D)
     S = spd(rng, D, float(rng.uniform(0.1, 0.6)))
-    return f"{n} training points in {D}-D", X, beta, Kinv, ell, a2, s2, m, S
+    return f"n = {n} training points in D = {D}", X, beta, Kinv, ell, a2, s2, m, S
 
 
 def _q(X, ell, a2, m, S, det=True, widen=True):
@@ -159,6 +177,16 @@ def _Q(X, ell, a2, m, S, invert_R=True):
     hint="q_i = sigma_f^2 |S Lambda^-1 + I|^-1/2 exp(-1/2 (x_i - m)^T (S + Lambda)^-1 (x_i - m)), "
     "Lambda = diag(l^2), and the mean is beta^T q.",
     kind="implement",
+    reference="pegtutor.exercises.nb07.mm_mean_reference",
+    refuses=(
+        "pegtutor.exercises.nb07.mm_mean_reference",
+        "pegtutor.moment_matching.moment_match",
+        "pegtutor.moment_matching._moment_match",
+        "pegtutor.pilco._moment_match",
+        "pegtutor.costs.expected_bump",
+        "pegtutor.costs._expected_bump",
+    ),
+    may_call=("pegtutor.gp.se_ard_kernel",),
 )
 def _mm_mean(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -166,8 +194,8 @@ def _mm_mean(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):
         raise TypeError("give your function mm_mean itself (no brackets)")
     cases = []
-    for _ in range(3):
-        text, X, beta, _, ell, a2, _, m, S = _mm_case(rng)
+    for n, D in MM_SIZES:
+        text, X, beta, _, ell, a2, _, m, S = _mm_case(rng, n, D)
         want = mm_mean_reference(X, beta, ell, a2, m, S)
         mistakes = {
             "the determinant factor |S Lambda^-1 + I|^-1/2 of q_i is missing.": beta
@@ -189,6 +217,18 @@ def _mm_mean(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     hint="Var[y] = beta^T Omega beta - mu^2 + sigma_f^2 - tr(Kinv Omega) + sigma_n^2, with "
     "Omega_ij from the text (Gamma = 2 S Lambda^-1 + I and Gamma^-1 S in the exponent).",
     kind="implement",
+    reference="pegtutor.exercises.nb07.mm_variance_reference",
+    refuses=(
+        "pegtutor.exercises.nb07.mm_variance_reference",
+        "pegtutor.exercises.nb07.mm_mean_reference",
+        "pegtutor.moment_matching.moment_match",
+        "pegtutor.moment_matching._moment_match",
+        "pegtutor.pilco._moment_match",
+        "pegtutor.costs.expected_bump",
+        "pegtutor.costs._expected_bump",
+        "pegtutor.costs.expected_bump_product",
+    ),
+    may_call=("pegtutor.gp.se_ard_kernel", "your own mm_mean of exercise 07.2"),
 )
 def _mm_variance(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -196,8 +236,8 @@ def _mm_variance(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):
         raise TypeError("give your function mm_variance itself (no brackets)")
     cases = []
-    for _ in range(3):
-        text, X, beta, Kinv, ell, a2, s2, m, S = _mm_case(rng)
+    for n, D in MM_SIZES:
+        text, X, beta, Kinv, ell, a2, s2, m, S = _mm_case(rng, n, D)
         want = mm_variance_reference(X, beta, Kinv, ell, a2, s2, m, S)
         Q = _Q(X, ell, a2, m, S)
         mu = float(beta @ _q(X, ell, a2, m, S))

@@ -62,28 +62,47 @@ def _spread(answer: object) -> tuple[bool, str]:
     return False, f"at d = {value} the two expected costs are not equal."
 
 
+# (D state dimensions, P policy parameters): the puck's D = 4 and two others.
+GRADIENT_SIZES = ((4, 3), (2, 5), (6, 1))
+
+
 @exercise(
     "08.gradient-rule",
     hint="dE/dpsi = dE/dm dm/dpsi + sum_ij dE/dS_ij dS_ij/dpsi: a dot product plus a double sum.",
     kind="implement",
     points=1,
+    refuses=("pegtutor.pilco._td",),
+    may_call=("numpy.einsum", "numpy.tensordot"),
 )
 def _gradient_rule(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
-    dE_dm, dm = rng.normal(size=4), rng.normal(size=(4, 3))
-    G = rng.normal(size=(4, 4))
-    dE_dS = (G + G.T) / 2
-    dS = rng.normal(size=(4, 4, 3))
-    dS = (dS + dS.transpose(1, 0, 2)) / 2
-    right = dE_dm @ dm + np.einsum("ij,ijp->p", dE_dS, dS)
+    from pegtutor.exercises._mistakes import judge
+
     if not callable(answer):
         raise TypeError("give a function chain(dE_dm, dE_dS, dm, dS) returning dE/dpsi")
-    result = answer(dE_dm, dE_dS, dm, dS)
-    if result is None:
-        return False, "your function returns None: fill in its formula."
-    got = np.asarray(result, dtype=float)
-    if got.shape == right.shape and np.allclose(got, right):
-        return True, "That is Eq 3-19, the sum over t of which is dJ/dpsi."
-    return False, "the result differs from dE/dm dm/dpsi + sum_ij dE/dS_ij dS_ij/dpsi."
+    cases = []
+    for D, P in GRADIENT_SIZES:
+        dE_dm, dm = rng.normal(size=D), rng.normal(size=(D, P))
+        G = rng.normal(size=(D, D))
+        dE_dS = (G + G.T) / 2
+        dS = rng.normal(size=(D, D, P))
+        dS = (dS + dS.transpose(1, 0, 2)) / 2
+        mean_term = dE_dm @ dm
+        cov_term = np.einsum("ij,ijp->p", dE_dS, dS)
+        mistakes = {
+            "the covariance's term sum_ij dE/dS_ij dS_ij/dpsi is missing.": mean_term,
+            "the mean's term dE/dm dm/dpsi is missing.": cov_term,
+            "the covariance's term counts only the diagonal S_ii; the sum runs over all "
+            "entries i, j.": mean_term + np.einsum("ii,iip->p", dE_dS, dS),
+            "the covariance's term is doubled; with symmetric derivatives no factor 2 is "
+            "needed.": mean_term + 2 * cov_term,
+        }
+        cases.append(
+            (f"D = {D}, P = {P} parameters", (dE_dm, dE_dS, dm, dS), mean_term + cov_term, mistakes)
+        )
+    ok, message = judge(answer, cases, "dE/dpsi", rtol=1e-8, atol=1e-10)
+    if ok:
+        message = "That is Eq 3-19, the sum over t of which is dJ/dpsi."
+    return ok, message
 
 
 def _pit_reach() -> float:
@@ -130,15 +149,18 @@ def expected_saturating_reference(m, S, target, width) -> float:
     return float(SaturatingCost(target, width).expected(m, S).mean)
 
 
-def _saturating_case(rng: np.random.Generator):
+# State dimensions: the notebook's 1-D table, the puck's D = 4, and two others.
+SATURATING_SIZES = (1, 4, 2, 3)
+
+
+def _saturating_case(rng: np.random.Generator, D: int):
     from pegtutor.exercises._mistakes import spd
 
-    D = int(rng.integers(1, 5))
     width = float(rng.uniform(0.2, 0.6))
     target = rng.uniform(-0.5, 0.5, size=D)
     m = target + rng.normal(scale=0.4, size=D)
     S = spd(rng, D, float(rng.uniform(0.005, 0.08)))
-    return f"a {D}-D state, width {width:.2f}", m, S, target, width
+    return f"a state of D = {D}, width {width:.2f}", m, S, target, width
 
 
 @exercise(
@@ -146,6 +168,15 @@ def _saturating_case(rng: np.random.Generator):
     hint="exp(-d^2/sigma_c^2) is a bump with W = (2/sigma_c^2) I; E = 1 - |I + S W|^-1/2 "
     "exp(-1/2 (m - z)^T W (I + S W)^-1 (m - z)).",
     kind="implement",
+    reference="pegtutor.exercises.nb08.expected_saturating_reference",
+    refuses=(
+        "pegtutor.exercises.nb08.expected_saturating_reference",
+        "pegtutor.costs.SaturatingCost.expected",
+        "pegtutor.costs.SaturatingCost.cost",
+        "pegtutor.costs.expected_bump",
+        "pegtutor.costs._expected_bump",
+        "pegtutor.costs.expected_bump_product",
+    ),
 )
 def _expected_saturating(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -153,8 +184,8 @@ def _expected_saturating(fn: object, rng: np.random.Generator) -> tuple[bool, st
     if not callable(fn):
         raise TypeError("give your function expected_saturating itself (no brackets)")
     cases = []
-    for _ in range(4):
-        text, m, S, target, width = _saturating_case(rng)
+    for D in SATURATING_SIZES:
+        text, m, S, target, width = _saturating_case(rng, D)
         want = expected_saturating_reference(m, S, target, width)
         d = m - target
         eye = np.eye(len(m))
@@ -191,11 +222,15 @@ def propagate_reference(gp, A, b, m, S) -> tuple[np.ndarray, np.ndarray]:
     return m1, S1
 
 
-def _propagate_case(rng: np.random.Generator):
+# (D state dimensions, F commands, n transitions): the notebook's puck (D = 4, F = 2) and two
+# other shapes, so that a step hard-coded to one of them fails on the others.
+PROPAGATE_SIZES = ((4, 2, 20), (2, 1, 12), (3, 1, 15))
+
+
+def _propagate_case(rng: np.random.Generator, D: int, F: int, n: int):
     from pegtutor.exercises._mistakes import spd
     from pegtutor.gp import GaussianProcess
 
-    D, F, n = 2, 1, 12
     Xu = rng.uniform(-1, 1, size=(n, D + F))
     M = rng.normal(scale=0.3, size=(D + F, D))
     Y = np.sin(Xu @ M) + 0.02 * rng.normal(size=(n, D))
@@ -207,7 +242,7 @@ def _propagate_case(rng: np.random.Generator):
     b = rng.normal(scale=0.2, size=F)
     m = rng.uniform(-0.5, 0.5, size=D)
     S = spd(rng, D, 0.05)
-    return "a GP on 12 transitions, D = 2, F = 1", gp, A, b, m, S
+    return f"a GP on n = {n} transitions, D = {D}, F = {F}", gp, A, b, m, S
 
 
 @exercise(
@@ -216,6 +251,16 @@ def _propagate_case(rng: np.random.Generator):
     "mm = moment_match(gp, joint mean, joint covariance); then m + mm.mean and "
     "S + mm.cov + C + C^T with C = mm.cross_cov[:D].",
     kind="implement",
+    reference="pegtutor.exercises.nb08.propagate_reference",
+    refuses=(
+        "pegtutor.exercises.nb08.propagate_reference",
+        "pegtutor.pilco.propagate",
+        "pegtutor.pilco.rollout",
+        "pegtutor.pilco._gp_step",
+        "pegtutor.pilco._propagate_angles",
+        "pegtutor.pilco.simulate_gp",
+    ),
+    may_call=("pegtutor.moment_matching.moment_match",),
 )
 def _propagate(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -224,8 +269,8 @@ def _propagate(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):
         raise TypeError("give your function propagate_step itself (no brackets)")
     cases = []
-    for _ in range(3):
-        text, gp, A_, b_, m, S_ = _propagate_case(rng)
+    for D, F, n in PROPAGATE_SIZES:
+        text, gp, A_, b_, m, S_ = _propagate_case(rng, D, F, n)
         D = len(m)
         m1, S1 = propagate_reference(gp, A_, b_, m, S_)
         mt = np.concatenate([m, A_ @ m + b_])

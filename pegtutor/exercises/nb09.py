@@ -73,10 +73,13 @@ def expected_constrained_reference(m, S, goals, penalties) -> float:
     return float(cost.expected(np.asarray(m, dtype=float), np.asarray(S, dtype=float)).mean)
 
 
-def _constrained_case(rng: np.random.Generator):
+# State dimensions: Fig 3-3's 1-D cost, the obstacle scene's D = 2, and D = 3.
+CONSTRAINED_SIZES = (1, 2, 3, 2)
+
+
+def _constrained_case(rng: np.random.Generator, D: int):
     from pegtutor.exercises._mistakes import spd
 
-    D = int(rng.integers(1, 4))
     goals = [(rng.uniform(-0.5, 0.5, size=D), spd(rng, D, 0.2)) for _ in range(rng.integers(1, 3))]
     penalties = [
         (rng.uniform(-0.8, 0.8, size=D), spd(rng, D, 0.05), float(rng.uniform(0.5, 4.0)))
@@ -85,7 +88,7 @@ def _constrained_case(rng: np.random.Generator):
     m = rng.uniform(-0.5, 0.5, size=D)
     S = spd(rng, D, float(rng.uniform(0.01, 0.1)))
     return (
-        f"a {D}-D state, {len(goals)} goal(s), {len(penalties)} penalties",
+        f"a state of D = {D}, {len(goals)} goal(s), {len(penalties)} penalties",
         m,
         S,
         goals,
@@ -107,6 +110,16 @@ def _bump_expectation(m, S, z, Sigma, det=True):
     "exp(-1/2 (m - z)^T W (I + S W)^-1 (m - z)), W = Sigma^-1; then E[c] = -sum_k E[b_k] "
     "+ sum_j iota_j E[b_j].",
     kind="implement",
+    reference="pegtutor.exercises.nb09.expected_constrained_reference",
+    refuses=(
+        "pegtutor.exercises.nb09.expected_constrained_reference",
+        "pegtutor.costs.ConstrainedCost.expected",
+        "pegtutor.costs.ConstrainedCost.cost",
+        "pegtutor.costs.Bump.__call__",
+        "pegtutor.costs.expected_bump",
+        "pegtutor.costs._expected_bump",
+        "pegtutor.costs.expected_bump_product",
+    ),
 )
 def _expected_constrained(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -114,8 +127,8 @@ def _expected_constrained(fn: object, rng: np.random.Generator) -> tuple[bool, s
     if not callable(fn):
         raise TypeError("give your function expected_constrained itself (no brackets)")
     cases = []
-    for _ in range(4):
-        text, m, S, goals, penalties = _constrained_case(rng)
+    for D in CONSTRAINED_SIZES:
+        text, m, S, goals, penalties = _constrained_case(rng, D)
         want = expected_constrained_reference(m, S, goals, penalties)
         g = [_bump_expectation(m, S, z, W) for z, W in goals]
         p = [_bump_expectation(m, S, z, W) for z, W, _ in penalties]
