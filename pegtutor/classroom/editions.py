@@ -35,8 +35,10 @@ import nbformat
 
 __all__ = [
     "ExerciseCell",
+    "WrittenCell",
     "course_notebooks",
     "find_exercises",
+    "find_written",
     "grade_cell_source",
     "nbgrader_source",
     "solution_lines",
@@ -48,6 +50,10 @@ EXERCISE_RE = re.compile(r"^# Exercise (?P<number>\d\d\.\d+)(?P<build> \(build i
 CHECK_RE = re.compile(r"^check\(\s*\"(?P<key>\d\d\.[^\"]+)\"\s*,\s*(?P<name>[A-Za-z_]\w*)\s*\)\s*$")
 SOLUTION_START = "<details><summary>Solution</summary>"
 FENCE_RE = re.compile(r"^```python[ \t]*\n(?P<code>.*?)\n?^```[ \t]*$", re.M | re.S)
+WRITTEN_RE = re.compile(
+    r"^\*\*Written question (?P<number>\d\d\.\d+)\*\* \(`(?P<key>\d\d\.[A-Za-z0-9_-]+)`\)"
+)
+ANSWER_START = "*Your answer:*"
 HIDDEN_BEGIN = "### BEGIN HIDDEN TESTS"
 HIDDEN_END = "### END HIDDEN TESTS"
 NBGRADER_SCHEMA = 3
@@ -199,6 +205,49 @@ def find_exercises(
     return found
 
 
+@dataclass(frozen=True)
+class WrittenCell:
+    """One written question as it sits in a notebook.
+
+    A Markdown cell whose first line reads ``**Written question NN.k** (`NN.key`) ...``
+    (the question), followed by a Markdown cell that starts ``*Your answer:*`` (the learner's
+    answer, an nbgrader manually graded cell in the classroom edition).
+    """
+
+    index: int
+    answer_index: int
+    number: str
+    key: str
+
+    @property
+    def grade_id(self) -> str:
+        """nbgrader's id of the answer cell (``04.why-shaping`` -> ``ex04_why-shaping``)."""
+        return "ex" + re.sub(r"[^A-Za-z0-9-]", "_", self.key)
+
+
+def find_written(nb: nbformat.NotebookNode, where: str = "notebook") -> list[WrittenCell]:
+    """Every written question of ``nb``; ``ValueError`` if one has no answer cell after it."""
+    found = []
+    for i, cell in enumerate(nb.cells):
+        match = WRITTEN_RE.match(cell.source) if cell.cell_type == "markdown" else None
+        if not match:
+            continue
+        nxt = nb.cells[i + 1] if i + 1 < len(nb.cells) else None
+        if nxt is None or nxt.cell_type != "markdown" or not nxt.source.startswith(ANSWER_START):
+            raise ValueError(
+                f"{where}, cell {i} (written question {match['number']}): the next cell must "
+                f"be a Markdown cell starting {ANSWER_START!r}"
+            )
+        found.append(WrittenCell(i, i + 1, match["number"], match["key"]))
+    return found
+
+
+def rubric_source(key: str, points: int, rubric: str) -> str:
+    """The teacher's rubric cell of written question ``key``."""
+    unit = "point" if points == 1 else "points"
+    return f"> **Rubric of `{key}`** ({points} {unit}, graded by hand). {rubric}"
+
+
 def _points(key: str, points: dict[str, int] | None) -> int:
     if points is None:
         from pegtutor.exercises import registry
@@ -285,6 +334,11 @@ def student_edition(
         graded.metadata["editable"] = False
         graded.metadata["deletable"] = False
         cells.append(graded)
+    for w in find_written(out, where):
+        answer = out.cells[w.answer_index]
+        answer.metadata["nbgrader"] = _nbgrader_meta(
+            w.grade_id, solution=True, grade=True, locked=False, points=_points(w.key, points)
+        )
     note = nbformat.v4.new_markdown_cell(CLASS_NOTE)
     note.metadata["pegtutor"] = {"class_note": True}
     if "id" in out.cells[0]:
@@ -347,7 +401,25 @@ def solutions_edition(
             for part in (ex.prompt, _with_solution(ex, solutions[ex.key].solution), ex.check_line)
             if part
         )
+    _add_rubrics(out, where, points)
     return out
+
+
+def _add_rubrics(nb: nbformat.NotebookNode, where: str, points: dict[str, int] | None) -> None:
+    """Put each written question's rubric (from the registry) after its answer cell."""
+    from pegtutor.exercises import registry
+
+    exercises = registry()
+    for w in reversed(find_written(nb, where)):
+        ex = exercises.get(w.key)
+        if ex is None or ex.kind != "written":
+            raise ValueError(f"{where}: written question {w.key!r} is not in the registry")
+        cell = nbformat.v4.new_markdown_cell(
+            rubric_source(w.key, _points(w.key, points), ex.rubric)
+        )
+        if "id" in nb.cells[w.index]:
+            cell["id"] = "rubric-" + w.grade_id
+        nb.cells.insert(w.answer_index + 1, cell)
 
 
 def nbgrader_source(
