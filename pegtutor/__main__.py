@@ -1,6 +1,6 @@
 """Command line: ``python -m pegtutor reproduce --out DIR [--only NAME ...] [--jobs N]
 [--scheduler ADDRESS] [--native-numerics]``, ``python -m pegtutor book --out DIR [--hub-url
-URL]`` and ``python -m pegtutor classroom {student,solutions,grade,guide} ...`` (see
+URL]`` and ``python -m pegtutor classroom {student,solutions,grade,export,guide} ...`` (see
 docs/teaching.md)."""
 
 from __future__ import annotations
@@ -138,8 +138,9 @@ def _add_classroom(sub) -> None:
     g = tools.add_parser(
         "grade",
         help="grade a folder of submissions (one folder per student) with nbgrader",
-        description="Execute and score every student's notebooks; write DIR/grades.csv "
-        "and DIR/summary.csv.",
+        description="Execute and score every student's notebooks; write DIR/grades.csv, "
+        "DIR/summary.csv, DIR/gradebook.csv (for a platform's gradebook import) and "
+        "DIR/feedback/STUDENT/NOTEBOOK.html.",
     )
     g.add_argument("submissions", help="folder with one folder of notebooks per student")
     g.add_argument("--out", required=True, help="folder for grades.csv, summary.csv, nbgrader/")
@@ -148,6 +149,14 @@ def _add_classroom(sub) -> None:
     g.add_argument("--cell-timeout", type=int, default=300, help="seconds per cell (300)")
     g.add_argument("--notebook-timeout", type=int, default=1200, help="seconds per notebook (1200)")
     g.add_argument("--checkers", nargs="+", default=[], help="files of your own checkers")
+    ex = tools.add_parser(
+        "export",
+        help="rewrite a grading run's gradebook.csv and feedback pages (after hand grading)",
+        description="Take the written answers' grades (nbgrader's formgrader, or points typed "
+        "into DIR/grades.csv) and rewrite DIR/grades.csv, DIR/gradebook.csv and "
+        "DIR/feedback/.",
+    )
+    ex.add_argument("out", help="the --out folder of a grading run")
     gd = tools.add_parser(
         "guide",
         help="rewrite the generated tables of docs/teaching.md",
@@ -182,6 +191,11 @@ def _classroom(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
             print(f"grades written to {result.grades_csv} and {result.summary_csv}")
             for student, seconds in result.seconds.items():
                 print(f"  {student}: graded in {seconds:.1f} s")
+        elif args.tool == "export":
+            from pegtutor.classroom.gradebook import export
+
+            for what, path in export(args.out).items():
+                print(f"{what}: {path}")
         else:
             from pegtutor.classroom.guide import update_guide
 

@@ -44,8 +44,10 @@ from pegtutor.classroom.editions import (
     ExerciseCell,
     course_notebooks,
     find_exercises,
+    find_written,
     nbgrader_source,
 )
+from pegtutor.classroom.gradebook import export, written_rows
 from pegtutor.classroom.kernel import RESULT_PREFIX, fresh_registry
 
 __all__ = ["GRADE_COLUMNS", "SUMMARY_COLUMNS", "GradingResult", "grade_submissions"]
@@ -362,8 +364,10 @@ def grade_submissions(
         shutil.rmtree(root)
     source_dir = root / "source" / ASSIGNMENT
     layout: dict[str, list[ExerciseCell]] = {}
+    questions: dict[str, list] = {}  # notebook -> its written questions (graded by hand)
     for path in course_notebooks(notebooks):
         nb = nbformat.read(path, as_version=4)
+        questions[path.stem] = find_written(nb, path.name)
         found = find_exercises(nb, path.name)
         if not found:
             continue
@@ -446,6 +450,12 @@ def grade_submissions(
                 )
                 got += points
                 total += max_points
+            for row in written_rows(
+                root, student, path.stem, questions[path.stem], worth, failed
+            ):  # written answers: awaiting the teacher's grade, not 0
+                rows.append(row)
+                got += row["points"] or 0
+                total += row["max_points"]
         summary.append(
             {
                 "student": student,
@@ -459,6 +469,8 @@ def grade_submissions(
     grades_csv = write_text(out / "grades.csv", _csv_text(rows, GRADE_COLUMNS))
     summary_csv = write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
     write_text(out / "times.json", json.dumps(notebook_seconds, indent=2, sort_keys=True) + "\n")
+    maxima = {nb: sum(worth[e.key] for e in layout[nb] + questions[nb]) for nb in layout}
+    export(out, list(layout), maxima)  # gradebook.csv and the feedback pages (gradebook.py)
     return GradingResult(grades_csv, summary_csv, rows, seconds, seed, notebook_seconds)
 
 

@@ -8,7 +8,10 @@ themselves, so they cannot drift from the course:
 - ``notebooks``: per notebook its exercises and points, its measured run time, and the reading
   and working time estimates (:func:`estimate_minutes` says how they are estimated);
 - ``prerequisites``: each notebook's own "Prerequisites" list;
-- ``exercises``: every exercise with its kind, points and the hint a wrong answer gets.
+- ``exercises``: every exercise with its kind, points and the hint a wrong answer gets (a
+  written question: graded by hand);
+- ``build-it``: every build-it exercise with the package functions it refuses and what it may
+  build on (:mod:`pegtutor.exercises.guard`).
 
 Run times are measurements, not something the registry knows: they are kept in
 ``docs/notebook_times.json`` (``notebook -> seconds``), which ``--times DIR/times.json`` of a
@@ -25,7 +28,7 @@ from pathlib import Path
 import nbformat
 
 from pegtutor.classroom._files import write_text
-from pegtutor.classroom.editions import course_notebooks, find_exercises
+from pegtutor.classroom.editions import course_notebooks, find_exercises, find_written
 
 __all__ = ["estimate_minutes", "generated_sections", "render_guide", "update_guide"]
 
@@ -38,7 +41,7 @@ SECTION_RE = re.compile(
 )
 WORDS_PER_MINUTE = 150  # technical text with equations (careful reading, not skimming)
 MINUTES_PER_CODE_CELL = 0.5  # read it, run it, look at what it printed or drew
-MINUTES_PER_EXERCISE = {"compute": 6, "concept": 4, "implement": 20}
+MINUTES_PER_EXERCISE = {"compute": 6, "concept": 4, "implement": 20, "written": 8}
 
 
 def _title(nb: nbformat.NotebookNode, fallback: str) -> str:
@@ -70,7 +73,10 @@ def estimate_minutes(nb: nbformat.NotebookNode) -> tuple[int, int]:
         1 for c in nb.cells if c.cell_type == "code" and not c.source.startswith("# Exercise")
     )
     reading = _words(nb) / WORDS_PER_MINUTE + MINUTES_PER_CODE_CELL * code
-    working = sum(MINUTES_PER_EXERCISE[exercises[ex.key].kind] for ex in find_exercises(nb))
+    working = sum(
+        MINUTES_PER_EXERCISE[exercises[ex.key].kind]
+        for ex in [*find_exercises(nb), *find_written(nb)]
+    )
     return 5 * math.ceil(reading / 5), 5 * math.ceil(working / 5)
 
 
@@ -92,6 +98,7 @@ def generated_sections(
 ) -> dict[str, str]:
     """The body of every generated section, by name (Markdown)."""
     from pegtutor.exercises import registry
+    from pegtutor.exercises.guard import split_rule
 
     exercises = registry()
     times = {} if times is None else times
@@ -107,15 +114,17 @@ def generated_sections(
     for path in course_notebooks(notebooks):
         nb = nbformat.read(path, as_version=4)
         found = find_exercises(nb, path.name)
-        points = sum(exercises[ex.key].points for ex in found)
+        asked = find_written(nb, path.name)
+        points = sum(exercises[ex.key].points for ex in [*found, *asked])
         reading, working = estimate_minutes(nb)
         run = times.get(path.stem)
         run_text = f"{run:.0f} s" if run is not None else "not measured"
         rows.append(
-            f"| [{path.stem}](../notebooks/{path.name}) | {len(found)} | {points} | {run_text} "
+            f"| [{path.stem}](../notebooks/{path.name}) | {len(found) + len(asked)} | {points} "
+            f"| {run_text} "
             f"| {reading} min | {working} min |"
         )
-        total["n"] += len(found)
+        total["n"] += len(found) + len(asked)
         total["points"] += points
         total["run"] += run or 0.0
         total["read"] += reading
@@ -125,11 +134,27 @@ def generated_sections(
             e = exercises[ex.key]
             kind = e.kind + (" (build it)" if ex.build_it else "")
             table.append(f"| {ex.number} | `{ex.key}` | {kind} | {e.points} | {_cell(e.hint)} |")
+        for w in asked:
+            table.append(
+                f"| {w.number} | `{w.key}` | written | {exercises[w.key].points} | graded by hand "
+                "(the rubric is in the teacher's edition) |"
+            )
     rows.append(
         f"| **course** | {total['n']} | {total['points']} | {total['run']:.0f} s "
         f"| {total['read']} min | {total['work']} min |"
     )
+    build = [
+        "| exercise | refuses (calling any of them scores 0) | may build on |",
+        "|---|---|---|",
+    ]
+    for key, e in exercises.items():
+        if e.kind != "implement":
+            continue
+        refused = ", ".join(f"`{split_rule(r)[0]}`" for r in e.refuses)
+        allowed = ", ".join(f"`{m}`" for m in e.may_call) or "numpy, scipy"
+        build.append(f"| `{key}` | {refused} | {allowed} |")
     return {
+        "build-it": "\n".join(build) + "\n",
         "notebooks": "\n".join(rows) + "\n",
         "prerequisites": "\n".join(prereq),
         "exercises": "\n".join(table) + "\n",
