@@ -134,8 +134,12 @@ def test_student_edition_holds_no_solution(path):
     assert not leaked, f"solution lines left in the student edition: {leaked}"
     assert "<summary>Solution</summary>" not in text
     exercises = find_exercises(nb, path.name)
-    graded = [c for c in student.cells if c.metadata.get("nbgrader", {}).get("grade")]
-    assert len(graded) == len(exercises)
+    graded = [
+        c
+        for c in student.cells
+        if c.metadata.get("nbgrader", {}).get("grade") and c.cell_type == "code"
+    ]
+    assert len(graded) == len(exercises)  # (written answers are graded Markdown cells)
     assert sum(c.metadata.nbgrader.points for c in graded) == sum(
         registry()[ex.key].points for ex in exercises
     )
@@ -143,7 +147,8 @@ def test_student_edition_holds_no_solution(path):
     kept = [
         c
         for c in student.cells
-        if not c.metadata.get("nbgrader", {}).get("grade") and "pegtutor" not in c.metadata
+        if not (c.metadata.get("nbgrader", {}).get("grade") and c.cell_type == "code")
+        and "pegtutor" not in c.metadata
     ]
     originals = [
         c for i, c in enumerate(nb.cells) if i not in {e.solution_index for e in exercises}
@@ -465,7 +470,7 @@ def test_every_graded_cell_of_the_untouched_student_edition_scores_zero_without_
     )
     assert run.returncode == 0, run.stderr[-2000:]
     verdicts = json.loads(run.stdout.strip().splitlines()[-1])
-    exercises = registry()
+    exercises = {k: e for k, e in registry().items() if e.kind != "written"}  # (graded by hand)
     assert sorted(v[0] for v in verdicts) == sorted(exercises)  # every exercise of the course
     for key, n_bindings, kind, message in verdicts:
         assert n_bindings == 1, key  # the untouched cell binds the graded name exactly once
