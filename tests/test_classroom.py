@@ -404,8 +404,14 @@ def test_the_teachers_edition_scores_full_marks(half, tmp_path):
     mine = {key for key, ex in exercises.items() if ex.notebook in {p.stem[:2] for p in paths}}
     assert mine and {r["exercise"] for r in rows} == mine  # each exercise of these notebooks
     for r in rows:
+        if exercises[r["exercise"]].kind == "written":  # graded by hand: an untouched answer is 0
+            assert r["points"] == "0" and int(r["max_points"]) == exercises[r["exercise"]].points
+            continue
         assert int(r["points"]) == int(r["max_points"]) == exercises[r["exercise"]].points, r
-    assert _read(tmp_path / "out" / "summary.csv")[0]["percent"] == "100.0"
+    automatic = sum(
+        int(r["max_points"]) for r in rows if exercises[r["exercise"]].kind != "written"
+    )
+    assert int(_read(tmp_path / "out" / "summary.csv")[0]["points"]) == automatic
     graded = sorted((tmp_path / "out" / "nbgrader" / "autograded" / "teacher").rglob("*.ipynb"))
     assert [p.name for p in graded] == [p.name for p in paths]
     for notebook in graded:

@@ -139,7 +139,10 @@ def _feedback_html(out: Path, students: Sequence[str]) -> list[Path]:
     for student in students:
         if not (root / "autograded" / student / ASSIGNMENT).is_dir():
             continue
-        api.generate_feedback(ASSIGNMENT, student, force=True)
+        try:  # a page that cannot be made must not lose the grades already written
+            api.generate_feedback(ASSIGNMENT, student, force=True)
+        except Exception:  # (nbgrader reports its own failures in the log it returns)
+            continue
         for page in sorted((root / "feedback" / student / ASSIGNMENT).glob("*.html")):
             dest = out / "feedback" / student / page.name
             dest.parent.mkdir(parents=True, exist_ok=True)
