@@ -92,8 +92,10 @@ def test_registry_describes_every_exercise_as_data():
     assert list(exercises) == sorted(exercises)
     for key, ex in exercises.items():
         assert ex.key == key and ex.notebook == key[:2]
-        assert ex.kind in ("compute", "concept", "implement")
+        assert ex.kind in ("compute", "concept", "implement", "written")
         assert isinstance(ex.points, int) and ex.points >= 1
+        assert bool(ex.rubric) == (ex.kind == "written")  # a rubric for what is graded by hand
+        assert bool(ex.refuses) == (ex.kind == "implement")  # what a build-it must not call
 
 
 def test_grade_is_all_or_nothing_and_never_raises():

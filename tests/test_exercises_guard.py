@@ -553,3 +553,17 @@ def test_yours_or_reference_resolves_the_registered_reference(capsys):
     assert yours_or_reference("01.sweep", vi_sweep) is vi_sweep
     with pytest.raises(ValueError, match="no registered reference"):
         yours_or_reference("08.gradient-rule", stub)
+
+
+@pytest.mark.parametrize("spec", SPECS, ids=IDS)
+def test_an_answer_that_crashes_off_the_notebooks_size_is_told_which_size(spec):
+    @functools.wraps(spec.correct)
+    def crashes(*args):
+        if spec.size(args) != spec.notebook_size:
+            raise IndexError("index 4 is out of bounds")  # a loop written for one size
+        return spec.correct(*args)
+
+    ok, message = _ok(spec.key, crashes)
+    assert not ok and "raised IndexError" in message, message
+    assert any(c in message for c in ("D = ", "S = ", "N = ", "Q of shape", "n = ")), message
+    assert spec.says(spec.notebook_size) not in message, message

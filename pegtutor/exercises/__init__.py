@@ -57,7 +57,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from pegtutor.exercises.guard import Refused, guarded
+from pegtutor.exercises.guard import RaisedOnCase, Refused, guarded
 
 __all__ = [
     "KINDS",
@@ -261,7 +261,7 @@ def _verdict(key: str, answer: object, rng: np.random.Generator) -> tuple[bool |
         answer = guarded(answer, ex.refuses, ex.may_call, dict(ex.in_place))
     try:
         ok, message = ex.checker(answer, rng)
-    except Refused as err:
+    except (Refused, RaisedOnCase) as err:
         ok, message = False, str(err)
     except NotImplementedError:
         name = getattr(answer, "__name__", "your function")

@@ -13,6 +13,7 @@ from collections.abc import Callable, Iterable
 import numpy as np
 
 from pegtutor.exercises.diagnose import across_cases, compare
+from pegtutor.exercises.guard import call_on
 
 
 def _close(got: object, want: object, rtol: float, atol: float) -> bool:
@@ -40,7 +41,8 @@ def judge(
     """
     cases = list(cases)
     for k, (description, args, want, mistakes) in enumerate(cases):
-        got = yours(*(a.copy() if isinstance(a, np.ndarray) else a for a in args))
+        copied = tuple(a.copy() if isinstance(a, np.ndarray) else a for a in args)
+        got = call_on(yours, copied, description)
         parts = _parts(got, want, name, unpack)
         if isinstance(parts, str):
             return False, f"on {description}: {parts}"

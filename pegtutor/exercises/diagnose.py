@@ -95,6 +95,8 @@ def across_cases(pairs: Iterable[tuple[object, object]], name: str = "the result
         offsets.append(_offset(got, want))
     if n < 2:
         return None
+    if all(r is not None and abs(r) < 1e-12 for r in ratios):
+        return f"in all {n} cases it got wrong, {name} is 0: a term is missing, not a factor."
     if all(r is not None for r in ratios) and np.allclose(ratios, ratios[0], rtol=1e-6):
         return (
             f"in all {n} cases it got wrong, {name} is off by the same constant factor: yours is "

@@ -36,11 +36,33 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["Refused", "guarded", "resolve"]
+__all__ = ["RaisedOnCase", "Refused", "call_on", "guarded", "resolve"]
 
 
 class Refused(Exception):
     """The learner's function called what it must not, or changed its inputs."""
+
+
+class RaisedOnCase(Exception):
+    """The learner's function raised on one of the checker's cases (the message names it)."""
+
+
+def call_on(fn: Callable, args: tuple, description: str):
+    """``fn(*args)``; an error it raises is re-raised as :class:`RaisedOnCase` naming the case.
+
+    A function hard-coded to one size typically crashes on another (an index out of range,
+    shapes that do not align): the learner is told on which case, sizes included.
+    ``NotImplementedError`` (a stub), :class:`Refused` and ``RecursionError`` pass unchanged.
+    """
+    try:
+        return fn(*args)
+    except (NotImplementedError, Refused, RecursionError):
+        raise
+    except Exception as err:
+        text = str(err)
+        text = text[:300] + " ..." if len(text) > 300 else text
+        what = f"{type(err).__name__}: {text}" if text else type(err).__name__
+        raise RaisedOnCase(f"on {description}: your function raised {what}.") from err
 
 
 def resolve(path: str) -> object:

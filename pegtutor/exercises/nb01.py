@@ -6,6 +6,7 @@ import numpy as np
 
 from pegtutor.exercises import exercise
 from pegtutor.exercises.diagnose import across_cases, compare, later_pairs
+from pegtutor.exercises.guard import call_on
 from pegtutor.grid import PegGridEnv
 from pegtutor.mdp import bellman_sweep, policy_evaluation, random_mdp, value_iteration_history
 
@@ -133,7 +134,7 @@ def _sweep(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
         raise TypeError("give the function vi_sweep(P, R, gamma, V) itself")
     cases = list(_sweep_cases(rng))
     for k, (description, (P, R, g, V)) in enumerate(cases):
-        got = answer(P, R, g, V)
+        got = call_on(answer, (P, R, g, V), description)
         want = bellman_sweep(P, R, g, V)
         got_arr = np.asarray(got, dtype=float) if got is not None else None
         if got_arr is None:

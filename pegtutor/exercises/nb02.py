@@ -6,6 +6,7 @@ import numpy as np
 
 from pegtutor.exercises import exercise
 from pegtutor.exercises.diagnose import compare
+from pegtutor.exercises.guard import call_on
 from pegtutor.grid import PegGridEnv
 from pegtutor.qlearning import q_learning, q_update
 
@@ -213,7 +214,7 @@ def _q_update(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     for description, args in _update_cases(rng):
         Q = args[0]
         mine = Q.copy()
-        returned = answer(mine, *args[1:])
+        returned = call_on(answer, (mine, *args[1:]), description)
         want = _reference_update(Q, *args[1:])
         got = mine if returned is None else np.asarray(returned, dtype=float)
         if got.shape == want.shape and not np.allclose(got, want, atol=1e-9):

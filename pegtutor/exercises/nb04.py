@@ -6,6 +6,7 @@ import numpy as np
 
 from pegtutor.exercises import exercise
 from pegtutor.exercises.diagnose import across_cases, compare, later_pairs
+from pegtutor.exercises.guard import call_on
 from pegtutor.guidance import shaping_reward
 
 
@@ -190,7 +191,7 @@ def _shaping_reward(answer: object, rng: np.random.Generator) -> tuple[bool, str
         raise TypeError("give the function shaping_bonus itself")
     cases = list(_shaping_cases(rng))
     for k, (description, (Phi, g, s, s2, done)) in enumerate(cases):
-        got = answer(Phi, g, s, s2, done)
+        got = call_on(answer, (Phi, g, s, s2, done), description)
         want = shaping_reward(Phi, g, s, s2, done)
         try:
             value = float(got)
