@@ -118,7 +118,7 @@ def test_a_grading_run_refuses_delegation_and_writes_the_gradebook_and_feedback(
     assert rows[("blank", written)]["points"] == "0"
 
     book = _read(out / "gradebook.csv")
-    assert list(book[0]) == ["Student", "SIS Login ID", "04_fixture", "Total"]
+    assert list(book[0]) == ["Student", "SIS Login ID", "Section", "04_fixture", "Total"]
     by = {r["Student"]: r for r in book}
     assert by["good"]["04_fixture"] == "" and by["good"]["Total"] == ""  # awaiting: left empty
     assert by["wrapped"]["04_fixture"] == "" and by["blank"]["04_fixture"] == "0"
@@ -164,5 +164,11 @@ def test_export_refuses_points_that_do_not_read(tmp_path):
     )
     paths = export(tmp_path)
     assert _read(paths["gradebook"]) == [
-        {"Student": "ann", "SIS Login ID": "ann", "04_fixture": "1.5", "Total": "1.5"}
+        {
+            "Student": "ann",
+            "SIS Login ID": "ann",
+            "Section": "",
+            "04_fixture": "1.5",
+            "Total": "1.5",
+        }
     ]

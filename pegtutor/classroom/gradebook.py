@@ -7,7 +7,8 @@ writes, into the grading run's folder ``OUT``:
 - ``gradebook.csv``: one row per student, one column per notebook, and the total, for a
   learning platform's CSV gradebook import (Canvas: *Grades > Import*; Moodle: *Grades >
   Import > CSV file*).  Columns: ``Student`` and ``SIS Login ID`` (both the student's folder
-  name, so name the submission folders by the platform's login id), then one column per
+  name, so name the submission folders by the platform's login id), ``Section`` (empty: the
+  column of Canvas's own gradebook export, which its import reads), then one column per
   course notebook with the points earned (``01_mdps_and_bellman``, ...; a notebook not handed
   in earns 0), then ``Total``.  A notebook with a written answer still awaiting its grade is
   left **empty**, and so is the total: a platform import skips empty cells instead of
@@ -36,7 +37,7 @@ from pegtutor.classroom._files import write_text
 __all__ = ["AWAITING", "GRADEBOOK_COLUMNS", "export", "written_rows"]
 
 AWAITING = "awaiting a grade"
-GRADEBOOK_COLUMNS = ("Student", "SIS Login ID")  # then one column per notebook, then "Total"
+GRADEBOOK_COLUMNS = ("Student", "SIS Login ID", "Section")  # then the notebooks, then "Total"
 
 
 def _manual_scores(root: Path, student: str, notebook: str) -> dict[str, float | None]:
@@ -202,7 +203,7 @@ def export(
             maxima[nb] = sum(float(r["max_points"]) for r in handed)
     book = []
     for student in students:
-        line: dict[str, object] = {"Student": student, "SIS Login ID": student}
+        line: dict[str, object] = {"Student": student, "SIS Login ID": student, "Section": ""}
         total: float | None = 0.0
         for nb in columns:
             mine = per.get((student, nb), [])
