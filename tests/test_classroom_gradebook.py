@@ -145,6 +145,8 @@ def test_a_grading_run_refuses_delegation_and_writes_the_gradebook_and_feedback(
     by = {r["Student"]: r for r in _read(out / "gradebook.csv")}
     assert by["good"]["04_fixture"] == "5" and by["good"]["Total"] == "5"
     assert by["wrapped"]["04_fixture"] == "2"
+    page = (out / "feedback" / "good" / "04_fixture.html").read_text()
+    assert "Score: 2.0 / 2.0" in page  # the hand grade reaches the feedback page too
     assert "gradebook" in capsys.readouterr().out
 
 

@@ -128,6 +128,30 @@ def _csv(rows: list[dict], columns: Sequence[str]) -> str:
     return buf.getvalue()
 
 
+def _record_hand_grades(root: Path, rows: list[dict]) -> None:
+    """Write the points of graded written answers into nbgrader's gradebook (so the feedback
+    pages show them); a grade the formgrader already holds is left as it is."""
+    from nbgrader.api import Gradebook, MissingEntry
+
+    from pegtutor.classroom.grading import ASSIGNMENT
+
+    db = root / "gradebook.db"
+    hand = [r for r in rows if r["feedback"] == "graded by hand"]
+    if not db.is_file() or not hand:
+        return
+    with Gradebook(f"sqlite:///{db.resolve()}", ASSIGNMENT) as gb:
+        for r in hand:
+            grade_id = "ex" + "".join(c if c.isalnum() or c == "-" else "_" for c in r["exercise"])
+            try:
+                grade = gb.find_grade(grade_id, r["notebook"], ASSIGNMENT, r["student"])
+            except MissingEntry:
+                continue
+            if grade.manual_score is None:
+                grade.manual_score = float(r["points"])
+                grade.needs_manual_grade = False
+        gb.db.commit()
+
+
 def _feedback_html(out: Path, students: Sequence[str]) -> list[Path]:
     """nbgrader's feedback pages, copied to ``out/feedback/STUDENT/NOTEBOOK.html``."""
     from pegtutor.classroom.grading import ASSIGNMENT, _api, _config
@@ -232,6 +256,7 @@ def export(
         ),
     }
     try:
+        _record_hand_grades(root, rows)
         pages = _feedback_html(out, students)
     except ImportError:
         pages = []
