@@ -135,8 +135,12 @@ def test_student_edition_holds_no_solution(path):
     assert not leaked, f"solution lines left in the student edition: {leaked}"
     assert "<summary>Solution</summary>" not in text
     exercises = find_exercises(nb, path.name)
-    graded = [c for c in student.cells if c.metadata.get("nbgrader", {}).get("grade")]
-    assert len(graded) == len(exercises)
+    graded = [
+        c
+        for c in student.cells
+        if c.metadata.get("nbgrader", {}).get("grade") and c.cell_type == "code"
+    ]
+    assert len(graded) == len(exercises)  # (written answers are graded Markdown cells)
     assert sum(c.metadata.nbgrader.points for c in graded) == sum(
         registry()[ex.key].points for ex in exercises
     )
@@ -144,7 +148,8 @@ def test_student_edition_holds_no_solution(path):
     kept = [
         c
         for c in student.cells
-        if not c.metadata.get("nbgrader", {}).get("grade") and "pegtutor" not in c.metadata
+        if not (c.metadata.get("nbgrader", {}).get("grade") and c.cell_type == "code")
+        and "pegtutor" not in c.metadata
     ]
     originals = [
         c for i, c in enumerate(nb.cells) if i not in {e.solution_index for e in exercises}
@@ -424,8 +429,14 @@ def test_the_teachers_edition_scores_full_marks(half, tmp_path):
     mine = {key for key, ex in exercises.items() if ex.notebook in {p.stem[:2] for p in paths}}
     assert mine and {r["exercise"] for r in rows} == mine  # each exercise of these notebooks
     for r in rows:
+        if exercises[r["exercise"]].kind == "written":  # graded by hand: an untouched answer is 0
+            assert r["points"] == "0" and int(r["max_points"]) == exercises[r["exercise"]].points
+            continue
         assert int(r["points"]) == int(r["max_points"]) == exercises[r["exercise"]].points, r
-    assert _read(tmp_path / "out" / "summary.csv")[0]["percent"] == "100.0"
+    automatic = sum(
+        int(r["max_points"]) for r in rows if exercises[r["exercise"]].kind != "written"
+    )
+    assert int(_read(tmp_path / "out" / "summary.csv")[0]["points"]) == automatic
     graded = sorted((tmp_path / "out" / "nbgrader" / "autograded" / "teacher").rglob("*.ipynb"))
     assert [p.name for p in graded] == [p.name for p in paths]
     for notebook in graded:
@@ -490,7 +501,7 @@ def test_every_graded_cell_of_the_untouched_student_edition_scores_zero_without_
     )
     assert run.returncode == 0, run.stderr[-2000:]
     verdicts = json.loads(run.stdout.strip().splitlines()[-1])
-    exercises = registry()
+    exercises = {k: e for k, e in registry().items() if e.kind != "written"}  # (graded by hand)
     assert sorted(v[0] for v in verdicts) == sorted(exercises)  # every exercise of the course
     for key, n_bindings, kind, message in verdicts:
         assert n_bindings == 1, key  # the untouched cell binds the graded name exactly once

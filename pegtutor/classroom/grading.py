@@ -56,8 +56,10 @@ from pegtutor.classroom.editions import (
     ExerciseCell,
     course_notebooks,
     find_exercises,
+    find_written,
     nbgrader_source,
 )
+from pegtutor.classroom.gradebook import _manual_scores, export, written_rows
 from pegtutor.classroom.kernel import RESULT_PREFIX, fresh_registry
 from pegtutor.storage import atomic_write
 
@@ -360,7 +362,7 @@ class SubmissionResult:
     def points(self) -> tuple[int, int]:
         """``(points earned, points possible)`` over its rows."""
         return (
-            sum(int(r["points"]) for r in self.rows),
+            sum(int(r["points"] or 0) for r in self.rows),  # "": a written answer awaiting
             sum(int(r["max_points"]) for r in self.rows),
         )
 
@@ -558,9 +560,10 @@ def _autograde(
     The scratch course is a fresh folder with a copy of the sources and of the gradebook as
     ``generate_assignment`` left them, so nothing the submission does reaches another
     student's grading; it is deleted afterwards.  Returns ``(graded, log)``: ``graded`` maps a
-    notebook's stem to ``(scores, cells, seconds, autograded notebook)`` (``scores``:
-    ``grade_id -> (points, max)``; ``cells``: ``grade_id -> graded cell``), or to the reason
-    it could not be graded (a string).
+    notebook's stem to ``(scores, cells, seconds, autograded notebook, manual)`` (``scores``:
+    ``grade_id -> (points, max)``; ``cells``: ``grade_id -> graded cell``; ``manual``: the
+    written answers' ``grade_id -> score``, None while one awaits the teacher), or to the
+    reason it could not be graded (a string).
     """
     scratch = Path(tempfile.mkdtemp(prefix="pegtutor-grading-"))
     try:
@@ -610,7 +613,8 @@ def _autograde(
                 if c.metadata.get("nbgrader", {}).get("grade")
             }
             seconds = timed.measured.get(path.stem, timed.measured.get(name))
-            graded[path.stem] = (scores, cells, seconds, nb)
+            manual = _manual_scores(scratch, student, path.stem)  # written answers
+            graded[path.stem] = (scores, cells, seconds, nb, manual)
         return graded, log
     finally:
         shutil.rmtree(scratch, ignore_errors=True)
@@ -624,6 +628,7 @@ def grade_one(
     template: dict,
     settings: dict,
     out: Path,
+    questions: dict[str, list] | None = None,
 ) -> SubmissionResult:
     """Grade one student's folder on its own (:func:`_autograde`) and return its result.
 
@@ -632,7 +637,9 @@ def grade_one(
     points, the reason as feedback), never another notebook's or student's.  When grading the
     whole submission fails, each notebook is graded again on its own.  The graded notebooks
     are kept in the result (``graded``); the log goes to ``out/logs/STUDENT.log``.
+    ``questions``: each notebook's written questions (their rows await the teacher's grade).
     """
+    questions = questions or {}
     t0 = time.perf_counter()
     rows, problems, ready = [], {}, {}
     handed = sorted(p for p in folder.iterdir() if p.suffix == ".ipynb")
@@ -672,8 +679,11 @@ def grade_one(
                 _row(student, path.stem, ex.key, 0, worth[ex.key], reason)
                 for ex in layout[path.stem]
             ]
+            rows += written_rows(
+                {}, student, path.stem, questions.get(path.stem, []), worth, reason
+            )
             continue
-        scores, cells, seconds, nb = outcome
+        scores, cells, seconds, nb, manual = outcome
         if seconds is not None:
             notebook_seconds[path.stem] = seconds
         kept[path.name] = nb
@@ -682,6 +692,8 @@ def grade_one(
             cell = cells.get(ex.grade_id)
             feedback = "graded cell missing" if cell is None else _feedback(cell)
             rows.append(_row(student, path.stem, ex.key, points, max_points, feedback))
+        # written answers: awaiting the teacher's grade, not 0
+        rows += written_rows(manual, student, path.stem, questions.get(path.stem, []), worth, None)
     for name, why in problems.items():
         if Path(name).stem not in layout:
             rows.append(_row(student, Path(name).stem, "", 0, 0, f"{name} {why}"))
@@ -694,25 +706,36 @@ def grade_one(
     )
 
 
-def _merge(root: Path, result: SubmissionResult, layout: dict[str, list[ExerciseCell]]) -> None:
+def _merge(
+    root: Path,
+    result: SubmissionResult,
+    layout: dict[str, list[ExerciseCell]],
+    questions: dict[str, list] | None = None,
+) -> None:
     """Record one finished submission in the class's course folder ``root``: its points in
-    the gradebook, its graded notebooks under ``autograded/STUDENT/``."""
+    the gradebook, its graded notebooks under ``autograded/STUDENT/``.  A written answer
+    (``questions``) awaiting a grade is left for the teacher (nbgrader's formgrader lists it);
+    one left as handed out scores 0, as nbgrader's own autograde scores it."""
     for name, nb in result.graded.items():
         write_notebook(root / "autograded" / result.student / ASSIGNMENT / name, nb)
     from nbgrader.api import Gradebook
 
-    scored = {
-        (r["notebook"], r["exercise"]): int(r["points"]) for r in result.rows if r["exercise"]
-    }
+    scored = {(r["notebook"], r["exercise"]): r["points"] for r in result.rows if r["exercise"]}
+    cells = [(nb, ex) for nb, exs in layout.items() for ex in exs]
+    cells += [(nb, w) for nb, ws in (questions or {}).items() for w in ws]
     with Gradebook(f"sqlite:///{root.resolve() / 'gradebook.db'}", ASSIGNMENT) as gb:
         gb.update_or_create_student(result.student)
         gb.add_submission(ASSIGNMENT, result.student)
-        for notebook, exercises in layout.items():
-            for ex in exercises:
-                if (notebook, ex.key) in scored:
-                    grade = gb.find_grade(ex.grade_id, notebook, ASSIGNMENT, result.student)
-                    grade.auto_score = scored[(notebook, ex.key)]
-                    grade.needs_manual_grade = False
+        for notebook, cell in cells:
+            if (notebook, cell.key) not in scored:
+                continue
+            grade = gb.find_grade(cell.grade_id, notebook, ASSIGNMENT, result.student)
+            points = scored[(notebook, cell.key)]
+            if points == "":  # a written answer: the teacher's to grade
+                grade.needs_manual_grade = True
+            else:
+                grade.auto_score = float(points)
+                grade.needs_manual_grade = False
         gb.db.commit()
 
 
@@ -801,8 +824,10 @@ def grade_submissions(
         shutil.rmtree(root)
     source_dir = root / "source" / ASSIGNMENT
     layout: dict[str, list[ExerciseCell]] = {}
+    questions: dict[str, list] = {}  # notebook -> its written questions (graded by hand)
     for path in course_notebooks(notebooks):
         nb = nbformat.read(path, as_version=4)
+        questions[path.stem] = find_written(nb, path.name)
         found = find_exercises(nb, path.name)
         if not found:
             continue
@@ -840,7 +865,9 @@ def grade_submissions(
         "show": checkers,  # ... but the teacher's checkers, wherever they are
     }
     results = {
-        student: grade_one(student, submissions / student, layout, worth, template, settings, out)
+        student: grade_one(
+            student, submissions / student, layout, worth, template, settings, out, questions
+        )
         for student in students
     }
     # the class's gradebook is written once every submission is done, from the gradebook
@@ -848,7 +875,7 @@ def grade_submissions(
     shutil.rmtree(root / "autograded", ignore_errors=True)
     atomic_write(root / "gradebook.db", template["gradebook"])
     for result in results.values():
-        _merge(root, result, layout)
+        _merge(root, result, layout, questions)
     rows = [row for r in results.values() for row in r.rows]
     summary = []
     for student, r in results.items():
@@ -867,6 +894,8 @@ def grade_submissions(
     grades_csv = write_text(out / "grades.csv", _csv_text(rows, GRADE_COLUMNS))
     summary_csv = write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
     write_text(out / "times.json", json.dumps(notebook_seconds, indent=2, sort_keys=True) + "\n")
+    maxima = {nb: sum(worth[e.key] for e in layout[nb] + questions[nb]) for nb in layout}
+    export(out, list(layout), maxima)  # gradebook.csv and the feedback pages (gradebook.py)
     return GradingResult(
         grades_csv,
         summary_csv,

@@ -35,6 +35,15 @@ notebook), its ``kind`` and its ``points``:
   swung up), set beside the package's own result, and diagnoses the usual ways such a loop
   fails.  Its checker bounds the work it lets the answer do (a step or trial budget), so a
   loop that never ends is a diagnosis, not a hung notebook.
+- ``"written"``: a short explanation in words, graded by the teacher with the rubric kept in
+  the registry (``check`` has nothing to check; the classroom edition makes it an nbgrader
+  manually graded cell).
+
+An ``implement`` exercise also says, as data, which package functions compute its answer
+(``refuses``: calling any of them from the learner's function scores 0, see
+:mod:`pegtutor.exercises.guard`), what the learner may build on (``may_call``), which
+arguments the contract updates in place (``in_place``; every other array argument must come
+back unchanged) and which function :func:`yours_or_reference` falls back to (``reference``).
 
 ``check`` prints whether the answer is right and, if not, a hint; it never raises, whatever
 the answer, so a notebook with unanswered exercises still runs top to bottom.  The learner's
@@ -61,6 +70,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pegtutor.exercises._limits import Stopped, run_learner
+from pegtutor.exercises.guard import RaisedOnCase, Refused, guarded
 
 __all__ = [
     "ASSEMBLE_TIME_LIMIT",
@@ -73,11 +83,12 @@ __all__ = [
     "grade",
     "is_correct",
     "registry",
+    "written",
     "yours_or_reference",
 ]
 
-KINDS = ("compute", "concept", "implement", "assemble")
-DEFAULT_POINTS = {"compute": 1, "concept": 1, "implement": 3, "assemble": 5}
+KINDS = ("compute", "concept", "implement", "assemble", "written")
+DEFAULT_POINTS = {"compute": 1, "concept": 1, "implement": 3, "assemble": 5, "written": 2}
 TIME_LIMIT = 10.0  # seconds the checking of one answer may take (the learner's code included)
 #: the time limit of an assemble-it check, which runs the learner's whole algorithm (and the
 #: package's beside it) on hidden seeds; an exercise may register its own (``time_limit=``)
@@ -107,6 +118,19 @@ class Exercise:
     time_limit : float
         The seconds its check may take by default (:data:`TIME_LIMIT`, or
         :data:`ASSEMBLE_TIME_LIMIT` for an ``assemble`` exercise, unless registered).
+    reference : str
+        ``implement``: import path of the package's function that :func:`yours_or_reference`
+        falls back to (``""`` when there is none).
+    refuses : tuple of str
+        ``implement``: import paths of the package functions that compute the answer; the
+        learner's function must not call them (:mod:`pegtutor.exercises.guard`).
+    may_call : tuple of str
+        ``implement``: what the learner may build on (told in the refusal's message).
+    in_place : dict
+        ``implement``: ``argument name -> position`` of the arguments the contract updates in
+        place (exempt from the unchanged-inputs rule; the checker checks the update).
+    question, rubric : str
+        ``written``: the question as the notebook prints it, and the teacher's rubric.
     """
 
     key: str
@@ -115,6 +139,12 @@ class Exercise:
     points: int
     hint: str
     checker: Callable[[object, np.random.Generator], tuple[bool, str]]
+    reference: str = ""
+    refuses: tuple[str, ...] = ()
+    may_call: tuple[str, ...] = ()
+    in_place: tuple[tuple[str, int], ...] = ()
+    question: str = ""
+    rubric: str = ""
     time_limit: float = TIME_LIMIT
 
 
@@ -127,6 +157,11 @@ def exercise(
     kind: str = "compute",
     points: int | None = None,
     time_limit: float | None = None,
+    *,
+    reference: str = "",
+    refuses: tuple[str, ...] = (),
+    may_call: tuple[str, ...] = (),
+    in_place: dict[str, int] | None = None,
 ):
     """Register a checker as exercise ``key``.
 
@@ -137,12 +172,14 @@ def exercise(
     the learner sees the message, not a traceback.  ``points`` defaults to
     :data:`DEFAULT_POINTS` (1, 3 for ``implement``, 5 for ``assemble``); ``time_limit``, the
     seconds its check may take, to :data:`TIME_LIMIT` (:data:`ASSEMBLE_TIME_LIMIT` for
-    ``assemble``).
+    ``assemble``).  ``reference``, ``refuses``, ``may_call`` and ``in_place`` are the data of an
+    ``implement`` exercise described in :class:`Exercise` (every course exercise refuses at
+    least one function; ``tests/test_exercises.py`` checks that).  (``written`` questions are
+    registered with :func:`written`.)
     """
-    if not (isinstance(key, str) and len(key) > 3 and key[:2].isdigit() and key[2] == "."):
-        raise ValueError(f"key must read 'NN.name' (NN the notebook's number), got {key!r}")
-    if kind not in KINDS:
-        raise ValueError(f"kind must be one of {KINDS}, got {kind!r}")
+    _check_key(key)
+    if kind not in KINDS or kind == "written":
+        raise ValueError(f"kind must be one of {KINDS[:-1]} (written: use written()), got {kind!r}")
     if points is None:
         points = DEFAULT_POINTS[kind]
     if isinstance(points, bool) or not isinstance(points, int) or points < 1:
@@ -164,12 +201,65 @@ def exercise(
                 return bool(result[0]), str(result[1])
             return bool(result), ""
 
-        if key in _REGISTRY:
-            raise ValueError(f"exercise {key!r} is registered twice")
-        _REGISTRY[key] = Exercise(key, key[:2], kind, points, hint, checker, time_limit)
+        _add(
+            Exercise(
+                key,
+                key[:2],
+                kind,
+                points,
+                hint,
+                checker,
+                reference=reference,
+                refuses=tuple(refuses),
+                may_call=tuple(may_call),
+                in_place=tuple((in_place or {}).items()),
+                time_limit=time_limit,
+            )
+        )
         return fn
 
     return register
+
+
+def _check_key(key: str) -> None:
+    if not (isinstance(key, str) and len(key) > 3 and key[:2].isdigit() and key[2] == "."):
+        raise ValueError(f"key must read 'NN.name' (NN the notebook's number), got {key!r}")
+
+
+def _add(ex: Exercise) -> None:
+    if ex.key in _REGISTRY:
+        raise ValueError(f"exercise {ex.key!r} is registered twice")
+    _REGISTRY[ex.key] = ex
+
+
+def _not_checked(answer: object) -> tuple[bool, str]:
+    return False, "a written answer is graded by your teacher; check has nothing to say."
+
+
+def written(key: str, question: str, rubric: str, points: int = DEFAULT_POINTS["written"]) -> None:
+    """Register written question ``key``: an explanation in words, graded by hand.
+
+    ``question`` is printed in the notebook (in the Markdown cell that starts
+    ``**Written question NN.k**``); ``rubric`` says what earns the ``points`` (shown in the
+    teacher's edition only).
+    """
+    _check_key(key)
+    if isinstance(points, bool) or not isinstance(points, int) or points < 1:
+        raise ValueError(f"points must be a positive integer, got {points!r}")
+    if not question.strip() or not rubric.strip():
+        raise ValueError(f"written question {key!r} needs a question and a rubric")
+    _add(
+        Exercise(
+            key,
+            key[:2],
+            "written",
+            points,
+            "",
+            lambda answer, rng=None: _not_checked(answer),
+            question=question.strip(),
+            rubric=rubric.strip(),
+        )
+    )
 
 
 def registry() -> dict[str, Exercise]:
@@ -215,9 +305,13 @@ def _verdict(
         time_limit = ex.time_limit
     if answer is None or answer is Ellipsis:
         return None, "Not answered yet: replace None with your answer and run the cell again."
+    if ex.kind == "written":
+        return None, "A written answer: your teacher grades it with the course's rubric."
+    if ex.kind == "implement" and callable(answer):
+        answer = guarded(answer, ex.refuses, ex.may_call, dict(ex.in_place))
     try:
         ok, message = run_learner(lambda: ex.checker(answer, rng), time_limit)
-    except Stopped as err:
+    except (Stopped, Refused, RaisedOnCase) as err:
         ok, message = False, str(err)
     except NotImplementedError:
         name = getattr(answer, "__name__", "your function")
@@ -292,13 +386,22 @@ def grade(
     return (ex.points if ok is True else 0), message
 
 
-def yours_or_reference(key: str, yours: Callable, reference: Callable) -> Callable:
-    """The learner's function if it passes exercise ``key``, else the package's ``reference``.
+def yours_or_reference(key: str, yours: Callable, reference: Callable | None = None) -> Callable:
+    """The learner's function if it passes exercise ``key``, else the package's reference.
 
     Used right after a "build it" exercise, so the rest of the notebook runs the learner's
     code once it is right and still runs (on the package's code) before it is.  Prints which
-    one is used.  A ``key`` that names no exercise raises ``KeyError`` (see :func:`is_correct`).
+    one is used.  ``reference`` defaults to the exercise's registered ``reference`` (an
+    import path resolved here, so the notebook never imports the answer itself).  A ``key`` that names no exercise
+    raises ``KeyError`` (see :func:`is_correct`).
     """
+    if reference is None:
+        from pegtutor.exercises.guard import resolve
+
+        path = registry()[key].reference
+        if not path:
+            raise ValueError(f"exercise {key!r} has no registered reference: pass one")
+        reference = resolve(path)
     name = getattr(reference, "__qualname__", "the package's function")
     if is_correct(key, yours):
         print(f"Using your {getattr(yours, '__name__', 'function')} from here on.")
