@@ -327,3 +327,108 @@ def test_a_checkpoint_written_before_the_package_split_still_loads(tmp_path):
     manifest = json.loads((folder / MANIFEST).read_text())
     assert manifest["version"] == 3 and manifest["settings"]["max_iter"] == 5
     assert len(PILCO.load(folder, progress=False).history) == 3
+
+
+# -- two writers on one folder --------------------------------------------------------------------
+def one_more_trial(agent: PILCO) -> PILCO:
+    agent.n_random_trials = len(agent.history) + 1
+    agent.run(0)  # one more random trial, saved to save_dir
+    return agent
+
+
+def test_two_writers_on_one_folder_are_refused_and_no_trial_is_lost(tmp_path):
+    """The race of issue 38, in one process and in a fixed order: an agent, a second agent on
+    the same folder, and a resumed copy of the first, saving in turn.  The second is refused
+    while the first holds the folder; the resumed copy takes the folder over and the original
+    is refused from then on (locked, then changed under it); every committed trial loads."""
+    from pegtutor.pilco.checkpoint import FolderChangedError, FolderLockedError
+
+    one = Config(n_random=1, n_policy=0, delay=0)
+    first = make_agent(one, save_dir=tmp_path)
+    first.run(0)
+    other = make_agent(one, save_dir=tmp_path)
+    with pytest.raises(FolderLockedError, match="another agent of this process"):
+        other.run(0)
+    copy = one_more_trial(PILCO.load(tmp_path, env=make_env(), progress=False))
+    with pytest.raises(FolderLockedError):
+        one_more_trial(first)
+    copy = one_more_trial(copy)
+    copy.close()
+    with pytest.raises(FolderChangedError, match="3 trials"):
+        first.save(tmp_path)  # its record (1 trial) is not the folder's any more
+    again = PILCO.load(tmp_path, progress=False)
+    assert records(again) == records(copy) and len(again.history) == 3
+    np.testing.assert_array_equal(again.X, copy.X)
+    # the original, loaded again, goes on from the folder
+    resumed = one_more_trial(PILCO.load(tmp_path, env=make_env(), progress=False))
+    assert len(PILCO.load(tmp_path, progress=False).history) == 4 == len(resumed.history)
+
+
+def test_a_save_checks_the_files_the_folder_holds_not_its_own_record(tmp_path):
+    """A trial file deleted or changed behind the agent's back is written again by its next
+    save (before, the save trusted its in-memory record and committed a manifest naming a
+    missing file)."""
+    agent = make_agent(Config(n_random=2, n_policy=0, delay=0), save_dir=tmp_path)
+    agent.run(0)
+    files = sorted(tmp_path.glob("trial_*.npz"))
+    assert len(files) == 2
+    files[0].unlink()
+    files[1].write_bytes(files[1].read_bytes()[:-1] + b"\0")
+    one_more_trial(agent)
+    again = PILCO.load(tmp_path, progress=False)
+    assert records(again) == records(agent) and len(again.history) == 3
+
+
+def test_a_writer_in_another_process_is_refused_and_its_lock_taken_over_after_a_kill(tmp_path):
+    """A child process holds the folder: the parent's save is refused, naming the child's
+    pid; after the child is SIGKILLed, the kernel has dropped its lock and the parent takes it
+    over, with a warning, from the child's last committed save."""
+    from pegtutor.pilco.checkpoint import FolderLockedError
+
+    one = Config(n_random=1, n_policy=0, delay=0)
+    make_agent(one, save_dir=tmp_path).run(0)  # garbage at once: the lock is released
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        try:
+            held = one_more_trial(PILCO.load(tmp_path, env=make_env(), progress=False))
+            os.write(w, b"1")
+            time.sleep(60)
+            del held
+        finally:
+            os._exit(0)
+    os.close(w)
+    try:
+        assert os.read(r, 1) == b"1"
+        agent = PILCO.load(tmp_path, env=make_env(), progress=False)
+        with pytest.raises(FolderLockedError, match=f"pid {pid} on "):
+            one_more_trial(agent)
+    finally:
+        os.kill(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        os.close(r)
+    agent = PILCO.load(tmp_path, env=make_env(), progress=False)
+    assert len(agent.history) == 2
+    with pytest.warns(UserWarning, match=f"took over the lock .* from pid {pid}"):
+        one_more_trial(agent)
+    assert len(PILCO.load(tmp_path, progress=False).history) == 3
+
+
+@pytest.mark.slow
+def test_two_writer_processes_killed_at_random_leave_every_folder_loadable(tmp_path):
+    """The kill race of ``tests/benchmarks/race_checkpoint.py``, small: two writer processes
+    on one folder, SIGKILLed at random instants; no folder is left unloadable and no trial a
+    writer saw committed is lost."""
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).parent / "benchmarks" / "race_checkpoint.py"
+    spec = importlib.util.spec_from_file_location("race_checkpoint", path)
+    race = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(race)
+    rng = np.random.default_rng(5)
+    figures = [race.race(tmp_path / f"run{k}", kills=3, delay=1.0, rng=rng) for k in range(2)]
+    print("kill race:", figures)
+    assert sum(f["unloadable"] for f in figures) == 0
+    assert sum(f["lost"] for f in figures) == 0
+    assert sum(f["committed"] for f in figures) >= 2  # the writers did save in between

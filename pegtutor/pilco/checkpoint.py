@@ -16,7 +16,16 @@ A run is a folder
 
 File names carry a prefix of their content's hash, so a new save never overwrites a file
 the committed manifest still names; files no manifest names (left by a killed save) are
-removed after the next commit.  After a kill at any instant, :func:`load_pilco` finds the
+removed after the next commit.  A save first re-reads the folder's committed manifest and
+checks every file it names (exists, checksum): it writes again any trial the folder does not
+hold intact, and it refuses (:class:`FolderChangedError`) when another writer has committed
+to the folder since this agent last saved or read it.  One writer at a time: the first save
+takes an advisory lock (``fcntl.flock`` on ``.lock`` in the folder, holding the pid and host)
+until :meth:`Checkpoint.close`, garbage collection or the end of the process; a second agent,
+in this process or another, gets :class:`FolderLockedError`.  The kernel drops the lock of a
+killed process, and the next writer takes it over with a warning.  An agent loaded from a
+folder takes the lock over from an agent of the same process (the resumed copy goes on; the
+original is refused).  After a kill at any instant, :func:`load_pilco` finds the
 last committed save.  It checks everything it reads (checksums, shapes, counts, the history
 against the data, the format version) and raises
 :class:`pegtutor.storage.DamagedFileError`, naming the file and what is wrong, rather than
@@ -34,7 +43,12 @@ from __future__ import annotations
 
 import contextlib
 import hashlib
+import json
+import os
 import re
+import socket
+import warnings
+import weakref
 from collections.abc import Collection
 from dataclasses import asdict
 from pathlib import Path
@@ -65,6 +79,16 @@ RENAMED_SETTINGS = {
     2: {"maxiter": "max_iter", "restarts": "n_restarts", "gp_restarts": "gp_n_restarts"}
 }
 MANIFEST = "manifest.json"
+LOCK = ".lock"
+
+
+class FolderLockedError(RuntimeError):
+    """Another agent (of this process or another) is writing to the checkpoint folder."""
+
+
+class FolderChangedError(RuntimeError):
+    """The folder's committed save is not the one this agent last wrote or read."""
+
 
 #: The costs a checkpoint can rebuild, by the ``kind`` of their ``to_dict()``.
 COSTS = {"saturating": SaturatingCost, "constrained": ConstrainedCost, "tip": TipCost}
@@ -124,11 +148,107 @@ def _read_blob(folder: Path, entry: dict, what: str, mpath: Path) -> dict[str, n
     return read_npz(p, data)
 
 
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - not on Windows: no lock, one writer is trusted
+    fcntl = None
+
+#: The folders this process holds the lock of: resolved path -> [file descriptor, owner].
+_HELD: dict[str, list] = {}
+
+
+def _release(key: str) -> None:
+    held = _HELD.pop(key, None)
+    if held is not None:
+        with contextlib.suppress(OSError):
+            os.ftruncate(held[0], 0)  # an empty lock file: released cleanly
+        os.close(held[0])  # closing the descriptor drops the flock
+
+
+def _holder(fd: int) -> str:
+    with contextlib.suppress(OSError, ValueError):
+        os.lseek(fd, 0, os.SEEK_SET)
+        return os.read(fd, 200).decode().strip()
+    return ""
+
+
+def _lock(folder: Path, key: str, owner: Checkpoint, take_over: bool) -> None:
+    """Make ``owner`` the one writer of ``folder`` (see the module docstring)."""
+    held = _HELD.get(key)
+    if held is not None:
+        current = held[1]()
+        if current is owner:
+            return
+        if current is not None and not take_over:
+            raise FolderLockedError(
+                f"another agent of this process is saving to {str(folder)!r}; save elsewhere, "
+                "or close that agent's checkpoint (agent.close()) first"
+            )
+        held[1] = weakref.ref(owner)
+        weakref.finalize(owner, _release_if_owner, key, held[1])
+        return
+    if fcntl is None:  # pragma: no cover
+        return
+    fd = os.open(folder / LOCK, os.O_RDWR | os.O_CREAT, 0o644)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+    except OSError:
+        who = _holder(fd) or "another process"
+        os.close(fd)
+        raise FolderLockedError(
+            f"{str(folder)!r} is being written by {who}; two writers on one checkpoint folder "
+            "would lose trials: save elsewhere, or wait for it to finish"
+        ) from None
+    stale = _holder(fd)
+    if stale:  # its holder ended without releasing it: killed or crashed
+        warnings.warn(
+            f"took over the lock of {str(folder)!r} from {stale}, which ended without "
+            "releasing it (killed?); its last committed save is kept",
+            UserWarning,
+            stacklevel=4,
+        )
+    os.ftruncate(fd, 0)
+    os.lseek(fd, 0, os.SEEK_SET)
+    os.write(fd, f"pid {os.getpid()} on {socket.gethostname()}\n".encode())
+    ref = weakref.ref(owner)
+    _HELD[key] = [fd, ref]
+    weakref.finalize(owner, _release_if_owner, key, ref)
+
+
+def _release_if_owner(key: str, ref) -> None:
+    held = _HELD.get(key)
+    if held is not None and held[1] is ref:
+        _release(key)
+
+
+def _committed(folder: Path) -> tuple[str | None, list]:
+    """The checksum of the folder's committed manifest and its trial entries
+    (``(None, [])`` when there is no readable manifest)."""
+    with contextlib.suppress(OSError, ValueError):
+        data = (folder / MANIFEST).read_bytes()
+        m = json.loads(data)
+        if isinstance(m, dict) and isinstance(m.get("trials"), list):
+            return _digest(data), [e for e in m["trials"] if isinstance(e, dict)]
+    return None, []
+
+
+def _same_file(a: dict, b: dict) -> bool:
+    return (a.get("file"), a.get("sha256")) == (b.get("file"), b.get("sha256"))
+
+
+def _intact(folder: Path, entry: dict) -> bool:
+    """Whether the file a manifest entry names exists with its checksum."""
+    with contextlib.suppress(OSError, TypeError, KeyError):
+        return _digest((folder / entry["file"]).read_bytes()) == entry["sha256"]
+    return False
+
+
 class Checkpoint:
     """A checkpoint folder, and the trials already committed to it.
 
-    :meth:`save` writes a run's state (:meth:`pegtutor.pilco.PILCO.state`): only the trials
-    this object has not committed to the same folder yet, then the manifest.  :meth:`read`
+    :meth:`save` writes a run's state (:meth:`pegtutor.pilco.PILCO.state`): it takes the
+    folder's lock, re-reads the committed manifest, keeps the trials it names that are this
+    run's and intact (file present, checksum right), writes the others, then the manifest.  :meth:`read`
     gives back the state of a folder's last committed save, checked, and the
     ``Checkpoint`` that knows its trials (so the next save goes on from them).
     """
@@ -137,12 +257,22 @@ class Checkpoint:
         self.folder: Path | None = None
         self._key: str | None = None  # the folder, resolved
         self.trials: list[dict] = []  # the manifest's entries of the committed trials
+        self._loaded = False  # read from self.folder (so it may take its lock over)
+        self._manifest: str | None = None  # checksum of the manifest last written or read here
+
+    def close(self) -> None:
+        """Release the folder's lock (also done on garbage collection and at exit)."""
+        held = _HELD.get(self._key) if self._key else None
+        if held is not None and held[1]() is self:
+            _release(self._key)
 
     def save(self, state: dict, path: str | Path) -> Path:
         """Write ``state`` into the folder ``path`` as a checkpoint (see the module docstring).
 
-        Only the trials not yet in the folder's committed manifest are written; the manifest
-        goes last.  Returns the folder.
+        Only the trials not yet in the folder's committed manifest (intact) are written; the
+        manifest goes last.  Returns the folder.  Raises :class:`FolderLockedError` when
+        another agent holds the folder, :class:`FolderChangedError` when another writer has
+        committed to it since this object last saved or read it.
         """
         folder = Path(path)
         folder.mkdir(parents=True, exist_ok=True)
@@ -154,8 +284,23 @@ class Checkpoint:
                 f"has {n} trials: save after a trial is recorded (PILCO.run does this)"
             )
         key = str(folder.resolve())
-        entries = list(self.trials) if self._key == key else []
-        entries = entries[: min(len(entries), n)]
+        _lock(folder, key, self, take_over=self._loaded and self._key == key)
+        self._loaded = False
+        sha, committed = _committed(folder)
+        known = self.trials if self._key == key else None
+        if known is not None and sha != self._manifest:
+            raise FolderChangedError(
+                f"another writer has committed to {str(folder)!r} since this agent last saved "
+                f"or read it (the folder now holds {len(committed)} trials); PILCO.load it "
+                "again, or save elsewhere"
+            )
+        # a committed trial is kept if it is the one this agent knows and its file is intact
+        entries = []
+        for k, entry in enumerate(committed[:n]):
+            mine = known is not None and k < len(known) and _same_file(entry, known[k])
+            if not (mine and _intact(folder, entry)):
+                break
+            entries.append(entry)
         for k in range(len(entries), n):
             rec = history[k]
             blob = _write_blob(
@@ -180,11 +325,13 @@ class Checkpoint:
             "cost": cost.to_dict(),
             "m0": None if m0 is None else np.asarray(m0).tolist(),
             "custom": state["custom"],
+            "env": state.get("env"),  # the environment's spaces (absent before version 3's end)
             "gp": gp,
             "trials": entries,
         }
         write_json(folder / MANIFEST, manifest)  # the commit
         self.folder, self._key, self.trials = folder, key, entries
+        self._manifest = _digest((folder / MANIFEST).read_bytes())
         keep = {e["file"] for e in entries} | ({gp["file"]} if gp else set())
         for f in folder.iterdir():
             if _OWNED.match(f.name) and f.name not in keep:
@@ -339,8 +486,11 @@ class Checkpoint:
             "history": history,
             "gp": gp,
             "m0": m0,
+            "env": m.get("env"),
         }
         checkpoint = cls()
         checkpoint.folder, checkpoint._key = folder, str(folder.resolve())
         checkpoint.trials = list(trials)
+        checkpoint._loaded = True
+        checkpoint._manifest = _digest(mpath.read_bytes())
         return checkpoint, state
