@@ -55,6 +55,7 @@ Used by :class:`pegtutor.pilco.PILCO` with ``n_pseudo=...`` (``11_swing_up.ipynb
 
 from __future__ import annotations
 
+import json
 import warnings
 
 import numpy as np
@@ -74,6 +75,11 @@ from pegtutor.gp import (
 PSEUDO_INPUTS = ("kmeans", "subset", "evidence")
 
 __all__ = ["SparseGP", "fitc_evidence", "fitc_factors", "optimise_pseudo_inputs"]
+
+
+def _plain(value):
+    """A numpy scalar as the Python number JSON can write."""
+    return value.item()
 
 
 def _fitc_core(X, Xu, lengthscales, signal_var, noise_var, ridge):
@@ -470,13 +476,32 @@ class SparseGP(GPModel):
             "noise_var": self.noise_var,
             "settings": np.array([self.n_pseudo, -1 if self.seed is None else self.seed]),
             "ridge": np.array(self.ridge),
+            "pseudo_inputs": np.array(self.pseudo_inputs),
+            "pseudo_max_iter": np.array(self.pseudo_max_iter),
+            # the wrapped GP's settings (max_snr, max_lengthscale, ...), as they were given
+            "gp_kwargs": np.array(json.dumps(self.gp_kwargs, sort_keys=True, default=_plain)),
         }
 
     @classmethod
     def from_arrays(cls, f) -> SparseGP:
         """The sparse GP :meth:`to_arrays` described (the FITC weights recomputed)."""
         n_pseudo, seed = (int(v) for v in f["settings"])
-        sgp = cls(n_pseudo=n_pseudo, seed=None if seed < 0 else seed, ridge=float(f["ridge"]))
+        newer = {}  # files written before these were saved get the defaults
+        if "pseudo_inputs" in f:
+            newer["pseudo_inputs"] = str(f["pseudo_inputs"])
+        if "pseudo_max_iter" in f:
+            newer["pseudo_max_iter"] = int(f["pseudo_max_iter"])
+        if "gp_kwargs" in f:
+            gp_kwargs = json.loads(str(f["gp_kwargs"]))
+            if not isinstance(gp_kwargs, dict):
+                raise ValueError("gp_kwargs is not a dictionary of settings")
+            newer.update(gp_kwargs)
+        try:
+            sgp = cls(
+                n_pseudo=n_pseudo, seed=None if seed < 0 else seed, ridge=float(f["ridge"]), **newer
+            )
+        except TypeError as err:  # an unknown setting
+            raise ValueError(f"the saved settings are not valid ({err})") from None
         return sgp.condition(
             f["X"], f["Y"], f["Xu"], f["lengthscales"], f["signal_var"], f["noise_var"]
         )

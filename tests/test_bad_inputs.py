@@ -9,6 +9,7 @@ tests (it must never raise, whatever the answer).
 
 from __future__ import annotations
 
+import os
 import re
 import subprocess
 import sys
@@ -46,7 +47,14 @@ from pegtutor.moment_matching import (
     sample_outputs,
     validate_gaussian,
 )
-from pegtutor.pilco import PILCO, collision_probability, optimise_policy, rollout, simulate_gp
+from pegtutor.pilco import (
+    PILCO,
+    collision_probability,
+    optimise_policy,
+    propagate,
+    rollout,
+    simulate_gp,
+)
 from pegtutor.policies import GPMeanPolicy, LinearPolicy, RBFPolicy
 from pegtutor.puck import PitEnv, PuckEnv
 from pegtutor.qlearning import q_learning
@@ -88,6 +96,32 @@ def gp():
 
 def pilco(**kw):
     return PILCO(PuckEnv(), squashed(), cost(), 10, progress=False, **kw)
+
+
+def nan_start():
+    """A policy whose matrix was set to NaN directly (not through ``params``)."""
+    policy = squashed()
+    policy.A = np.full_like(policy.A, NAN)
+    return policy
+
+
+def a_file():
+    import tempfile
+
+    fd, name = tempfile.mkstemp(suffix=".txt")
+    os.close(fd)
+    return name
+
+
+def saved_with(env, policy):
+    """A run of one random trial on ``env``, saved in a temporary folder (its path)."""
+    import tempfile
+
+    folder = tempfile.mkdtemp()
+    agent = PILCO(env, policy, cost(), 5, progress=False, save_dir=folder)
+    agent.run(0)
+    agent.close()
+    return folder
 
 
 def frames():
@@ -222,6 +256,24 @@ CASES = [
     ("PILCO", lambda: PILCO(PuckEnv(), squashed(), cost(), 2.5), "horizon"),
     ("PILCO", lambda: pilco(success=3), "success"),
     ("PILCO", lambda: PILCO(PuckEnv(), "linear", cost(), 10), "policy"),
+    ("PILCO", lambda: PILCO(PuckEnv(u_max=0.2), squashed(), cost(), 10), "u_max"),
+    ("PILCO", lambda: pilco(save_dir=a_file()), "save_dir"),
+    (
+        "PILCO.load",
+        lambda: PILCO.load(saved_with(PuckEnv(), squashed()), PuckEnv(u_max=0.5), progress=False),
+        "env",
+    ),
+    ("propagate", lambda: propagate(gp(), squashed(), M2, I4), "m"),
+    ("propagate", lambda: propagate(gp(), squashed(), M4 + NAN, I4), "m"),
+    ("propagate", lambda: propagate(gp(), squashed(), M4, INDEFINITE), "S"),
+    ("propagate", lambda: propagate(gp(), squashed(), M4, I4, np.zeros((4, 3)), None), "dm"),
+    ("propagate", lambda: propagate(gp(), squashed(), M4, I4, np.zeros((4, 10)), I4), "dS"),
+    (
+        "propagate",
+        lambda: propagate(gp(), LinearPolicy.zeros(5, 2), M4, I4, angle_dims=(7,)),
+        "angle_dims",
+    ),
+    ("optimise_policy", lambda: optimise_policy(gp(), nan_start(), cost(), M4, I4, 5), "policy"),
     ("rollout", lambda: rollout(gp(), squashed(), cost(), M4, INDEFINITE, 5), "S0"),
     ("rollout", lambda: rollout(gp(), squashed(), cost(), M4 + NAN, I4, 5), "m0"),
     ("rollout", lambda: rollout(gp(), squashed(), cost(), M4, I4, 0), "horizon"),
@@ -524,3 +576,59 @@ def test_the_pucks_observations_stay_in_their_declared_box(make):
         assert env.observation_space.contains(obs), obs
         obs, *_ = env.step(high)
     assert np.abs(obs).max() > 10  # beyond the old box of +-10
+
+
+# -- a sparse GP's file keeps its settings --------------------------------------------------------
+def test_a_sparse_gp_file_keeps_the_pseudo_input_choice_and_the_gp_settings(tmp_path):
+    """The pseudo-input choice and the wrapped GP's settings survive save/load: same
+    predictions, same settings, and a refit of the loaded model on new data is the refit of the
+    original (the settings are in effect, not just stored).  A file without them (written
+    before they were saved) still loads, with the defaults."""
+    rng = np.random.default_rng(3)
+    X = rng.uniform(-2, 2, (40, 2))
+    Y = np.column_stack([np.sin(X[:, 0]), np.cos(X[:, 1])]) + 0.05 * rng.standard_normal((40, 2))
+    kw = dict(n_restarts=0, max_iter=20, max_snr=50.0, max_lengthscale=20.0)
+    sgp = SparseGP(n_pseudo=12, seed=1, pseudo_inputs="evidence", pseudo_max_iter=4, **kw)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        sgp.fit(X, Y)
+    sgp.save(tmp_path / "sgp.npz")
+    again = SparseGP.load(tmp_path / "sgp.npz")
+    settings = ("n_pseudo", "seed", "ridge", "pseudo_inputs", "pseudo_max_iter", "gp_kwargs")
+    assert {k: getattr(again, k) for k in settings} == {k: getattr(sgp, k) for k in settings}
+    assert again.gp_kwargs == kw
+    Xs = rng.uniform(-2, 2, (9, 2))
+    for a, b in zip(again.predict(Xs), sgp.predict(Xs), strict=True):
+        np.testing.assert_array_equal(a, b)
+    X2 = rng.uniform(-2, 2, (30, 2))
+    Y2 = np.column_stack([np.sin(2 * X2[:, 0]), X2[:, 1]]) + 0.05 * rng.standard_normal((30, 2))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        for model in (sgp, again):
+            model.fit(X2, Y2, init=model)
+    np.testing.assert_array_equal(again.Xu_, sgp.Xu_)
+    np.testing.assert_array_equal(again.lengthscales, sgp.lengthscales)
+    old = {
+        k: v
+        for k, v in sgp.to_arrays().items()
+        if k not in ("pseudo_inputs", "pseudo_max_iter", "gp_kwargs")
+    }
+    write_npz(tmp_path / "old.npz", **old)
+    older = SparseGP.load(tmp_path / "old.npz")
+    assert (older.pseudo_inputs, older.pseudo_max_iter, older.gp_kwargs) == ("kmeans", 500, {})
+    np.testing.assert_array_equal(older.predict(Xs)[0], sgp.predict(Xs)[0])
+
+
+def test_propagate_checks_its_inputs_as_rollout_does():
+    """propagate's own messages, not numpy's from deep inside (a 2-D mean used to fail in a
+    matmul whose message happens to contain "m")."""
+    with pytest.raises(ValueError, match=r"^m must have shape \(4,\)"):
+        propagate(gp(), squashed(), M2, I4)
+    with pytest.raises(ValueError, match=r"^m must be finite|^m .*NaN"):
+        propagate(gp(), squashed(), M4 + NAN, I4)
+    with pytest.raises(ValueError, match=r"^S must be positive semi-definite"):
+        propagate(gp(), squashed(), M4, INDEFINITE)
+    with pytest.raises(ValueError, match=r"^dm and dS must be given together"):
+        propagate(gp(), squashed(), M4, I4, np.zeros((4, 10)), None)
+    with pytest.raises(ValueError, match=r"^dS must have shape \(4, 4, 10\)"):
+        propagate(gp(), squashed(), M4, I4, np.zeros((4, 10)), I4)

@@ -84,6 +84,16 @@ def _success(infos: list[dict]) -> bool:
     return bool(infos) and bool(infos[-1].get("success", False))
 
 
+def _spaces(env) -> dict:
+    """The environment's state size and action limits, as a checkpoint stores them."""
+    box = env.action_space
+    return {
+        "state_dim": int(env.observation_space.shape[0]),
+        "action_low": np.asarray(box.low, dtype=float).tolist(),
+        "action_high": np.asarray(box.high, dtype=float).tolist(),
+    }
+
+
 class PILCO:
     """The PILCO loop on any Gymnasium environment with ``Box`` spaces and a start distribution.
 
@@ -229,6 +239,23 @@ class PILCO:
                     f"environment has D={D}, F={F}"
                     + (f" and {k} angles (the policy reads D + k = {D + k} inputs)" if k else "")
                 )
+            u_max = getattr(policy, "u_max", None)
+            if u_max is not None:
+                low, high = (
+                    np.asarray(b, dtype=float)
+                    for b in (env.action_space.low, env.action_space.high)
+                )
+                slack = 4 * np.finfo(env.action_space.dtype).eps  # a float32 box rounds u_max
+                if np.any(u_max > high + slack * np.abs(high)) or np.any(
+                    -u_max < low - slack * np.abs(low)
+                ):
+                    raise ValueError(
+                        f"policy: its u_max = {check.show(u_max)} exceeds the environment's "
+                        f"action limits (env.action_space.low = {check.show(low)}, high = "
+                        f"{check.show(high)}); the commands it plans with would be clipped"
+                    )
+        if save_dir is not None and Path(save_dir).exists() and not Path(save_dir).is_dir():
+            raise ValueError(f"save_dir must be a folder; {str(save_dir)!r} is a file")
         self.horizon = check.integer("horizon", horizon, minimum=1)
         if not (callable(getattr(cost, "expected", None)) and callable(cost)):
             raise ValueError(
@@ -583,6 +610,7 @@ class PILCO:
             "history": self.history,
             "gp": self.gp,
             "m0": m0,
+            "env": None if self.env is None else _spaces(self.env),
         }
 
     def restore(self, state: dict) -> PILCO:
@@ -607,6 +635,12 @@ class PILCO:
         them: a kill at any instant leaves the previous save or this one, never a mix.
         """
         return self._checkpoint.save(self.state(), path)
+
+    def close(self) -> None:
+        """Release the checkpoint folder: the first save takes a lock on it, so that no
+        other agent (of this process or another) writes to it meanwhile; it is released here,
+        when the agent is garbage-collected, or when the process ends."""
+        self._checkpoint.close()
 
     @classmethod
     def load(
@@ -652,6 +686,12 @@ class PILCO:
             raise DamagedFileError(
                 checkpoint.folder / MANIFEST, f"the saved settings are not valid ({err})"
             ) from None
+        saved_env = state.get("env")
+        if env is not None and saved_env is not None and _spaces(env) != saved_env:
+            raise ValueError(
+                f"env: its spaces {_spaces(env)} differ from those of the saved run "
+                f"{saved_env} (its data, model and policy were made for those)"
+            )
         agent.restore(state)
         agent._checkpoint = checkpoint  # the next save writes only the trials after these
         return agent

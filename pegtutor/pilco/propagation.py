@@ -40,6 +40,7 @@ from pegtutor.angles import (
     TipCost,
     TrigMoments,
     augment,
+    check_angle_dims,
     input_dims,
     trig_moments_unchecked,
 )
@@ -100,7 +101,28 @@ def propagate(
     either with a smallest eigenvalue below ``-1e-8 x max|S|`` it is lifted to zero with a
     :class:`RoundingJitterWarning` (the lift is treated as a constant in the derivatives),
     and beyond ``-ROUNDING_TOL x max|S|`` :class:`IndefiniteCovarianceError` is raised.
+    Bad input (shapes, NaN, an indefinite ``S``, angles out of range) raises ValueError
+    naming the argument, as in :func:`rollout`; a rollout's own steps go through
+    :func:`propagate_unchecked`.
     """
+    angle_dims = tuple(angle_dims)
+    n_in = getattr(policy, "state_dim", None)  # what the policy reads: D + k
+    m, S = check.gaussian(m, S, None if n_in is None else n_in - len(angle_dims), "m", "S")
+    D = m.shape[0]
+    angle_dims = check_angle_dims(angle_dims, D)
+    if (dm is None) != (dS is None):
+        raise ValueError("dm and dS must be given together (or neither)")
+    if dm is not None:
+        P = getattr(policy, "n_params", None)
+        dm = check.array("dm", dm, (D, P))
+        dS = check.array("dS", dS, (D, D, P))
+    return propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise, trig)
+
+
+def propagate_unchecked(
+    gp, policy, m, S, dm=None, dS=None, angle_dims=(), noise=True, trig=None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, tuple]:
+    """:func:`propagate` without its input checks (called at every step of a rollout)."""
     if len(angle_dims):
         return _propagate_angles(gp, policy, m, S, dm, dS, tuple(angle_dims), noise, trig)
     grad = dm is not None
@@ -296,7 +318,9 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     if grad:
         dJ += g
     for _ in range(int(horizon)):
-        m, S, dm, dS, (mu_u, Su) = propagate(gp, policy, m, S, dm, dS, angle_dims, noise, tm)
+        m, S, dm, dS, (mu_u, Su) = propagate_unchecked(
+            gp, policy, m, S, dm, dS, angle_dims, noise, tm
+        )
         means.append(m)
         covs.append(S)
         ums.append(mu_u)

@@ -80,6 +80,11 @@ def optimise_policy(
     if optimiser == "BFGS":
         options["gtol"] = 1e-12  # no gradient test: only max_iter or a failed line search stop it
     p0 = policy.params.copy()
+    if np.any(np.isnan(p0)):  # (an infinite one, e.g. overflowed length scales, is rejected)
+        raise ValueError(
+            "policy: its parameters hold NaN; the search needs a start it can evaluate "
+            f"(policy.params = {check.show(p0)})"
+        )
     counts = {"evaluations": 0, "rejected": 0, "jitter": 0}
 
     def objective(p: np.ndarray) -> tuple[float, np.ndarray]:
