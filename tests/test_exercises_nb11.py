@@ -175,3 +175,92 @@ def test_pilco_loop_accepts_an_independent_loop_and_J_and_the_seeds_hold():
     # ... and so does a loop with a J written from the docstrings, graded on the outcome
     ok, message = _verdict("11.pilco-loop", _loop(J=_J()), np.random.default_rng(0))
     assert ok is True and "held the pendulum upright" in message, message
+
+
+# ---- 11.challenge: choose the settings that hold the pendulum within three learned trials ----
+
+
+def _settings(**change):
+    return {**nb11.CHALLENGE_REFERENCE, **change}
+
+
+@pytest.mark.parametrize(
+    "answer, says",
+    [
+        (None, "give a dict of your settings"),
+        ("horizon=60", "give a dict of your settings"),
+        ([60, 0.7, 20, 100], "give a dict of your settings"),
+        ({"horizon": 60}, "missing width, n_centres, max_iter"),
+        (_settings(speed=3), "unknown 'speed'"),
+        (_settings(width=float("nan")), "width must be a finite number"),
+        (_settings(horizon=float("inf")), "horizon must be a finite number"),
+        (_settings(horizon="60"), "horizon must be a number"),
+        (_settings(n_centres=True), "n_centres must be a number"),
+        (_settings(n_centres=20.5), "n_centres must be a whole number"),
+        (_settings(horizon=120), "horizon must lie in [10, 60]"),
+        (_settings(horizon=5), "horizon must lie in [10, 60]"),
+        (_settings(width=0.0), "width must lie in [0.05, 5.0]"),
+        (_settings(width=-1.0), "width must lie in [0.05, 5.0]"),
+        (_settings(n_centres=0), "n_centres must lie in [1, 30]"),
+        (_settings(max_iter=1000), "max_iter must lie in [1, 100]"),
+    ],
+)
+def test_challenge_refuses_junk_and_out_of_range_settings_with_a_message(answer, says):
+    # refused before any trial is run: the checker itself returns the message, never raises
+    ok, message = nb11._challenge(answer, np.random.default_rng(0))
+    assert ok is False and says in message, message
+    ok, message = _verdict("11.challenge", answer, np.random.default_rng(0))
+    if answer is None:  # check() says it is not answered yet
+        assert ok is None and "Not answered yet" in message, message
+    else:
+        assert ok is False and says in message, message
+
+
+def test_challenge_settings_accept_whole_floats_and_numpy_numbers():
+    s, problem = nb11.challenge_settings(
+        _settings(horizon=60.0, n_centres=np.int64(20), width=np.float32(0.7))
+    )
+    assert problem == "" and s["horizon"] == 60 and isinstance(s["horizon"], int)
+    assert isinstance(s["n_centres"], int) and abs(s["width"] - 0.7) < 1e-6
+
+
+def test_challenge_agent_has_the_settings_and_the_reference_is_the_benchmark():
+    from pegtutor.benchmarks import pendulum_swingup
+
+    agent = nb11.challenge_agent(_settings(horizon=30, width=1.5, n_centres=7, max_iter=9), 0)
+    assert agent.horizon == 30 and agent.max_iter == 9
+    assert (
+        agent.cost.width == 1.5
+        and agent.policy.n_params == pendulum_swingup(n_centres=7).make_policy(0).n_params
+    )
+    # the reference settings are the benchmark's own: the same cost at any state
+    b, ref = pendulum_swingup(), nb11.challenge_agent(_settings(), 0)
+    x = np.random.default_rng(1).normal(size=(50, 2)) * [3.0, 4.0]
+    assert np.allclose(ref.cost(x), b.cost(x)) and ref.horizon == b.horizon
+    assert ref.max_iter == b.pilco_kwargs["max_iter"]
+    with pytest.raises(ValueError, match="settings"):
+        nb11.challenge_agent({"horizon": 60}, 0)
+
+
+def test_challenge_fails_a_horizon_too_short_to_swing_up():
+    # 1 s from hanging: the torque (at most 2 N m against gravity's 5) needs 2-3 s of pumping
+    # to bring the pendulum up, so no policy can hold it; three small learned trials
+    answer = _settings(horizon=10, n_centres=5, max_iter=10)
+    ok, message = _verdict("11.challenge", answer, np.random.default_rng(0))
+    assert ok is False, message
+    assert "did not hold the pendulum upright" in message and "within 3 learned trials" in message
+    assert "real costs" in message and "pegtutor's settings" in message
+    assert len(message.split("real costs ")[1].split(". For")[0].split(", ")) == 1 + 3
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("seed", nb11.CHALLENGE_SEEDS)
+def test_challenge_accepts_the_reference_settings_after_one_learned_trial(seed, monkeypatch):
+    # the graded seeds are those where the benchmark's own settings hold after one learned
+    # trial (on seed 3 the benchmark's own PILCO.run(1) holds it: see the 11.pilco-loop test)
+    monkeypatch.setattr(nb11, "CHALLENGE_SEEDS", (seed,))
+    ok, message = _verdict("11.challenge", _settings(), np.random.default_rng(0))
+    assert ok is True, message
+    assert f"On seed {seed}," in message
+    assert "held the pendulum upright after 1 learned trial(s) of 3" in message
+    assert len(message.split("real costs ")[1].split(" (under")[0].split(", ")) == 2

@@ -352,3 +352,165 @@ def _held(pieces: PilcoPieces, record) -> bool:
 
     states = np.asarray(record.states, dtype=float)[-11:]
     return bool(np.all(upright_error(states[:, 0], 0.0) <= 0.25))
+
+
+# -- the challenge: choose the settings that hold Pendulum-v1 upright ----------------------------
+#: pegtutor's settings for the pendulum (those of :func:`pegtutor.benchmarks.pendulum_swingup`):
+#: a 6 s horizon, the tip cost's width 0.5 sqrt(2) (Deisenroth's 0.5 in exp(-d^2 / 0.5)), 20 RBF
+#: centres and at most 100 L-BFGS-B iterations per search.
+CHALLENGE_REFERENCE = {"horizon": 60, "width": 0.5 * np.sqrt(2), "n_centres": 20, "max_iter": 100}
+#: What the learner may choose: (lowest, highest) of each setting.  The upper ends are the
+#: reference's size (or a little above it for the centres), so no answer makes the check cost
+#: much more than three learned trials of the benchmark; the lower ends still leave a trial
+#: of one second, one centre, one iteration.
+CHALLENGE_RANGES = {
+    "horizon": (10, 60),
+    "width": (0.05, 5.0),
+    "n_centres": (1, 30),
+    "max_iter": (1, 100),
+}
+#: Learned trials the challenge allows, after the one random trial.
+CHALLENGE_BUDGET = 3
+#: The hidden seeds of the challenge: those on which the reference settings hold the pendulum
+#: after one learned trial (tests/test_exercises_nb11.py runs them), so the reference answer
+#: passes with two trials to spare and the notebook's own run of it costs one learned trial.
+CHALLENGE_SEEDS = (3,)
+
+
+def challenge_settings(settings: object) -> tuple[dict | None, str]:
+    """The learner's challenge settings checked against :data:`CHALLENGE_RANGES`.
+
+    Returns ``(settings, "")`` with the integers as ``int`` and the width as ``float``, or
+    ``(None, message)`` saying what is wrong (never raises): a dict with exactly the keys
+    ``horizon`` (steps of 0.1 s), ``width`` (the tip cost's width, the sigma_c of
+    c = 1 - exp(-d^2 / sigma_c^2)), ``n_centres`` (the RBF policy's centres) and ``max_iter``
+    (L-BFGS-B iterations per policy search), each within its range.
+    """
+    keys = tuple(CHALLENGE_RANGES)
+    if not isinstance(settings, dict):
+        return None, (
+            f"give a dict of your settings with the keys {', '.join(keys)}, "
+            f"e.g. {_describe_settings(CHALLENGE_REFERENCE)}; got {type(settings).__name__}."
+        )
+    missing = [k for k in keys if k not in settings]
+    unknown = [repr(k) for k in settings if k not in CHALLENGE_RANGES]
+    if missing or unknown:
+        parts = [f"missing {', '.join(missing)}"] if missing else []
+        parts += [f"unknown {', '.join(unknown)}"] if unknown else []
+        return None, f"your settings need exactly the keys {', '.join(keys)} ({'; '.join(parts)})."
+    out: dict = {}
+    for key, (low, high) in CHALLENGE_RANGES.items():
+        value = settings[key]
+        integer = key != "width"
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            return None, f"{key} must be a number, got {value!r}."
+        value = float(value)
+        if not np.isfinite(value):
+            return None, f"{key} must be a finite number, got {value}."
+        if integer and value != round(value):
+            return None, f"{key} must be a whole number, got {value}."
+        if not low <= value <= high:
+            return (
+                None,
+                f"{key} must lie in [{low}, {high}] (the challenge's range), got {value:g}.",
+            )
+        out[key] = round(value) if integer else value
+    return out, ""
+
+
+def _describe_settings(s: dict) -> str:
+    return (
+        f"{{'horizon': {s['horizon']}, 'width': {s['width']:.3g}, "
+        f"'n_centres': {s['n_centres']}, 'max_iter': {s['max_iter']}}}"
+    )
+
+
+def challenge_agent(settings: dict, seed: int):
+    """A :class:`pegtutor.pilco.PILCO` agent on ``pendulum_swingup()`` with the challenge's
+    ``settings`` (checked by :func:`challenge_settings`; ``ValueError`` if they are wrong), seeded.
+
+    Only the four settings differ from the benchmark: the horizon (the trial's and the
+    prediction's), the tip cost's width, the policy's number of RBF centres and the search's
+    iteration budget; the random trial, the start distribution and the GP are the benchmark's.
+    """
+    from pegtutor.angles import TipCost
+    from pegtutor.benchmarks import pendulum_swingup
+    from pegtutor.pilco import PILCO
+
+    s, problem = challenge_settings(settings)
+    if s is None:
+        raise ValueError(f"settings: {problem}")
+    b = pendulum_swingup(horizon=s["horizon"], n_centres=s["n_centres"])
+    cost = TipCost(b.cost.G, b.cost.target, width=s["width"], angle_dims=b.cost.angle_dims)
+    kwargs = {**b.pilco_kwargs, "max_iter": s["max_iter"]}
+    return PILCO(
+        b.make_env(seed), b.make_policy(seed), cost, b.horizon, seed=seed, progress=False, **kwargs
+    )
+
+
+def challenge_run(settings: dict, seed: int, budget: int = CHALLENGE_BUDGET) -> dict:
+    """Run the challenge: one random trial, then up to ``budget`` learned trials, stopping at
+    the first that holds the pendulum within 0.25 rad of upright for its last second.
+
+    Returns a dict: ``seed``, ``held_after`` (learned trials used, ``None`` if not within
+    ``budget``), ``real_costs`` (of every trial, random one first, under the settings' cost),
+    ``final_error`` (rad from upright at the last trial's end) and ``seconds`` (wall time).
+    Used by the checker of exercise 11.challenge and by ``tools/challenge_spread.py`` (the
+    teacher's guide's table).  ``ValueError`` if ``settings`` are wrong.
+    """
+    import time
+
+    from pegtutor.benchmarks import upright_error
+
+    t0 = time.perf_counter()
+    agent = challenge_agent(settings, seed)
+    pieces = PilcoPieces(agent, None, budget)  # for _held's signature only
+    agent.run(0)  # the random trial
+    held_after = None
+    for k in range(1, int(budget) + 1):
+        agent.run(1)
+        if _held(pieces, agent.history[-1]):
+            held_after = k
+            break
+    last = np.asarray(agent.history[-1].states, dtype=float)
+    return {
+        "seed": int(seed),
+        "held_after": held_after,
+        "real_costs": [float(r.real_cost) for r in agent.history],
+        "final_error": float(upright_error(last[-1, 0], 0.0)),
+        "seconds": time.perf_counter() - t0,
+    }
+
+
+@exercise(
+    "11.challenge",
+    kind="assemble",
+    points=5,
+    time_limit=600.0,
+    hint="the pendulum needs 2-3 s to pump energy and must then be held: a horizon that leaves "
+    "time for the hold, a cost wide enough that a trial far from upright still feels its slope, "
+    "enough centres to shape a swing and a search long enough to use them.",
+)
+def _challenge(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
+    settings, problem = challenge_settings(answer)
+    if settings is None:
+        return False, problem
+    seed = int(rng.choice(CHALLENGE_SEEDS))
+    result = challenge_run(settings, seed)
+    costs = ", ".join(f"{c:.1f}" for c in result["real_costs"])
+    reference = (
+        f"pegtutor's settings {_describe_settings(CHALLENGE_REFERENCE)} hold every graded seed "
+        "after one learned trial (the teacher's guide gives them over ten seeds)"
+    )
+    if result["held_after"] is None:
+        return False, (
+            f"on seed {seed}, {_describe_settings(settings)} did not hold the pendulum upright "
+            f"for the last second within {CHALLENGE_BUDGET} learned trials (it ended "
+            f"{result['final_error']:.2f} rad from upright); real costs {costs}. For comparison, "
+            f"{reference}."
+        )
+    return True, (
+        f"On seed {seed}, {_describe_settings(settings)} held the pendulum upright after "
+        f"{result['held_after']} learned trial(s) of {CHALLENGE_BUDGET}; real costs {costs} "
+        f"(under your width). For comparison, {reference}."
+    )
