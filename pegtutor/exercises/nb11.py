@@ -371,10 +371,11 @@ CHALLENGE_RANGES = {
 }
 #: Learned trials the challenge allows, after the one random trial.
 CHALLENGE_BUDGET = 3
-#: The hidden seeds of the challenge: those on which the reference settings hold the pendulum
-#: after one learned trial (tests/test_exercises_nb11.py runs them), so the reference answer
-#: passes with two trials to spare and the notebook's own run of it costs one learned trial.
-CHALLENGE_SEEDS = (3,)
+#: The hidden seeds of the challenge: those of 0-9 on which the reference settings hold the
+#: pendulum after one learned trial (tests/test_exercises_nb11.py runs them; docs/teaching.md
+#: gives all ten), so the reference answer passes with two trials to spare and the notebook's
+#: own run of it costs one random and one learned trial, as the section on Pendulum-v1 does.
+CHALLENGE_SEEDS = (3, 5, 6)
 
 
 def challenge_settings(settings: object) -> tuple[dict | None, str]:
@@ -492,6 +493,39 @@ def challenge_run(settings: dict, seed: int, budget: int = CHALLENGE_BUDGET) -> 
     "enough centres to shape a swing and a search long enough to use them.",
 )
 def _challenge(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
+    """Exercise 11.challenge: the learner's settings hold Pendulum-v1 upright in three trials.
+
+    Why it is built this way:
+
+    - **The answer is four numbers, not code.**  What is open in PILCO once the loop is
+      written (11.pilco-loop) is the set-up: how long to plan (the horizon), how far the cost
+      can see (its width), how rich a policy (the RBF centres) and how hard to search (the
+      iterations).  A dict of them is what a learner tunes in the notebook, and what the
+      checker can validate completely before it spends a second of computing.
+    - **Graded on the outcome only**, the way the benchmark judges a run
+      (:func:`challenge_run`: held within 0.25 rad of upright for the last second), on a
+      hidden seed from ``rng``, so a learner cannot tune to the seed they were shown.  The
+      budget, three learned trials after one random one, is the issue's; pegtutor's settings
+      hold 7 of 10 seeds within it (docs/teaching.md gives the table), so it is a challenge,
+      not a formality.
+    - **The hidden seeds** are those where the reference holds after one learned trial
+      (:data:`CHALLENGE_SEEDS`): the reference answer passes with two trials to spare, and the
+      notebook's own run of it costs what the section on Pendulum-v1 costs, which keeps
+      notebook 11 inside its time budget.
+    - **Bounded ranges** (:data:`CHALLENGE_RANGES`) cap the work at about the benchmark's
+      size, so no answer can make the check run for long (three learned trials of the
+      reference, ~1 minute each on a loaded machine; ``time_limit`` 600 s leaves room for a
+      slow one), and a trial always has a last second to judge.  Anything else (not a dict,
+      missing or unknown keys, NaN, a string, a bool, a fraction of a centre) is refused with
+      a message, never raised.
+    - **Kind ``assemble``**: it is graded, like the other assemble-it exercises, by running
+      an algorithm on hidden seeds and judging what it achieves; a new kind would change
+      nothing the classroom tools do.  Five points, as the other assemble-it exercises.
+
+    The message gives the trials used and the real costs (under the learner's width), beside
+    what pegtutor's settings do on the graded seeds; the spread over ten seeds is in the
+    teacher's guide, not recomputed here (it would double the check's time).
+    """
     settings, problem = challenge_settings(answer)
     if settings is None:
         return False, problem
