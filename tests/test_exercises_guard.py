@@ -123,6 +123,25 @@ def expected_saturating(m, S, target, width):
     return float(1 - math.exp(-0.5 * d @ np.linalg.solve(C, d)) / scale)
 
 
+def saturating_gradient(m, S, target, width):
+    """dE/dm and dE/dS of E = E[1 - exp(-|x - z|^2 / sigma_c^2)], x ~ N(m, S), from the Gaussian
+    integral: with C = S + sigma_c^2/2 I, d = m - z and b = 1 - E = |I + 2 S / sigma_c^2|^-1/2
+    exp(-d^T C^-1 d / 2), dE/dm = b C^-1 d and dE/dS = b/2 (C^-1 - C^-1 d d^T C^-1)."""
+    D = len(m)
+    d = np.asarray(m, float) - np.asarray(target, float)
+    C_inv = np.linalg.inv(np.asarray(S, float) + width**2 / 2 * np.eye(D))
+    b = 1 - expected_saturating(m, S, target, width)
+    a = C_inv @ d
+    return b * a, b / 2 * (C_inv - np.outer(a, a))
+
+
+def _saturating_gradient_route(m, S, target, width):
+    from pegtutor.costs import SaturatingCost
+
+    e = SaturatingCost(target, width).expected(m, S, grad=True)
+    return np.asarray(e.dm, float), np.asarray(e.dS, float)
+
+
 def propagate_step(gp, A, b, m, S):
     """Joint Gaussian of (x, u = A x + b), moment_match, then Eq 3-13 and 3-14."""
     from pegtutor.moment_matching import moment_match
@@ -301,6 +320,15 @@ SPECS = [
         lambda s: f"D = {s},",
         1,
         {"SaturatingCost.expected": _saturating_route},
+    ),
+    Spec(
+        "08.saturating-gradient",
+        saturating_gradient,
+        lambda a: len(a[0]),
+        1,
+        lambda s: f"D = {s},",
+        1,
+        {"SaturatingCost.expected": _saturating_gradient_route},
     ),
     Spec(
         "08.propagate",
@@ -509,6 +537,7 @@ def test_an_added_constant_is_not_called_a_factor(spec):
         "06.gp-predict",
         "08.propagate",
         "08.gradient-rule",
+        "08.saturating-gradient",  # arrays: the added constant is named, no single value shown
         "01.sweep",
     ):
         assert "the right value is" in message, message  # a number is shown beside the right one

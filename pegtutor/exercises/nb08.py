@@ -444,8 +444,8 @@ def _saturating_gradient(fn: object, rng: np.random.Generator) -> tuple[bool, st
     if not callable(fn):
         raise TypeError("give your function saturating_gradient itself (no brackets)")
     cases = []
-    for _ in range(4):
-        text, m, S, target, width = _saturating_case(rng)
+    for D in SATURATING_SIZES:  # the notebook's D = 1 first, then others
+        text, m, S, target, width = _saturating_case(rng, D)
         want = saturating_gradient_reference(m, S, target, width)
         g, Qd, _ = _gradient_parts(m, S, target, width)
         dm, dS = want
