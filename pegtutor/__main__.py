@@ -211,7 +211,7 @@ def _classroom(parser: argparse.ArgumentParser, args: argparse.Namespace) -> int
             for student, seconds in result.seconds.items():
                 print(f"  {student}: graded in {seconds:.1f} s")
         elif args.tool == "export":
-            from pegtutor.classroom.gradebook import export
+            from pegtutor.classroom.grading import export
 
             for what, path in export(args.out).items():
                 print(f"{what}: {path}")

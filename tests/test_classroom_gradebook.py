@@ -19,7 +19,7 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 from pegtutor.__main__ import main
 from pegtutor.classroom import write_student_edition
 from pegtutor.classroom.editions import find_exercises, find_written
-from pegtutor.classroom.gradebook import export
+from pegtutor.classroom.grading import export
 from pegtutor.exercises import registry
 
 STUB = (

@@ -28,15 +28,18 @@ from __future__ import annotations
 
 import csv
 import io
-import shutil
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from pegtutor.classroom._files import write_text
 
-__all__ = ["AWAITING", "GRADEBOOK_COLUMNS", "export", "written_rows"]
+__all__ = ["ASSIGNMENT", "AWAITING", "GRADEBOOK_COLUMNS", "export", "written_rows"]
 
 AWAITING = "awaiting a grade"
+#: the name of the nbgrader assignment every grading run makes (one assignment: the course)
+ASSIGNMENT = "pegtutor"
+#: the columns of ``grades.csv``: one row per student, notebook and exercise
+GRADE_COLUMNS = ("student", "notebook", "exercise", "points", "max_points", "feedback")
 GRADEBOOK_COLUMNS = ("Student", "SIS Login ID", "Section")  # then the notebooks, then "Total"
 
 
@@ -47,8 +50,6 @@ def _manual_scores(root: Path, student: str, notebook: str) -> dict[str, float |
     db = root / "gradebook.db"
     if not db.is_file():
         return {}
-    from pegtutor.classroom.grading import ASSIGNMENT
-
     with Gradebook(f"sqlite:///{db.resolve()}", ASSIGNMENT) as gb:
         try:
             sub = gb.find_submission_notebook(notebook, ASSIGNMENT, student)
@@ -141,8 +142,6 @@ def _record_hand_grades(root: Path, rows: list[dict]) -> None:
     pages show them); a grade the formgrader already holds is left as it is."""
     from nbgrader.api import Gradebook, MissingEntry
 
-    from pegtutor.classroom.grading import ASSIGNMENT
-
     db = root / "gradebook.db"
     hand = [r for r in rows if r["feedback"] == "graded by hand"]
     if not db.is_file() or not hand:
@@ -160,38 +159,17 @@ def _record_hand_grades(root: Path, rows: list[dict]) -> None:
         gb.db.commit()
 
 
-def _feedback_html(out: Path, students: Sequence[str]) -> list[Path]:
-    """nbgrader's feedback pages, copied to ``out/feedback/STUDENT/NOTEBOOK.html``."""
-    from pegtutor.classroom.grading import ASSIGNMENT, _api, _config
-
-    root = (out / "nbgrader").resolve()
-    if not (root / "autograded").is_dir():
-        return []
-    api = _api(_config(root, 300, 1200))
-    written = []
-    for student in students:
-        if not (root / "autograded" / student / ASSIGNMENT).is_dir():
-            continue
-        try:  # a page that cannot be made must not lose the grades already written
-            api.generate_feedback(ASSIGNMENT, student, force=True)
-        except Exception:  # (nbgrader reports its own failures in the log it returns)
-            continue
-        for page in sorted((root / "feedback" / student / ASSIGNMENT).glob("*.html")):
-            dest = out / "feedback" / student / page.name
-            dest.parent.mkdir(parents=True, exist_ok=True)
-            tmp = dest.with_name(dest.name + ".tmp")
-            shutil.copyfile(page, tmp)
-            tmp.replace(dest)
-            written.append(dest)
-    return written
-
-
 def export(
     out: str | Path,
     notebooks: Sequence[str] | None = None,
     maxima: dict[str, float] | None = None,
+    feedback_pages: Callable[[Path, Sequence[str]], list[Path]] | None = None,
 ) -> dict[str, Path]:
     """Write ``gradebook.csv``, ``gradebook_points.csv`` and the feedback pages of run ``out``.
+
+    ``feedback_pages(out, students)`` writes the pages (nbgrader's, made by
+    :func:`pegtutor.classroom.grading.export`, which is what the grader and the ``classroom
+    export`` command call); None writes none.
 
     Reads ``out/grades.csv``; a written answer's row awaiting a grade takes the formgrader's
     grade if nbgrader's gradebook has one, else the points typed into the CSV.  Rewrites
@@ -249,8 +227,6 @@ def export(
         line["Total"] = "" if total is None else _number(total)
         book.append(line)
     header = [*GRADEBOOK_COLUMNS, *columns, "Total"]
-    from pegtutor.classroom.grading import GRADE_COLUMNS
-
     paths = {
         "grades": write_text(out / "grades.csv", _csv(rows, GRADE_COLUMNS)),
         "gradebook": write_text(out / "gradebook.csv", _csv(book, header)),
@@ -265,7 +241,7 @@ def export(
     }
     try:
         _record_hand_grades(root, rows)
-        pages = _feedback_html(out, students)
+        pages = feedback_pages(out, students) if feedback_pages else []
     except ImportError:
         pages = []
     if pages:

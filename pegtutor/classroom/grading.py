@@ -59,7 +59,8 @@ from pegtutor.classroom.editions import (
     find_written,
     nbgrader_source,
 )
-from pegtutor.classroom.gradebook import _manual_scores, export, written_rows
+from pegtutor.classroom.gradebook import ASSIGNMENT, GRADE_COLUMNS, _manual_scores, written_rows
+from pegtutor.classroom.gradebook import export as write_gradebook
 from pegtutor.classroom.kernel import RESULT_PREFIX, fresh_registry
 from pegtutor.storage import atomic_write
 
@@ -75,8 +76,6 @@ __all__ = [
     "grade_submissions",
 ]
 
-ASSIGNMENT = "pegtutor"
-GRADE_COLUMNS = ("student", "notebook", "exercise", "points", "max_points", "feedback")
 SUMMARY_COLUMNS = ("student", "notebooks", "points", "max_points", "percent", "seconds")
 STUDENT_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.@-]*$")
 MAX_OUTPUT_BYTES = 2**20  # each stored output of a graded notebook (a figure fits, 10 MB not)
@@ -906,6 +905,41 @@ def grade_submissions(
         results,
         used,
     )
+
+
+def _feedback_html(out: Path, students: Sequence[str]) -> list[Path]:
+    """nbgrader's feedback pages, copied to ``out/feedback/STUDENT/NOTEBOOK.html``."""
+    root = (out / "nbgrader").resolve()
+    if not (root / "autograded").is_dir():
+        return []
+    api = _api(_config(root, 300, 1200))
+    written = []
+    for student in students:
+        if not (root / "autograded" / student / ASSIGNMENT).is_dir():
+            continue
+        try:  # a page that cannot be made must not lose the grades already written
+            api.generate_feedback(ASSIGNMENT, student, force=True)
+        except Exception:  # (nbgrader reports its own failures in the log it returns)
+            continue
+        for page in sorted((root / "feedback" / student / ASSIGNMENT).glob("*.html")):
+            dest = out / "feedback" / student / page.name
+            dest.parent.mkdir(parents=True, exist_ok=True)
+            tmp = dest.with_name(dest.name + ".tmp")
+            shutil.copyfile(page, tmp)
+            tmp.replace(dest)
+            written.append(dest)
+    return written
+
+
+def export(
+    out: str | Path,
+    notebooks: Sequence[str] | None = None,
+    maxima: dict[str, float] | None = None,
+) -> dict[str, Path]:
+    """:func:`pegtutor.classroom.gradebook.export` with nbgrader's feedback pages: what a
+    grading run ends with and what ``python -m pegtutor classroom export DIR`` runs again after
+    hand grading."""
+    return write_gradebook(out, notebooks, maxima, feedback_pages=_feedback_html)
 
 
 def _scores(root: Path, student: str, notebook: str) -> dict[str, tuple[int, int]]:
