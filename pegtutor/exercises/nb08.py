@@ -536,6 +536,7 @@ def _checker_cases(rng: np.random.Generator):
     "1e-5; the gradient is right when |fd - grad| <= 1e-4 (|fd| + |grad| + 1e-8) in every "
     "component, and the verdict is a bool.",
     kind="assemble",
+    reference="pegtutor.exercises.nb08.gradient_ok_reference",
 )
 def _gradient_checker(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):
