@@ -71,6 +71,12 @@ CLASS_NOTE = (
 )
 
 
+def grade_id_of(key: str) -> str:
+    """nbgrader's grade id of exercise ``key``: ``"ex"`` and the key, every character other
+    than a letter, a digit or ``-`` made ``_`` (``02.q-update`` -> ``ex02_q-update``)."""
+    return "ex" + re.sub(r"[^A-Za-z0-9-]", "_", key)
+
+
 @dataclass(frozen=True)
 class ExerciseCell:
     """One exercise as it sits in a notebook.
@@ -119,7 +125,7 @@ class ExerciseCell:
     def grade_id(self) -> str:
         """nbgrader's id of the graded cell that follows the exercise (``02.update`` ->
         ``ex02_update``: nbgrader's ids are letters, digits, ``_`` and ``-``)."""
-        return "ex" + re.sub(r"[^A-Za-z0-9-]", "_", self.key)
+        return grade_id_of(self.key)
 
 
 def _split_exercise(source: str) -> tuple[str, str, str]:
@@ -224,7 +230,7 @@ class WrittenCell:
     @property
     def grade_id(self) -> str:
         """nbgrader's id of the answer cell (``04.why-shaping`` -> ``ex04_why-shaping``)."""
-        return "ex" + re.sub(r"[^A-Za-z0-9-]", "_", self.key)
+        return grade_id_of(self.key)
 
 
 def find_written(nb: nbformat.NotebookNode, where: str = "notebook") -> list[WrittenCell]:

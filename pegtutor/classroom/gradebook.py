@@ -32,6 +32,7 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 
 from pegtutor.classroom._files import write_text
+from pegtutor.classroom.editions import grade_id_of
 
 __all__ = ["ASSIGNMENT", "AWAITING", "GRADEBOOK_COLUMNS", "export", "written_rows"]
 
@@ -148,7 +149,7 @@ def _record_hand_grades(root: Path, rows: list[dict]) -> None:
         return
     with Gradebook(f"sqlite:///{db.resolve()}", ASSIGNMENT) as gb:
         for r in hand:
-            grade_id = "ex" + "".join(c if c.isalnum() or c == "-" else "_" for c in r["exercise"])
+            grade_id = grade_id_of(r["exercise"])
             try:
                 grade = gb.find_grade(grade_id, r["notebook"], ASSIGNMENT, r["student"])
             except MissingEntry:
@@ -192,9 +193,7 @@ def export(
                     cache[key] = _manual_scores(root, *key)
                 except ImportError:  # nbgrader not installed: the CSV's points only
                     cache[key] = {}
-            grade_id = "ex" + "".join(
-                c if c.isalnum() or c == "-" else "_" for c in row["exercise"]
-            )
+            grade_id = grade_id_of(row["exercise"])
             manual = cache[key].get(grade_id)
             if manual is not None:
                 row["points"] = _number(manual)

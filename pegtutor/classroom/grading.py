@@ -31,8 +31,6 @@ with the teacher's rights.  Every file is written atomically.  Taught nowhere; d
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import logging
 import math
@@ -59,7 +57,13 @@ from pegtutor.classroom.editions import (
     find_written,
     nbgrader_source,
 )
-from pegtutor.classroom.gradebook import ASSIGNMENT, GRADE_COLUMNS, _manual_scores, written_rows
+from pegtutor.classroom.gradebook import (
+    ASSIGNMENT,
+    GRADE_COLUMNS,
+    _csv,
+    _manual_scores,
+    written_rows,
+)
 from pegtutor.classroom.gradebook import export as write_gradebook
 from pegtutor.classroom.kernel import RESULT_PREFIX, fresh_registry
 from pegtutor.storage import atomic_write
@@ -417,14 +421,6 @@ def _feedback(cell: nbformat.NotebookNode) -> str:
                 texts.append(f"the graded cell raised {out.ename}: {out.evalue}"[:300])
     text = " ".join(dict.fromkeys(texts)) or "no output"  # nbgrader may record an error twice
     return re.sub(r"^\[[^\]]*\] \d+/\d+ ", "", text).replace("\n", " ")
-
-
-def _csv_text(rows: list[dict], columns: Sequence[str]) -> str:
-    buf = io.StringIO()
-    writer = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
-    writer.writeheader()
-    writer.writerows(rows)
-    return buf.getvalue()
 
 
 NO_SANDBOX = (
@@ -890,8 +886,8 @@ def grade_submissions(
             }
         )
     notebook_seconds = {s: r.notebook_seconds for s, r in results.items()}
-    grades_csv = write_text(out / "grades.csv", _csv_text(rows, GRADE_COLUMNS))
-    summary_csv = write_text(out / "summary.csv", _csv_text(summary, SUMMARY_COLUMNS))
+    grades_csv = write_text(out / "grades.csv", _csv(rows, GRADE_COLUMNS))
+    summary_csv = write_text(out / "summary.csv", _csv(summary, SUMMARY_COLUMNS))
     write_text(out / "times.json", json.dumps(notebook_seconds, indent=2, sort_keys=True) + "\n")
     maxima = {nb: sum(worth[e.key] for e in layout[nb] + questions[nb]) for nb in layout}
     export(out, list(layout), maxima)  # gradebook.csv and the feedback pages (gradebook.py)
