@@ -10,7 +10,7 @@ A checker calls the learner's function, and that code may loop for ever, sleep, 
   what was left of it.  Off the main thread, or where ``SIGALRM`` does not exist, a watchdog
   thread raises it in the checking thread (``PyThreadState_SetAsyncExc``): that stops Python
   code, but a call blocked inside C (a long ``time.sleep``, a huge matrix product) is stopped
-  only when it returns;
+  only when it returns (a limit that fires just as the call ends is taken in, not withdrawn);
 - ``SystemExit`` and ``KeyboardInterrupt`` raised by the learner's code become
   :class:`Stopped`, an ordinary exception whose message is the verdict.
 
@@ -74,8 +74,24 @@ def _watchdog(seconds: float) -> Iterator[None]:
         timer.cancel()
         with lock:
             state["done"] = True
-            if state["fired"]:  # not delivered yet: withdraw it
-                ctypes.pythonapi.PyThreadState_SetAsyncExc(target, None)
+        if state["fired"]:
+            _absorb_pending()
+
+
+def _absorb_pending() -> None:
+    """Take delivery here of a ``TimeUp`` the watchdog set and the code has not yet seen.
+
+    CPython delivers an asynchronous exception at the next loop back-edge, so a short loop
+    receives it if it is still pending (a call that ended just as the limit came).  It is not
+    withdrawn with ``PyThreadState_SetAsyncExc(id, NULL)``: on CPython 3.11 that leaves the
+    thread's eval-breaker flag set, and the next call made under a profile hook (the guard's)
+    then spins for ever.
+    """
+    try:
+        for _ in range(1000):
+            pass
+    except TimeUp:
+        pass
 
 
 def _limit(seconds: float | None):
