@@ -23,7 +23,9 @@ from pathlib import Path
 
 import nbformat
 import pytest
+from conftest import in_ci
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
+from test_classroom import CHECKERS, _read, _solution, fixture_notebook
 
 from pegtutor.classroom import write_solutions_edition, write_student_edition
 from pegtutor.classroom.editions import find_exercises
@@ -34,8 +36,6 @@ from pegtutor.classroom.grading import (
     cap_outputs,
 )
 from pegtutor.classroom.sandbox import UIDS, find_bwrap
-from tests.conftest import in_ci
-from tests.test_classroom import CHECKERS, _read, _solution, fixture_notebook
 
 OTHER_CHECKERS = """
 from pegtutor.exercises import exercise

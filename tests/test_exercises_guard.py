@@ -224,7 +224,7 @@ def _total_variance_route(gp, x):
 
 
 def _chain_route(dE_dm, dE_dS, dm, dS):
-    td = importlib.import_module("pegtutor.pilco")._td
+    td = importlib.import_module("pegtutor.pilco.propagation")._td
     return td(dE_dm, dm, 1) + td(dE_dS, dS, 2)
 
 

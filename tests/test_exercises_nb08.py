@@ -224,7 +224,7 @@ def test_predicted_cost_reference_is_the_sum_of_monte_carlo_costs_on_a_linear_mo
     from pegtutor.pilco import simulate_gp
     from pegtutor.policies import LinearPolicy
 
-    _, gp, A, b, m0, S0 = _propagate_case(np.random.default_rng(4))
+    _, gp, A, b, m0, S0 = _propagate_case(np.random.default_rng(4), 2, 1, 12)
     target, width, T = np.zeros(2), 0.6, 5
     J = predicted_cost_reference(gp, A, b, m0, S0, target, width, T)
     x = simulate_gp(gp, LinearPolicy(A, b), m0, S0, T, n_particles=20_000, seed=0)

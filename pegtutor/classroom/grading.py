@@ -720,7 +720,9 @@ def _merge(
     cells += [(nb, w) for nb, ws in (questions or {}).items() for w in ws]
     with Gradebook(f"sqlite:///{root.resolve() / 'gradebook.db'}", ASSIGNMENT) as gb:
         gb.update_or_create_student(result.student)
-        gb.add_submission(ASSIGNMENT, result.student)
+        with warnings.catch_warnings():
+            _ignore_gradebook_autoflush_warning()
+            gb.add_submission(ASSIGNMENT, result.student)
         for notebook, cell in cells:
             if (notebook, cell.key) not in scored:
                 continue

@@ -350,6 +350,7 @@ def _cost_chain(gp, A, b, m0, S0, target, width, T):
     hint="m, S = m0, S0; J = expected_saturating(m, S, target, width) (t = 0 counts); then T "
     "times: m, S = propagate_step(gp, A, b, m, S); J += expected_saturating(m, S, target, width).",
     kind="assemble",
+    reference="pegtutor.exercises.nb08.predicted_cost_reference",
 )
 def _predicted_cost(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -357,8 +358,8 @@ def _predicted_cost(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):
         raise TypeError("give your function predicted_cost itself (no brackets)")
     cases, watched = [], []
-    for _ in range(3):
-        text, gp, A_, b_, m0, S0 = _propagate_case(rng)
+    for D, F, n in PROPAGATE_SIZES:  # the notebook's D = 4, F = 2 first, then others
+        text, gp, A_, b_, m0, S0 = _propagate_case(rng, D, F, n)
         T = int(rng.integers(3, 9))
         target = rng.uniform(-0.5, 0.5, size=len(m0))
         width = float(rng.uniform(0.3, 0.8))

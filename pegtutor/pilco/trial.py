@@ -7,6 +7,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+# documented once, where learners import it: pegtutor.pilco.TrialRecord (two pages of the
+# same class make every bare "TrialRecord" in an annotation ambiguous on the web site)
+__all__: list[str] = []
+
 
 @dataclass
 class TrialRecord:
