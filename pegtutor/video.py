@@ -21,6 +21,9 @@ Q-learning.  This module is that pipeline, one step after the other:
    returns a 4-connected, loop-free path of free grid cells from the start cell to the goal
    cell: the input of the guided Q-learning of ``04_guided_q_learning.ipynb``.
 
+Steps 1 and 2 are in :mod:`pegtutor.video_io`, the figures in :mod:`pegtutor.video_plots`; this
+module re-exports both, so every name of the pipeline is importable from here.
+
 Pixel coordinates follow OpenCV (integer ``(u, v)`` -- ``(xi, eta)`` in the notebooks, whose
 ``u`` is the arm's command -- is the centre of column ``u``, row
 ``v``); frames are RGB ``uint8`` arrays of shape (height, width, 3).
@@ -35,19 +38,32 @@ from collections import deque
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
-
-if TYPE_CHECKING:
-    from matplotlib.axes import Axes
 from scipy import ndimage
 
 from pegtutor import validation as check
 from pegtutor.render import Camera
 from pegtutor.scene import Scene
-from pegtutor.storage import atomic_path
+from pegtutor.video_io import (
+    TruncatedVideoWarning,
+    iter_frames,
+    read_frames,
+    tilted_camera,
+    video_info,
+    write_video,
+)
+from pegtutor.video_plots import (
+    figure_3_1_indices,
+    plot_backprojection,
+    plot_cell_path,
+    plot_color_model,
+    plot_four_frames,
+    plot_frame_grid,
+    plot_track,
+    plot_track_vs_time,
+)
 
 __all__ = [
     "ColorModel",
@@ -77,201 +93,9 @@ __all__ = [
     "write_video",
 ]
 
-# -- 1. cameras ------------------------------------------------------------------------------
-
-
-def tilted_camera(
-    scene: Scene,
-    yaw_deg: float = 18.0,
-    pitch_deg: float = 10.0,
-    roll_deg: float = 2.0,
-    size: tuple[int, int] = (320, 240),
-    margin: float = 0.06,
-) -> Camera:
-    """A perspective camera looking at the scene's plane from an angle, like a phone on a stand.
-
-    The camera sits in front of the plane, turned by ``yaw_deg`` about the vertical axis,
-    ``pitch_deg`` about the horizontal one and ``roll_deg`` about its own axis.  Its picture of
-    the plane is the homography ``H = K_cam [r1 r2 t]`` (``K_cam`` the intrinsics, then the
-    first two columns of the rotation and the translation of a pinhole camera); the result is scaled and shifted so that the
-    workspace plus ``margin`` metres fills the image of ``size = (width, height)`` pixels.
-
-    Returns a :class:`~pegtutor.render.Camera`; its ``pixel_to_world`` undoes the perspective.
-    """
-    w, h = (int(v) for v in size)
-    if w <= 0 or h <= 0:
-        raise ValueError(f"size must be positive (width, height), got {size}")
-    for name, angle in (("yaw_deg", yaw_deg), ("pitch_deg", pitch_deg), ("roll_deg", roll_deg)):
-        if not abs(angle) < 60:
-            raise ValueError(f"{name} must lie in (-60, 60) degrees, got {angle}")
-    a, b, c = np.radians([yaw_deg, pitch_deg, roll_deg])
-    ry = np.array([[np.cos(a), 0, np.sin(a)], [0, 1, 0], [-np.sin(a), 0, np.cos(a)]])
-    rx = np.array([[1, 0, 0], [0, np.cos(b), -np.sin(b)], [0, np.sin(b), np.cos(b)]])
-    rz = np.array([[np.cos(c), -np.sin(c), 0], [np.sin(c), np.cos(c), 0], [0, 0, 1]])
-    R = rz @ rx @ ry
-    # World plane point (x, y, 0) relative to the scene's centre, camera 2 m in front of it;
-    # camera axes: u right, v down, z forward (into the plane).
-    centre = np.array([scene.width / 2, scene.height / 2])
-    flip = np.diag([1.0, -1.0, 1.0])  # world y up -> camera v down
-    t = np.array([0.0, 0.0, 2.0])
-    P = R @ flip
-    H0 = np.column_stack([P[:, 0], P[:, 1], t - P[:, :2] @ centre])
-    corners = np.array(
-        [
-            [-margin, -margin],
-            [scene.width + margin, -margin],
-            [scene.width + margin, scene.height + margin],
-            [-margin, scene.height + margin],
-        ]
-    )
-    hom = corners @ H0[:, :2].T + H0[:, 2]
-    pix = hom[:, :2] / hom[:, 2:3]
-    lo, hi = pix.min(axis=0), pix.max(axis=0)
-    s = min((w - 2) / (hi[0] - lo[0]), (h - 2) / (hi[1] - lo[1]))
-    offset = np.array([w, h]) / 2 - s * (lo + hi) / 2
-    A = np.array([[s, 0, offset[0]], [0, s, offset[1]], [0, 0, 1.0]])
-    return Camera(A @ H0, (w, h))
-
-
-# -- 2. video files --------------------------------------------------------------------------
-
-_CODECS = {".mp4": "mp4v", ".webm": "VP90", ".avi": "MJPG", ".mkv": "FFV1"}
-
-
-def _as_frames(frames: np.ndarray | Sequence[np.ndarray]) -> np.ndarray:
-    arr = np.asarray(frames)
-    if arr.ndim != 4 or arr.shape[-1] != 3:
-        raise ValueError(
-            f"frames must have shape (T, height, width, 3) of RGB values, got {arr.shape}"
-        )
-    if arr.dtype != np.uint8:
-        raise TypeError(f"frames must be uint8 (0..255), got {arr.dtype}")
-    if len(arr) == 0:
-        raise ValueError("there are no frames to write")
-    return arr
-
-
-def write_video(
-    path: str | Path, frames: np.ndarray | Sequence[np.ndarray], fps: float = 12.0
-) -> Path:
-    """Write RGB frames ``(T, height, width, 3)`` uint8 to a video file; return the path.
-
-    The codec follows the extension: ``.mp4`` -> ``mp4v``, ``.webm`` -> ``VP90`` (plays in
-    browsers), ``.avi`` -> ``MJPG``, ``.mkv`` -> ``FFV1`` (lossless).  OpenCV silently drops
-    frames of the wrong size, so the file is read back and a ``RuntimeError`` is raised unless
-    every frame is there.  Width and height must be even (the codecs store colour at half
-    resolution).
-    """
-    path = Path(path)
-    arr = _as_frames(frames)
-    codec = _CODECS.get(path.suffix.lower())
-    if codec is None:
-        raise ValueError(f"unknown video extension {path.suffix!r}; use one of {sorted(_CODECS)}")
-    t, h, w, _ = arr.shape
-    if h % 2 or w % 2:
-        raise ValueError(f"width and height must be even for {codec}, got {w} x {h}")
-    fps = check.positive("fps", fps)
-    with atomic_path(path) as tmp:  # the file appears complete, or not at all
-        writer = cv2.VideoWriter(str(tmp), cv2.VideoWriter_fourcc(*codec), fps, (w, h))
-        if not writer.isOpened():
-            raise RuntimeError(f"OpenCV cannot write {codec} video to {path}")
-        try:
-            for frame in arr:
-                writer.write(np.ascontiguousarray(frame[..., ::-1]))  # OpenCV wants BGR
-        finally:
-            writer.release()
-        n = sum(1 for _ in iter_frames(tmp))
-        if n != t:
-            raise RuntimeError(f"wrote {t} frames to {path} but {n} came back")
-    return path
-
-
-def _open(path: str | Path) -> cv2.VideoCapture:
-    path = Path(path)
-    if not path.is_file():
-        raise FileNotFoundError(f"no video file at {str(path)!r}")
-    cap = cv2.VideoCapture(str(path))
-    if not cap.isOpened():
-        cap.release()
-        raise ValueError(f"{str(path)!r} is not a video OpenCV can read")
-    return cap
-
-
-def video_info(path: str | Path) -> dict:
-    """Frame count, frame rate and size of a video: ``{"frames", "fps", "width", "height"}``.
-
-    Raises ``FileNotFoundError`` for a missing file and ``ValueError`` for one that is not a
-    readable video.  The frame count is the container's claim (exact for the course's files).
-    """
-    cap = _open(path)
-    try:
-        ok, frame = cap.read()
-        if not ok:
-            raise ValueError(f"{str(path)!r} has no readable frames")
-        return {
-            "frames": int(cap.get(cv2.CAP_PROP_FRAME_COUNT)),
-            "fps": float(cap.get(cv2.CAP_PROP_FPS)) or float("nan"),
-            "width": int(frame.shape[1]),
-            "height": int(frame.shape[0]),
-        }
-    finally:
-        cap.release()
-
-
-class TruncatedVideoWarning(UserWarning):
-    """A video delivered fewer frames than its container declares (a cut or damaged file)."""
-
-
-def iter_frames(path: str | Path, strict: bool = False) -> Iterator[np.ndarray]:
-    """Yield the frames of a video one by one as RGB ``uint8`` arrays (height, width, 3).
-
-    Reads lazily, so a long phone video never has to fit in memory.  Raises like
-    :func:`video_info` for missing or unreadable files.  If the file ends before the frame
-    count its container declares (a truncated or damaged file), a
-    :class:`TruncatedVideoWarning` says how many frames came; with ``strict=True`` it is a
-    ``ValueError`` instead.
-    """
-    cap = _open(path)
-    try:
-        declared = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
-        n = 0
-        while True:
-            ok, frame = cap.read()
-            if not ok:
-                if n == 0:
-                    raise ValueError(f"{str(path)!r} has no readable frames")
-                if 0 < n < declared:
-                    msg = (
-                        f"{str(path)!r} delivered {n} of the {declared} frames its container "
-                        "declares: the file is truncated or damaged"
-                    )
-                    if strict:
-                        raise ValueError(msg)
-                    warnings.warn(msg, TruncatedVideoWarning, stacklevel=2)
-                return
-            n += 1
-            yield frame[..., ::-1].copy()
-    finally:
-        cap.release()
-
-
-def read_frames(
-    path: str | Path, step: int = 1, max_frames: int | None = None, strict: bool = False
-) -> np.ndarray:
-    """All frames of a video (every ``step``-th, at most ``max_frames``), shape (T, H, W, 3).
-
-    ``strict`` as in :func:`iter_frames` (a truncated file warns, or raises if True).
-    """
-    step = check.integer("step", step, minimum=1)
-    if max_frames is not None:
-        max_frames = check.integer("max_frames", max_frames, minimum=1)
-    out = []
-    for i, frame in enumerate(iter_frames(path, strict=strict)):
-        if i % step == 0:
-            out.append(frame)
-            if max_frames is not None and len(out) >= max_frames:
-                break
-    return np.stack(out)
+# Steps 1 (cameras) and 2 (video files) live in pegtutor.video_io; the plots in
+# pegtutor.video_plots.  Both are re-exported here, so `from pegtutor.video import ...` keeps
+# working for every name.
 
 
 # -- 3. tracking -----------------------------------------------------------------------------
@@ -834,219 +658,3 @@ def video_to_cells(
     track = track_object(video_path, init_box)
     world = camera.pixel_to_world(smooth_track(fill_gaps(track, max_gap), sigma))
     return path_to_cells(world, scene, n)
-
-
-# -- plots -----------------------------------------------------------------------------------
-
-
-def plot_track(
-    frame: np.ndarray,
-    track: np.ndarray | None = None,
-    ax: Axes | None = None,
-    upto: int | None = None,
-    box: Sequence[float] | None = None,
-    truth: np.ndarray | None = None,
-    title: str | None = None,
-) -> Axes:
-    """Show a frame with the tracked path (up to frame ``upto``) drawn over it; return the axes.
-
-    ``track`` and ``truth`` are pixel paths (T, 2); ``box`` an ``(x, y, w, h)`` rectangle.
-    """
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(4.5, 4))
-    ax.imshow(frame)
-    end = None if upto is None else upto + 1
-    if truth is not None:
-        ax.plot(*np.asarray(truth)[:end].T, "-", color="w", lw=2.5, alpha=0.8, label="ground truth")
-    if track is not None:
-        tr = np.asarray(track)[:end]
-        ax.plot(*tr.T, "-", color="#e8175d", lw=1.3, label="tracked")
-        if len(tr) and np.all(np.isfinite(tr[-1])):
-            ax.plot(*tr[-1], "+", color="#e8175d", ms=12, mew=2)
-    if box is not None:
-        x, y, w, h = box
-        ax.add_patch(Rectangle((x - 0.5, y - 0.5), w, h, fill=False, ec="yellow", lw=1.5))
-    ax.set_xticks([])
-    ax.set_yticks([])
-    if title:
-        ax.set_title(title, fontsize=9)
-    return ax
-
-
-def plot_backprojection(
-    prob: np.ndarray,
-    ax: Axes | None = None,
-    threshold: float | None = None,
-    window: Sequence[int] | None = None,
-    title: str | None = None,
-) -> Axes:
-    """Show a back-projection (H, W) (or a piece of one at ``window``'s corner) as an image.
-
-    With ``threshold`` the pixels the tracker keeps are outlined; ``window = (x0, y0, x1,
-    y1)`` draws the search window.  Returns the axes.
-    """
-    import matplotlib.pyplot as plt
-    from matplotlib.patches import Rectangle
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(4.5, 4))
-    ax.imshow(prob, cmap="magma", vmin=0, vmax=1, interpolation="nearest")
-    if threshold is not None:
-        ax.contour(prob >= threshold, levels=[0.5], colors="cyan", linewidths=0.8)
-    if window is not None:
-        x0, y0, x1, y1 = window
-        ax.add_patch(
-            Rectangle((x0 - 0.5, y0 - 0.5), x1 - x0, y1 - y0, fill=False, ec="w", ls="--", lw=1)
-        )
-    ax.set_xticks([])
-    ax.set_yticks([])
-    if title:
-        ax.set_title(title, fontsize=9)
-    return ax
-
-
-def plot_color_model(model: ColorModel, ax: Axes | None = None, title: str | None = None) -> Axes:
-    """The learned ``P(object | hue, saturation)`` table as an image; return the axes."""
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(4.5, 3.5))
-    n_h, n_s = model.bins
-    extent = (model.s_min, 255, 180, 0)
-    im = ax.imshow(model.table, cmap="magma", vmin=0, vmax=1, aspect="auto", extent=extent)
-    ax.figure.colorbar(im, ax=ax, label="P(object | colour)")
-    ax.set_xlabel("saturation")
-    ax.set_ylabel("hue (OpenCV: 0..180)")
-    ax.set_title(title or f"colour model ({n_h} hue x {n_s} saturation bins)", fontsize=9)
-    return ax
-
-
-def plot_frame_grid(
-    frame: np.ndarray, step: int = 20, ax: Axes | None = None, title: str | None = None
-) -> Axes:
-    """Show a frame with pixel coordinates and a grid every ``step`` pixels; return the axes.
-
-    Use it to read off the pixels of reference points (for calibration) or a box around
-    the object, when you cannot click on the picture.
-    """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(6, 5.4))
-    ax.imshow(frame)
-    h, w = frame.shape[:2]
-    ax.set_xticks(np.arange(0, w, step))
-    ax.set_yticks(np.arange(0, h, step))
-    ax.tick_params(labelsize=8)
-    ax.tick_params(axis="x", labelrotation=90)
-    ax.grid(True, color="k", lw=0.3, alpha=0.5)
-    ax.set_xlabel("u (pixels)")
-    ax.set_ylabel("v (pixels)")
-    if title:
-        ax.set_title(title, fontsize=9)
-    return ax
-
-
-def plot_track_vs_time(
-    tracks: dict[str, np.ndarray],
-    fps: float,
-    ax: Axes | None = None,
-    shade: Sequence[tuple[int, int]] = (),
-) -> Axes:
-    """Both coordinates of pixel tracks (T, 2) against time, one line style per track.
-
-    ``shade`` lists frame ranges ``(first, last)`` to grey out (the lost stretches).
-    """
-    import matplotlib.pyplot as plt
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(8, 3))
-    for a, b in shade:
-        ax.axvspan((a - 0.5) / fps, (b + 0.5) / fps, color="0.85", zorder=0)
-    styles = ["-", "--", ":", "-."]
-    for k, (label, track) in enumerate(tracks.items()):
-        t = np.arange(len(track)) / fps
-        ls = styles[k % len(styles)]
-        ax.plot(t, track[:, 0], ls, color="C0", label=f"u, {label}")
-        ax.plot(t, track[:, 1], ls, color="C1", label=f"v, {label}")
-    ax.set_xlabel("time (s)")
-    ax.set_ylabel("pixels")
-    ax.legend(fontsize=8, ncol=2)
-    return ax
-
-
-def figure_3_1_indices(world_xy: np.ndarray, scene: Scene) -> dict[str, int]:
-    """The four moments of the source's Fig 3-1, as frame indices of a world track (T, 2).
-
-    ``start``: the first frame the block is seen; ``edge``: the block passes the hole's edge
-    (its bottom first drops below the table surface); ``inside``: half-way down the hole;
-    ``target``: the first frame within 1 cm of the target (the last frame if it never gets
-    there).
-    """
-    p = np.asarray(world_xy, dtype=float)
-    ok = np.all(np.isfinite(p), axis=1)
-    if not ok.any():
-        raise ValueError("the track has no finite points")
-    idx = np.flatnonzero(ok)
-    half = scene.block_size / 2
-    in_hole = ok & (np.abs(p[:, 0] - scene.hole_x) < scene.hole_width / 2)
-    below = np.flatnonzero(in_hole & (p[:, 1] - half < scene.table_height))
-    near = np.flatnonzero(ok & (np.linalg.norm(p - scene.target, axis=1) < 0.01))
-    target = int(near[0]) if len(near) else int(idx[-1])
-    edge = int(below[0]) if len(below) else target
-    mid_y = (scene.table_height - half + scene.target[1]) / 2
-    deeper = np.flatnonzero(in_hole & (p[:, 1] <= mid_y) & (np.arange(len(p)) >= edge))
-    inside = int(deeper[0]) if len(deeper) else (edge + target) // 2
-    return {"start": int(idx[0]), "edge": edge, "inside": inside, "target": target}
-
-
-def plot_four_frames(
-    frames: np.ndarray, track: np.ndarray, indices: dict[str, int], axes: np.ndarray | None = None
-) -> np.ndarray:
-    """The source's Fig 3-1: four frames of a demo with the tracked path so far drawn on each."""
-    import matplotlib.pyplot as plt
-
-    if axes is None:
-        _, axes = plt.subplots(2, 2, figsize=(7.5, 7))
-    titles = {
-        "start": "start",
-        "edge": "passing the hole's edge",
-        "inside": "inside the hole",
-        "target": "at the target",
-    }
-    for ax, (key, i) in zip(np.ravel(axes), indices.items(), strict=False):
-        plot_track(frames[i], track, ax=ax, upto=i, title=f"{titles.get(key, key)} (frame {i})")
-    return axes
-
-
-def plot_cell_path(
-    scene: Scene, cells: np.ndarray, n: int, ax: Axes | None = None, world_xy=None, title=None
-) -> Axes:
-    """The grid of the scene with a cell path (k, 2) shaded and, optionally, the world track."""
-    import matplotlib.pyplot as plt
-
-    from pegtutor.scene import draw_scene
-
-    if ax is None:
-        _, ax = plt.subplots(figsize=(5, 5))
-    draw_scene(scene, ax=ax, grid=n, show_start_target=True, title=title)
-    img = np.full((n, n), np.nan)
-    c = np.asarray(cells, dtype=int)
-    img[c[:, 1], c[:, 0]] = np.arange(len(c))
-    ax.imshow(
-        img,
-        origin="lower",
-        extent=(0, scene.width, 0, scene.height),
-        cmap="viridis",
-        alpha=0.6,
-        zorder=2,
-    )
-    centres = scene.cell_center(c, n)
-    ax.plot(*centres.T, "-", color="k", lw=1, zorder=5, label=f"cell path ({len(c)} cells)")
-    if world_xy is not None:
-        ax.plot(*np.asarray(world_xy).T, "-", color="#e8175d", lw=1.2, zorder=6, label="tracked")
-    ax.legend(loc="upper right", fontsize=8)
-    return ax
