@@ -33,7 +33,7 @@ path's by rounding (a few 1e-16 relative in each term; ``tests/test_mm_kernels.p
 
 Compiling takes a few seconds (45 s on a loaded machine), paid once by each process that takes
 the compiled path.  The kernels are not cached on disk: numba's cache is pickle-based, and the
-course saves nothing with pickle (:func:`pegtutor.qlearning._compiled_kernel` makes the same
+course saves nothing with pickle (:func:`pegtutor.qlearning_loops.compiled_kernel` makes the same
 choice).  The path is chosen by :func:`pegtutor.moment_matching.moment_match`: the NumPy one by
 default, this one with ``PEGTUTOR_MOMENT_MATCH=compiled``.  Not taught in a notebook: ``07_moment_matching.ipynb`` reads the NumPy path.
 """

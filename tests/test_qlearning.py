@@ -10,7 +10,6 @@ from pegtutor.mdp import FiniteMDP, value_iteration
 from pegtutor.qlearning import (
     QLearningResult,
     VisitSchedule,
-    _choose,
     exponential_decay,
     linear_decay,
     plot_learning_curve,
@@ -18,6 +17,7 @@ from pegtutor.qlearning import (
     q_learning,
     sweep,
 )
+from pegtutor.qlearning_loops import _choose
 
 
 class Chain(gym.Env):
