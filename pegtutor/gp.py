@@ -18,16 +18,18 @@ The pieces, in the order of the notebook:
 Linear algebra goes through Cholesky factors (solves and log-determinants); when a factor
 fails, jitter is added to the diagonal with a warning.
 
+The kernel, the Cholesky factor and the evidence are functions of arrays and live in
+:mod:`pegtutor.gp_kernel`; the search over hyperparameters that ``fit`` runs for each output in
+:mod:`pegtutor.gp_fit`; the interface both GPs implement, :class:`GPModel`, in
+:mod:`pegtutor.gp_interface`.  This module re-exports their public names, so
+``from pegtutor.gp import se_ard_kernel`` keeps working; it holds the model and its figures.
+
 Taught in ``06_gaussian_processes.ipynb``.
 """
 
 from __future__ import annotations
 
-import contextlib
-import functools
-import warnings
 from collections.abc import Callable
-from pathlib import Path
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -37,10 +39,24 @@ from pegtutor import validation as check
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.figure import Figure
-from scipy.linalg import cho_solve, lapack, solve_triangular
-from scipy.optimize import minimize
+from scipy.linalg import cho_solve, solve_triangular
 
-from pegtutor.storage import DamagedFileError, read_npz, write_npz
+from pegtutor.gp_fit import evidence_bounds, maximise_evidence
+from pegtutor.gp_interface import GPModel
+from pegtutor.gp_kernel import (
+    LOG_2PI,
+    JitterWarning,
+    as_finite_2d,
+    as_positive,
+    cholesky_with_jitter,
+    inverse_from_cholesky,
+    log_evidence,
+    one_blas_thread,
+    sample_gaussian,
+    sample_prior,
+    se_ard_kernel,
+    single_threaded_blas,
+)
 
 __all__ = [
     "GPModel",
@@ -57,297 +73,6 @@ __all__ = [
     "se_ard_kernel",
     "single_threaded_blas",
 ]
-
-_LOG_2PI = float(np.log(2.0 * np.pi))
-
-
-# --------------------------------------------------------------------------- BLAS threads
-@functools.cache
-def _blas_controller():
-    try:
-        from threadpoolctl import ThreadpoolController
-    except ImportError:  # pragma: no cover - threadpoolctl is a dependency
-        return None
-    return ThreadpoolController()
-
-
-def single_threaded_blas() -> contextlib.AbstractContextManager:
-    """A context in which BLAS/LAPACK use one thread.
-
-    The matrices of a GP (a few hundred rows) are too small to gain from threads, and on a
-    busy 2-core machine OpenBLAS's spinning threads make ``fit`` 10-25 times slower.
-    """
-    controller = _blas_controller()
-    if controller is None:  # pragma: no cover
-        return contextlib.nullcontext()
-    return controller.limit(limits=1, user_api="blas")
-
-
-def _one_blas_thread(fn: Callable) -> Callable:
-    @functools.wraps(fn)
-    def wrapper(*args, **kwargs):
-        with single_threaded_blas():
-            return fn(*args, **kwargs)
-
-    return wrapper
-
-
-# --------------------------------------------------------------------------- the kernel
-def _sq_dist(A: np.ndarray, B: np.ndarray, lengthscales: np.ndarray) -> np.ndarray:
-    """Squared scaled distances (A_i - B_j)^T Lambda^-1 (A_i - B_j), shape (len(A), len(B))."""
-    a = A / lengthscales
-    b = B / lengthscales
-    d2 = (a * a).sum(1)[:, None] + (b * b).sum(1)[None, :] - 2.0 * a @ b.T
-    return np.maximum(d2, 0.0)
-
-
-def se_ard_kernel(
-    A: np.ndarray, B: np.ndarray, lengthscales: np.ndarray, signal_var: float
-) -> np.ndarray:
-    """The squared-exponential ARD kernel matrix (Eq 3-8).
-
-    k(a, b) = sigma_f^2 exp(-1/2 (a - b)^T Lambda^-1 (a - b)),  Lambda = diag(l_1^2, ..., l_D^2).
-
-    Parameters
-    ----------
-    A, B
-        Inputs of shapes (n, D) and (m, D).
-    lengthscales
-        (D,) characteristic length scales l_d > 0.
-    signal_var
-        sigma_f^2 > 0, the prior variance of the latent function.
-
-    Returns
-    -------
-    ndarray (n, m)
-
-    Taught in ``06_gaussian_processes.ipynb``.
-    """
-    A = np.atleast_2d(check.array("A", A))
-    B = np.atleast_2d(check.array("B", B))
-    if A.ndim != 2 or B.ndim != 2 or A.shape[1] != B.shape[1]:
-        raise ValueError(f"A and B must be (n, D) and (m, D); got shapes {A.shape} and {B.shape}")
-    ell = check.positive("lengthscales", np.atleast_1d(lengthscales))
-    if ell.shape not in ((1,), (A.shape[1],)):
-        raise ValueError(f"lengthscales must have shape ({A.shape[1]},); got shape {ell.shape}")
-    signal_var = check.positive("signal_var", signal_var)
-    return signal_var * np.exp(-0.5 * _sq_dist(A, B, ell))
-
-
-class JitterWarning(RuntimeWarning):
-    """Jitter was added to a matrix's diagonal to keep it positive (semi-)definite."""
-
-
-def cholesky_with_jitter(K: np.ndarray, what: str = "kernel matrix") -> np.ndarray:
-    """Lower Cholesky factor of ``K``; if it fails, add growing jitter and warn.
-
-    The jitter starts at 1e-10 times the mean diagonal and grows tenfold up to 1e-2 times
-    it; a :class:`JitterWarning` (a ``RuntimeWarning``) says how much was added.  Raises
-    ``np.linalg.LinAlgError`` if even that fails (the matrix is then far from positive
-    definite), and ``ValueError`` if ``K`` is not symmetric within
-    :data:`pegtutor.validation.SYMMETRY_TOL` (numpy's factorisation would silently read
-    its lower triangle alone).
-    """
-    K = check.symmetric("K", check.array("K", K, ndim=2))  # numpy would read one triangle
-    try:
-        return np.linalg.cholesky(K)
-    except np.linalg.LinAlgError:
-        pass
-    scale = float(np.mean(np.diag(K)))
-    scale = scale if np.isfinite(scale) and scale > 0 else 1.0
-    n = K.shape[0]
-    for exponent in range(-10, -1):
-        jitter = scale * 10.0**exponent
-        try:
-            L = np.linalg.cholesky(K + jitter * np.eye(n))
-        except np.linalg.LinAlgError:
-            continue
-        warnings.warn(
-            f"Cholesky factorisation of the {what} failed; added jitter {jitter:.2e} "
-            "to its diagonal (the noise variance may be too small for these data).",
-            JitterWarning,
-            stacklevel=3,
-        )
-        return L
-    raise np.linalg.LinAlgError(f"the {what} is not positive definite, even with jitter")
-
-
-def _inverse_from_cholesky(L: np.ndarray) -> np.ndarray:
-    """(L L^T)^-1 from the lower Cholesky factor L (LAPACK potri), symmetric."""
-    inv, info = lapack.dpotri(L, lower=1)
-    if info != 0:
-        raise np.linalg.LinAlgError(f"potri failed with info={info}")
-    inv = np.tril(inv)
-    return inv + np.tril(inv, -1).T
-
-
-# --------------------------------------------------------------------------- the evidence
-@_one_blas_thread
-def log_evidence(
-    X: np.ndarray,
-    y: np.ndarray,
-    lengthscales: np.ndarray,
-    signal_var: float,
-    noise_var: float,
-    grad: bool = False,
-) -> float | tuple[float, np.ndarray]:
-    """Log marginal likelihood log p(y | X, theta) of one output, optionally with gradient.
-
-    log p(y | X) = -1/2 y^T (K + sigma_n^2 I)^-1 y - 1/2 log|K + sigma_n^2 I| - n/2 log 2 pi,
-    with K the SE-ARD kernel matrix (Eq 3-8) of the training inputs.
-
-    Parameters
-    ----------
-    X
-        (n, D) training inputs.
-    y
-        (n,) training targets of this output.
-    lengthscales, signal_var, noise_var
-        The hyperparameters l (D,), sigma_f^2 and sigma_n^2.
-    grad
-        Also return the gradient with respect to theta = (log l_1, ..., log l_D,
-        log sigma_f^2, log sigma_n^2), shape (D + 2,).
-
-    Notes
-    -----
-    With beta = (K + sigma_n^2 I)^-1 y and W = beta beta^T - (K + sigma_n^2 I)^-1, the gradient
-    is d/d theta_j = 1/2 sum(W * dK/d theta_j), where dK/d log l_d = K * (x_id - x_jd)^2 / l_d^2,
-    dK/d log sigma_f^2 = K and dK/d log sigma_n^2 = sigma_n^2 I.
-
-    Taught in ``06_gaussian_processes.ipynb``.
-    """
-    X = np.asarray(X, dtype=float)
-    y = np.asarray(y, dtype=float)
-    ell = np.asarray(lengthscales, dtype=float)
-    n = X.shape[0]
-    K = se_ard_kernel(X, X, ell, signal_var)
-    Ky = K + noise_var * np.eye(n)
-    L = cholesky_with_jitter(Ky)
-    beta = cho_solve((L, True), y)
-    lml = -0.5 * y @ beta - np.log(np.diag(L)).sum() - 0.5 * n * _LOG_2PI
-    if not grad:
-        return float(lml)
-    Kinv = _inverse_from_cholesky(L)
-    W = np.outer(beta, beta) - Kinv
-    A = W * K  # symmetric
-    # sum_ij A_ij (x_id - x_jd)^2 = 2 sum_i x_id^2 (A 1)_i - 2 x_d^T A x_d
-    r = A.sum(1)
-    g_ell = (2.0 * (X * X).T @ r - 2.0 * ((A @ X) * X).sum(0)) / ell**2
-    g = np.empty(ell.size + 2)
-    g[:-2] = 0.5 * g_ell
-    g[-2] = 0.5 * A.sum()
-    g[-1] = 0.5 * noise_var * np.trace(W)
-    return float(lml), g
-
-
-# --------------------------------------------------------------------------- validation
-def as_finite_2d(name: str, A: object, n_cols: int | None = None) -> np.ndarray:
-    """``A`` as a finite float array (n, n_cols) -- a 1-D ``Y...`` as one column -- or a
-    ValueError naming ``name``: the check both GPs make of their data (also used by
-    :mod:`pegtutor.sparse_gp`)."""
-    arr = check.real(name, A)
-    if arr.ndim == 1 and name.startswith("Y"):
-        arr = arr[:, None]
-    if arr.ndim != 2:
-        raise ValueError(
-            f"{name} must be a 2-D array (n, {'D' if n_cols is None else n_cols}); got shape {arr.shape}"
-        )
-    if n_cols is not None and arr.shape[1] != n_cols:
-        raise ValueError(
-            f"{name} must have {n_cols} columns (the GP's input dimension); got shape {arr.shape}"
-        )
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} contains NaN or infinite values")
-    with np.errstate(over="ignore", invalid="ignore"):
-        spread = np.std(arr, axis=0) + np.mean(arr**2, axis=0) if arr.size else 0.0
-    if not np.all(np.isfinite(spread)):
-        raise ValueError(
-            f"{name} holds values too large to standardise (their squares overflow; largest "
-            f"|value| {np.abs(arr).max():.3g}): rescale the data"
-        )
-    return arr
-
-
-def _positive(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
-    arr = np.asarray(value, dtype=float)
-    try:
-        arr = np.broadcast_to(arr, shape).copy()
-    except ValueError:
-        raise ValueError(
-            f"{name} must have shape {shape} (or broadcast to it); got shape {arr.shape}"
-        ) from None
-    if not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f"{name} must be finite and strictly positive; got {arr}")
-    arr.setflags(write=False)
-    return arr
-
-
-# --------------------------------------------------------------------------- the interface
-class GPModel:
-    """What both GPs of the package offer, full (:class:`GaussianProcess`) and sparse
-    (:class:`pegtutor.sparse_gp.SparseGP`): the interface moment matching
-    (:mod:`pegtutor.moment_matching`), :func:`pegtutor.angles.gp_gain` and PILCO read.
-
-    A subclass sets the training data ``X_`` (n, D), ``Y_`` (n, E) when it is fitted and
-    provides ``weight_inputs_``, ``beta_`` (E, n_w), ``Kinv_`` (E, n_w, n_w), the
-    hyperparameters ``lengthscales`` (E, D), ``signal_var`` (E,), ``noise_var`` (E,),
-    ``predict`` and the pair :meth:`to_arrays` / :meth:`from_arrays`; saving and loading
-    go through them.
-    """
-
-    #: Said by :meth:`_require_data` before the model is fitted.
-    _NO_DATA = "the GP has no data yet: call fit(X, Y) first"
-    #: What a file of this model is called in the error of :meth:`load`.
-    _SAVED = "saved GP"
-
-    X_: np.ndarray | None = None
-    Y_: np.ndarray | None = None
-
-    @property
-    def weight_inputs_(self) -> np.ndarray:
-        """(n_w, D) the inputs the weights ``beta_`` and ``Kinv_`` sit on: the training inputs
-        of a full GP, the pseudo-inputs of a sparse one (what moment matching sums over)."""
-        raise NotImplementedError
-
-    @property
-    def n_inputs(self) -> int:
-        """D, the input dimension."""
-        self._require_data()
-        return self.X_.shape[1]
-
-    @property
-    def n_outputs(self) -> int:
-        """E, the number of outputs (independent GPs)."""
-        self._require_data()
-        return self.Y_.shape[1]
-
-    def _require_data(self) -> None:
-        if self.X_ is None:
-            raise ValueError(self._NO_DATA)
-
-    def to_arrays(self) -> dict[str, np.ndarray]:
-        """The arrays that describe the fitted model (what :meth:`save` writes)."""
-        raise NotImplementedError
-
-    @classmethod
-    def from_arrays(cls, f: dict[str, np.ndarray]) -> GPModel:
-        """The model :meth:`to_arrays` described."""
-        raise NotImplementedError
-
-    def save(self, path: str | Path) -> None:
-        """Write the model's :meth:`to_arrays` to an ``.npz`` file (no pickle; atomic, through
-        :mod:`pegtutor.storage`)."""
-        write_npz(path, **self.to_arrays())
-
-    @classmethod
-    def load(cls, path: str | Path) -> GPModel:
-        """Read a model written by :meth:`save` (a damaged file raises
-        :class:`pegtutor.storage.DamagedFileError`, naming it)."""
-        f = read_npz(path)
-        try:
-            return cls.from_arrays(f)
-        except (KeyError, ValueError) as err:
-            raise DamagedFileError(path, f"not a {cls._SAVED} ({err})") from None
 
 
 # --------------------------------------------------------------------------- the model
@@ -465,11 +190,11 @@ class GaussianProcess(GPModel):
         self.Y_.setflags(write=False)
         ell0, sf0, sn0 = self._initial_hyperparameters()
         if self._lengthscales is None or self._lengthscales.shape != (E, D):
-            self._lengthscales = _positive("lengthscales", ell0, (E, D))
+            self._lengthscales = as_positive("lengthscales", ell0, (E, D))
         if self._signal_var is None or self._signal_var.shape != (E,):
-            self._signal_var = _positive("signal_var", sf0, (E,))
+            self._signal_var = as_positive("signal_var", sf0, (E,))
         if self._noise_var is None or self._noise_var.shape != (E,):
-            self._noise_var = _positive("noise_var", sn0, (E,))
+            self._noise_var = as_positive("noise_var", sn0, (E,))
         self._cache = {}
         return self
 
@@ -488,21 +213,10 @@ class GaussianProcess(GPModel):
         return ell, v, v / 100.0
 
     def _bounds(self, a: int) -> list[tuple[float, float]]:
-        """Bounds on the optimiser's variables (log l, log alpha^2, log(alpha^2/sigma^2)).
-
-        For output a, relative to the data: l_d in [1e-3, max_lengthscale] x std(x_d);
-        alpha^2 in [1e-6, 1e6] x mean(y^2); the ratio alpha^2 / sigma^2 in
-        [1e-2, max_snr^2].  So the noise cannot collapse to zero relative to the signal, and
-        length scales can neither run off to infinity nor shrink far below the spread of
-        the data.  (The noise variance is optimised through the ratio so that the
-        signal-to-noise bound is a box constraint.)
-        """
-        s = self._input_scale()
-        v = self._target_scale()[a]
-        b = [(np.log(1e-3 * sd), np.log(self.max_lengthscale * sd)) for sd in s]
-        b.append((np.log(1e-6 * v), np.log(1e6 * v)))
-        b.append((np.log(1e-2), 2.0 * np.log(self.max_snr)))
-        return b
+        """The box the search of output ``a`` stays in (:func:`pegtutor.gp_fit.evidence_bounds`)."""
+        return evidence_bounds(
+            self._input_scale(), self._target_scale()[a], self.max_lengthscale, self.max_snr
+        )
 
     @property
     def lengthscales(self) -> np.ndarray:
@@ -513,7 +227,7 @@ class GaussianProcess(GPModel):
     @lengthscales.setter
     def lengthscales(self, value: np.ndarray) -> None:
         self._require_data()
-        self._lengthscales = _positive("lengthscales", value, (self.n_outputs, self.n_inputs))
+        self._lengthscales = as_positive("lengthscales", value, (self.n_outputs, self.n_inputs))
         self._cache = {}
 
     @property
@@ -525,7 +239,7 @@ class GaussianProcess(GPModel):
     @signal_var.setter
     def signal_var(self, value: np.ndarray) -> None:
         self._require_data()
-        self._signal_var = _positive("signal_var", value, (self.n_outputs,))
+        self._signal_var = as_positive("signal_var", value, (self.n_outputs,))
         self._cache = {}
 
     @property
@@ -537,7 +251,7 @@ class GaussianProcess(GPModel):
     @noise_var.setter
     def noise_var(self, value: np.ndarray) -> None:
         self._require_data()
-        self._noise_var = _positive("noise_var", value, (self.n_outputs,))
+        self._noise_var = as_positive("noise_var", value, (self.n_outputs,))
         self._cache = {}
 
     # ------------------------------------------------------------- cached factors
@@ -546,7 +260,7 @@ class GaussianProcess(GPModel):
         # three times per step of long-term prediction otherwise)
         return self._cache if "L" in self._cache else self._compute_factors()
 
-    @_one_blas_thread
+    @one_blas_thread
     def _compute_factors(self) -> dict[str, np.ndarray]:
         if "L" not in self._cache:
             self._require_data()
@@ -578,7 +292,7 @@ class GaussianProcess(GPModel):
         """(E, n, n) inverses (K_a + sigma_a^2 I)^-1, from the Cholesky factors (cached)."""
         cache = self._factors()
         if "Kinv" not in cache:
-            Kinv = np.stack([_inverse_from_cholesky(La) for La in cache["L"]])
+            Kinv = np.stack([inverse_from_cholesky(La) for La in cache["L"]])
             Kinv.setflags(write=False)
             cache["Kinv"] = Kinv
         return cache["Kinv"]
@@ -594,11 +308,11 @@ class GaussianProcess(GPModel):
         lml = (
             -0.5 * np.einsum("en,en->e", self.Y_.T, beta)
             - np.log(np.diagonal(L, axis1=1, axis2=2)).sum(1)
-            - 0.5 * n * _LOG_2PI
+            - 0.5 * n * LOG_2PI
         )
         return lml if per_output else float(lml.sum())
 
-    @_one_blas_thread
+    @one_blas_thread
     def fit(self, X: np.ndarray, Y: np.ndarray, optimize: bool = True) -> GaussianProcess:
         """Set the data and maximise the evidence of each output over its hyperparameters.
 
@@ -632,67 +346,29 @@ class GaussianProcess(GPModel):
         E, D = self.n_outputs, self.n_inputs
         ell, sf, sn = (np.array(v) for v in self._initial_hyperparameters())
         for a in range(E):
-            bounds = self._bounds(a)
-            lo, hi = np.array(bounds).T
-            # variables: log l (D), log alpha^2, log r with r = alpha^2 / sigma^2
-            theta0 = np.concatenate([np.log(ell[a]), [np.log(sf[a]), np.log(100.0)]])
-            if last is not None:
-                l_ell, l_sf, l_sn = last
-                theta0 = np.r_[np.log(l_ell[a]), np.log(l_sf[a]), np.log(l_sf[a] / l_sn[a])]
-            box_lo = np.maximum(np.r_[np.log(0.3 * ell[a]), np.log(0.1 * sf[a]), np.log(10.0)], lo)
-            box_hi = np.minimum(np.r_[np.log(100 * ell[a]), np.log(10 * sf[a]), np.log(1e4)], hi)
-            shapes = [  # a smooth and a wiggly explanation of the data, then random ones
-                np.concatenate([np.log(f * ell[a]), [np.log(sf[a]), np.log(100.0)]])
-                for f in (30.0, 0.3)
-            ]
-            randoms = [rng.uniform(box_lo, box_hi) for _ in range(self.n_restarts)]
-            starts = [np.clip(theta0, lo, hi), *(np.clip(t, lo, hi) for t in shapes), *randoms]
-            starts = starts[: self.n_restarts + 1]
-            best_theta, best_value = starts[0], np.inf
-            y = self.Y_[:, a]
-
-            def objective(theta: np.ndarray, y: np.ndarray = y) -> tuple[float, np.ndarray]:
-                # overflow or jitter at a trial point of the search is not reported: the
-                # fitted model's own factorisation (cholesky_with_jitter) warns if it needs it
-                with warnings.catch_warnings():
-                    warnings.simplefilter("ignore", RuntimeWarning)
-                    try:
-                        value, g = log_evidence(
-                            self.X_,
-                            y,
-                            np.exp(theta[:D]),
-                            np.exp(theta[D]),
-                            np.exp(theta[D] - theta[D + 1]),
-                            grad=True,
-                        )
-                    except np.linalg.LinAlgError:
-                        return 1e300, np.zeros_like(theta)
-                # chain rule: log sigma^2 = log alpha^2 - log r
-                g = np.r_[g[:D], g[D] + g[D + 1], -g[D + 1]]
-                return -value, -g
-
-            for start in starts:
-                res = minimize(
-                    objective,
-                    start,
-                    jac=True,
-                    method="L-BFGS-B",
-                    bounds=bounds,
-                    options={"maxiter": self.max_iter, "ftol": 1e-13, "gtol": 1e-9},
-                )
-                if res.fun < best_value:
-                    best_theta, best_value = res.x, res.fun
+            prior = None if last is None else (last[0][a], last[1][a], last[2][a])
+            best_theta = maximise_evidence(
+                self.X_,
+                self.Y_[:, a],
+                ell[a],
+                sf[a],
+                self._bounds(a),
+                prior,
+                self.n_restarts,
+                self.max_iter,
+                rng,
+            )
             ell[a] = np.exp(best_theta[:D])
             sf[a] = np.exp(best_theta[D])
             sn[a] = np.exp(best_theta[D] - best_theta[D + 1])
-        self._lengthscales = _positive("lengthscales", ell, (E, D))
-        self._signal_var = _positive("signal_var", sf, (E,))
-        self._noise_var = _positive("noise_var", sn, (E,))
+        self._lengthscales = as_positive("lengthscales", ell, (E, D))
+        self._signal_var = as_positive("signal_var", sf, (E,))
+        self._noise_var = as_positive("noise_var", sn, (E,))
         self._cache = {}
         return self
 
     # ------------------------------------------------------------- prediction
-    @_one_blas_thread
+    @one_blas_thread
     def predict(self, Xs: np.ndarray, noise: bool = True) -> tuple[np.ndarray, np.ndarray]:
         """Predictive mean and variance at test inputs (Eq 3-9, 3-10).
 
@@ -742,7 +418,7 @@ class GaussianProcess(GPModel):
         mean = Ks.T @ self.beta_[a]
         v = solve_triangular(self.L_[a], Ks, lower=True)
         cov = se_ard_kernel(Xs, Xs, ell, sf) - v.T @ v
-        return _sample_gaussian(mean, cov, n_samples, seed)
+        return sample_gaussian(mean, cov, n_samples, seed)
 
     # ------------------------------------------------------------- persistence
     def to_arrays(self) -> dict[str, np.ndarray]:
@@ -789,37 +465,6 @@ class GaussianProcess(GPModel):
             return "GaussianProcess(no data)"
         n, D = self.X_.shape
         return f"GaussianProcess(n={n}, D={D}, E={self.n_outputs})"
-
-
-# --------------------------------------------------------------------------- sampling
-def _sample_gaussian(
-    mean: np.ndarray, cov: np.ndarray, n_samples: int, seed: int | None
-) -> np.ndarray:
-    n_samples = check.integer("n_samples", n_samples, minimum=1)
-    rng = np.random.default_rng(check.seed("seed", seed))
-    m = mean.size
-    cov = 0.5 * (cov + cov.T)
-    jitter = 1e-10 * max(float(np.mean(np.diag(cov))), 1e-300)
-    # eigen-decomposition tolerates the tiny negative eigenvalues of a near-singular covariance
-    w, V = np.linalg.eigh(cov + jitter * np.eye(m))
-    root = V * np.sqrt(np.maximum(w, 0.0))
-    return mean + rng.standard_normal((n_samples, m)) @ root.T
-
-
-def sample_prior(
-    Xs: np.ndarray,
-    lengthscales: np.ndarray,
-    signal_var: float,
-    n_samples: int = 1,
-    seed: int | None = None,
-) -> np.ndarray:
-    """Draw functions from the zero-mean GP prior with an SE-ARD kernel at ``Xs``: (n_samples, m).
-
-    Taught in ``06_gaussian_processes.ipynb``.
-    """
-    Xs = as_finite_2d("Xs", Xs)
-    K = se_ard_kernel(Xs, Xs, lengthscales, signal_var)
-    return _sample_gaussian(np.zeros(Xs.shape[0]), K, n_samples, seed)
 
 
 # --------------------------------------------------------------------------- pictures

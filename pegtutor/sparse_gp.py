@@ -65,12 +65,12 @@ from pegtutor import validation as check
 from pegtutor.gp import (
     GaussianProcess,
     GPModel,
-    _positive,
     as_finite_2d,
     cholesky_with_jitter,
     se_ard_kernel,
     single_threaded_blas,
 )
+from pegtutor.gp_kernel import as_positive
 
 PSEUDO_INPUTS = ("kmeans", "subset", "evidence")
 
@@ -230,9 +230,9 @@ def optimise_pseudo_inputs(
     Xu = as_finite_2d("Xu", Xu, n_cols=X.shape[1])
     M, D = Xu.shape
     E = Y.shape[1]
-    lengthscales = _positive("lengthscales", lengthscales, (E, D))
-    signal_var = _positive("signal_var", signal_var, (E,))
-    noise_var = _positive("noise_var", noise_var, (E,))
+    lengthscales = as_positive("lengthscales", lengthscales, (E, D))
+    signal_var = as_positive("signal_var", signal_var, (E,))
+    noise_var = as_positive("noise_var", noise_var, (E,))
     if int(max_iter) != max_iter or max_iter < 1:
         raise ValueError(f"max_iter must be a whole number >= 1; got {max_iter!r}")
 
@@ -413,9 +413,9 @@ class SparseGP(GPModel):
             )
         D, E = X.shape[1], Y.shape[1]
         Xu = as_finite_2d("Xu", Xu, n_cols=D)
-        ell = _positive("lengthscales", lengthscales, (E, D))
-        sf = _positive("signal_var", signal_var, (E,))
-        sn = _positive("noise_var", noise_var, (E,))
+        ell = as_positive("lengthscales", lengthscales, (E, D))
+        sf = as_positive("signal_var", signal_var, (E,))
+        sn = as_positive("noise_var", noise_var, (E,))
         X, Y, Xu = X.copy(), Y.copy(), Xu.copy()
         M = Xu.shape[0]
         beta, Kinv = np.empty((E, M)), np.empty((E, M, M))
