@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from scipy.optimize import minimize
 
-import pegtutor.gp
+import pegtutor.gp_fit
 import pegtutor.pilco as pilco
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
 from pegtutor.gp import JitterWarning
@@ -261,7 +261,7 @@ def test_a_warm_started_model_fit_goes_on_from_the_last_one_across_a_checkpoint(
         starts.append(np.array(x0))
         return minimize(fun, x0, **kwargs)
 
-    monkeypatch.setattr(pegtutor.gp, "minimize", spy)
+    monkeypatch.setattr(pegtutor.gp_fit, "minimize", spy)
     expected = np.c_[
         np.log(gp.lengthscales), np.log(gp.signal_var), np.log(gp.signal_var / gp.noise_var)
     ]
