@@ -13,7 +13,8 @@ import pegtutor.pilco as pilco
 from pegtutor.costs import Bump, ConstrainedCost, SaturatingCost
 from pegtutor.gp import JitterWarning
 from pegtutor.pilco import PILCO, DynamicsGP, rollout, simulate_gp
-from pegtutor.policies import LinearPolicy, RBFPolicy, _sym
+from pegtutor.policies import LinearPolicy, RBFPolicy
+from pegtutor.policy_moments import symmetrise
 from pegtutor.puck import PuckEnv
 
 D, F = 4, 2
@@ -43,9 +44,9 @@ def linear_moment_match(model, m, S, grad, gain=False, noise=True):
         r.dmean_dm = M
         r.dmean_dS = np.zeros((E, Dt, Dt))
         r.dcov_dm = np.zeros((E, E, Dt))
-        r.dcov_dS = _sym(np.einsum("ai,bj->abij", M, M))
+        r.dcov_dS = symmetrise(np.einsum("ai,bj->abij", M, M))
         r.dcross_dm = np.zeros((Dt, E, Dt))
-        r.dcross_dS = _sym(np.einsum("ki,ej->keij", np.eye(Dt), M))
+        r.dcross_dS = symmetrise(np.einsum("ki,ej->keij", np.eye(Dt), M))
     return r
 
 
