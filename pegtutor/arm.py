@@ -2,19 +2,10 @@
 
 This is the sandbox of section 3-3 of the source.  A three-link arm (geometry, kinematics and
 the low-level controller are in :mod:`pegtutor.arm_control`) holds the block in its gripper;
-the block is attached, not grasped, and is kept level.  The physics is pymunk 7 (the
-simulation, :class:`~pegtutor.arm_sim.ArmSim`, is in :mod:`pegtutor.arm_sim` and re-exported
-here):
-
-- the table, the hole, the side walls and any walls or obstacles come from
-  :meth:`pegtutor.scene.Scene.solids` (plus a ceiling at the top of the workspace that only
-  the block touches, so it stays in the picture);
-- the upper arm and forearm move in a plane just behind the scene and touch nothing; the
-  hand and the block move in the scene's plane and collide with every solid;
-- each joint has a velocity motor with a torque limit; gravity pulls on everything;
-- time advances in control periods of ``dt`` seconds (default 0.1 s), each split into
-  ``substeps`` fixed physics steps (default 10 of 0.01 s).  With a fixed step the simulation
-  is deterministic: the same start and the same commands give the same trajectory.
+the block is attached, not grasped, and is kept level.  The physics (pymunk 7: the scene's
+solids, joint motors with torque limits, fixed substeps, so the same start and commands give
+the same trajectory) is :class:`~pegtutor.arm_sim.ArmSim` of :mod:`pegtutor.arm_sim`,
+re-exported here; each control period lasts ``dt`` seconds (default 0.1 s).
 
 **The command** ``u = (u_x, u_y)`` is a velocity set-point for the block's centre in m/s,
 held for one control period; each component lies in ``[-u_max, u_max]`` (default 0.3 m/s, at
