@@ -56,6 +56,9 @@ stored, half of a diagonal pair's matrix is computed), chosen with the environme
 bit for bit, so the compiled path stays opt-in until the course's seed tables are measured on
 it.
 
+The check against Monte Carlo draws (sample moments, z-scores) is in
+:mod:`pegtutor.mm_monte_carlo`, re-exported here.
+
 Taught in ``07_moment_matching.ipynb``.
 """
 
@@ -73,6 +76,7 @@ if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
 from pegtutor.gp import GaussianProcess, GPModel, single_threaded_blas
+from pegtutor.mm_monte_carlo import monte_carlo_moments, plot_z_scores, z_scores
 from pegtutor.parallel import current_threads, thread_map
 from pegtutor.validation import SYMMETRY_TOL, gaussian, integer
 
@@ -641,83 +645,3 @@ def plot_figure_3_2(
     )
     fig.tight_layout()
     return fig
-
-
-def monte_carlo_moments(x: np.ndarray, y: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-    """Sample moments of Monte Carlo draws and their standard errors.
-
-    Parameters
-    ----------
-    x, y
-        (N, D) inputs and (N, E) outputs, e.g. from :func:`sample_outputs`.
-
-    Returns
-    -------
-    dict
-        ``"mean"``: (E,) sample mean of y and its standard error; ``"cov"``: (E, E) sample
-        covariance and standard errors; ``"cross_cov"``: (D, E) sample Cov[x, y] and
-        standard errors.  A standard error is the standard deviation of the averaged terms
-        over sqrt(N).  Taught in ``07_moment_matching.ipynb``.
-    """
-    N = x.shape[0]
-    dx, dy = x - x.mean(0), y - y.mean(0)
-    yy = dy[:, :, None] * dy[:, None, :]
-    xy = dx[:, :, None] * dy[:, None, :]
-    root = np.sqrt(N)
-    return {
-        "mean": (y.mean(0), y.std(0) / root),
-        "cov": (yy.mean(0), yy.std(0) / root),
-        "cross_cov": (xy.mean(0), xy.std(0) / root),
-    }
-
-
-_MOMENTS = ("mean", "cov", "cross_cov")
-
-
-def z_scores(
-    mm: MomentMatch, mc: dict[str, tuple[np.ndarray, np.ndarray]]
-) -> dict[str, np.ndarray]:
-    """How far the exact moments are from Monte Carlo, in Monte Carlo standard errors.
-
-    ``mm`` is a :class:`MomentMatch`, ``mc`` the output of :func:`monte_carlo_moments` for
-    draws of the same input Gaussian.  Returns ``{"mean": (E,), "cov": (E, E),
-    "cross_cov": (D, E)}`` of ``(exact - sample) / standard error``.  If the moments are
-    exact, the entries behave like draws from a standard normal: about 95 % within +-2.
-
-    Taught in ``07_moment_matching.ipynb``.
-    """
-    out = {}
-    for key in _MOMENTS:
-        value, se = mc[key]
-        exact = np.asarray(getattr(mm, key))
-        if exact.shape != np.shape(value):
-            raise ValueError(
-                f"{key}: moment matching has shape {exact.shape}, Monte Carlo {np.shape(value)}"
-            )
-        out[key] = (exact - value) / se
-    return out
-
-
-def plot_z_scores(z: dict[str, np.ndarray], axes: np.ndarray | None = None) -> np.ndarray:
-    """Bar charts of the z-scores of :func:`z_scores`, one panel per moment, +-2 shaded.
-
-    Returns the array of three Axes.  Taught in ``07_moment_matching.ipynb``.
-    """
-    import matplotlib.pyplot as plt
-    from matplotlib.ticker import MaxNLocator
-
-    if axes is None:
-        _, axes = plt.subplots(1, 3, figsize=(10.5, 3.4), layout="constrained")
-    names = {"mean": "mean", "cov": "covariance", "cross_cov": "Cov[x, Δ]"}
-    for ax, key in zip(axes, _MOMENTS, strict=True):
-        values = np.asarray(z[key])
-        shape = " × ".join(str(n) for n in values.shape)
-        ax.bar(range(values.size), values.ravel(), color="#3182bd")
-        ax.axhspan(-2, 2, color="#dddddd", zorder=0)
-        top = max(4.5, 1.1 * float(np.abs(values).max()))
-        ax.set_ylim(-top, top)
-        ax.set_title(f"{names[key]} ({shape}): z-scores")
-        ax.set_xlabel("entry")
-        ax.xaxis.set_major_locator(MaxNLocator(integer=True))  # entries are whole numbers
-    axes[0].set_ylabel("(exact − Monte Carlo) / std error")
-    return axes
