@@ -31,6 +31,7 @@ from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from pegtutor.__main__ import main
 from pegtutor.classroom import write_solutions_edition, write_student_edition
+from pegtutor.classroom.autograder import _timed_execute_class, _wait_in_slices
 from pegtutor.classroom.editions import (
     course_notebooks,
     find_exercises,
@@ -38,7 +39,6 @@ from pegtutor.classroom.editions import (
     solutions_edition,
     student_edition,
 )
-from pegtutor.classroom.grading import _timed_execute_class, _wait_in_slices
 from pegtutor.classroom.kernel import NotGraded, grade_cell
 from pegtutor.exercises import registry
 

@@ -26,11 +26,11 @@ import pytest
 from nbformat.v4 import new_code_cell, new_markdown_cell, new_notebook
 
 from pegtutor.classroom import write_solutions_edition, write_student_edition
+from pegtutor.classroom.autograder import _capped_output_class
 from pegtutor.classroom.editions import find_exercises
 from pegtutor.classroom.grading import (
     MAX_OUTPUT_BYTES,
     NO_SANDBOX,
-    _capped_output_class,
     cap_outputs,
 )
 from pegtutor.classroom.sandbox import UIDS, find_bwrap
