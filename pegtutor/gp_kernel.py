@@ -76,6 +76,8 @@ def single_threaded_blas() -> contextlib.AbstractContextManager:
 
 
 def one_blas_thread(fn: Callable) -> Callable:
+    """``fn`` wrapped so that each call runs inside :func:`single_threaded_blas`."""
+
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         with single_threaded_blas():
@@ -261,6 +263,8 @@ def as_finite_2d(name: str, A: object, n_cols: int | None = None) -> np.ndarray:
 
 
 def as_positive(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` broadcast to ``shape`` as a read-only array of finite, strictly positive
+    floats (a hyperparameter of either GP), or a ValueError naming ``name``."""
     arr = np.asarray(value, dtype=float)
     try:
         arr = np.broadcast_to(arr, shape).copy()
@@ -278,6 +282,9 @@ def as_positive(name: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
 def sample_gaussian(
     mean: np.ndarray, cov: np.ndarray, n_samples: int, seed: int | None
 ) -> np.ndarray:
+    """``n_samples`` draws (n_samples, m) from N(``mean`` (m,), ``cov`` (m, m)), seeded by
+    ``seed``: through the eigen-decomposition of the symmetrised ``cov`` plus a relative jitter
+    of 1e-10, which tolerates a near-singular covariance (a posterior's, say)."""
     n_samples = check.integer("n_samples", n_samples, minimum=1)
     rng = np.random.default_rng(check.seed("seed", seed))
     m = mean.size
