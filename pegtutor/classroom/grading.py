@@ -453,7 +453,7 @@ def _merge(
     with Gradebook(f"sqlite:///{root.resolve() / 'gradebook.db'}", ASSIGNMENT) as gb:
         gb.update_or_create_student(result.student)
         with warnings.catch_warnings():
-            _ignore_gradebook_autoflush_warning()
+            ignore_gradebook_autoflush_warning()
             gb.add_submission(ASSIGNMENT, result.student)
         for notebook, cell in cells:
             if (notebook, cell.key) not in scored:
