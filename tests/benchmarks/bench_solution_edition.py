@@ -1,0 +1,58 @@
+"""Each notebook's run time with every exercise answered: the teacher's edition, graded.
+
+    PYTHONPATH=$PWD python tests/benchmarks/bench_solution_edition.py [NN ...]   # ~8 min
+
+The course's budget is 90 s a notebook, and a notebook with its answers filled in also runs
+each exercise's check: the assemble-it exercises (08, 11) learn on hidden seeds as they are
+graded.  This writes the teacher's edition (every solution in its exercise cell), grades it
+with ``pegtutor.classroom.grade_submissions`` exactly as ``python -m pegtutor classroom
+grade`` does (nbgrader, a fresh kernel a notebook, one notebook after the other) and prints,
+for each notebook, the seconds nbgrader measured against the budget, and the points scored.
+The notebooks run one at a time, so on a quiet machine each figure is that notebook's own.
+Give notebook numbers (``08 11``) to time only those.
+"""
+
+from __future__ import annotations
+
+import csv
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from pegtutor.classroom import grade_submissions, write_solutions_edition
+from pegtutor.classroom.editions import course_notebooks
+
+BUDGET_S = 90.0
+
+
+def main(only: list[str]) -> None:
+    paths = [p for p in course_notebooks() if not only or p.stem[:2] in only]
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        course = tmp / "course"
+        course.mkdir()
+        for p in paths:
+            shutil.copy(p, course / p.name)
+        write_solutions_edition(tmp / "subs" / "teacher", course)
+        t0 = time.perf_counter()
+        result = grade_submissions(tmp / "subs", tmp / "out", notebooks=course, seed=12)
+        total = time.perf_counter() - t0
+        with open(tmp / "out" / "grades.csv", newline="", encoding="utf-8") as f:
+            rows = list(csv.DictReader(f))
+    seconds = result.notebook_seconds["teacher"]
+    print(f"{'notebook':28s} {'seconds':>8s} {'budget':>7s}  points")
+    for p in paths:
+        mine = [r for r in rows if r["notebook"] == p.stem]
+        got = sum(int(r["points"] or 0) for r in mine)
+        out_of = sum(int(r["max_points"]) for r in mine)
+        s = seconds.get(p.stem)
+        shown = "-" if s is None else f"{s:8.1f}"
+        verdict = "" if s is None else ("within" if s <= BUDGET_S else "OVER")
+        print(f"{p.stem:28s} {shown:>8s} {BUDGET_S:7.0f}  {got}/{out_of}  {verdict}")
+    print(f"graded in {total:.0f} s in all (nbgrader's set-up included)")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
