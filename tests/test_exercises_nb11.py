@@ -70,7 +70,7 @@ def _loop(kind="right", J=nb11.J_reference):
 def fitted_pieces():
     """Seed 3's pieces after the random trial and a model fit, with a one-iteration search."""
     pieces = nb11.pendulum_pieces(3, budget=1)
-    pieces.agent.maxiter = 1  # the order tests below need a search, not a good one
+    pieces.agent.max_iter = 1  # the order tests below need a search, not a good one
     pieces.random_trial()
     pieces.fit_model()
     return pieces
@@ -154,25 +154,11 @@ def test_pilco_loop_refuses_answers_of_the_wrong_form_quickly():
 
 
 @pytest.mark.slow
-def test_pilco_loop_accepts_an_independent_loop_and_J_and_the_seeds_hold():
-    # the graded seeds: pegtutor's own loop holds the pendulum after one learned trial ...
-    from pegtutor.benchmarks import pendulum_swingup
-    from pegtutor.pilco import PILCO
-
-    b = pendulum_swingup()
-    for seed in nb11.LOOP_SEEDS:
-        agent = PILCO(
-            b.make_env(seed),
-            b.make_policy(seed),
-            b.cost,
-            b.horizon,
-            seed=seed,
-            progress=False,
-            **b.pilco_kwargs,
-        )
-        agent.run(1)
-        assert b.solved(agent)
-    # ... and so does a loop with a J written from the docstrings, graded on the outcome
+def test_pilco_loop_accepts_an_independent_loop_and_J():
+    # the graded seed 3: pegtutor's own loop holds the pendulum after one learned trial there
+    # (notebook 11 runs exactly that, and nbval checks its real cost, 31.3); a loop and a J
+    # written from the docstrings, graded on the outcome, hold it too
+    assert nb11.LOOP_SEEDS == (3,)
     ok, message = _verdict("11.pilco-loop", _loop(J=_J()), np.random.default_rng(0))
     assert ok is True and "held the pendulum upright" in message, message
 
