@@ -14,6 +14,10 @@ Read it as the algorithm box of the paper, in this order:
     :func:`optimise_policy`: L-BFGS-B (or BFGS) on ``J(psi)`` with the analytic gradient.
 ``trial``
     :class:`TrialRecord`, one row of :attr:`PILCO.history`.
+``diagnosis``
+    :func:`diagnose`: why a run did not succeed (the model has not seen the goal, the search
+    is stuck, the horizon is too short, the model is wrong, a late hold), as a
+    :class:`Diagnosis`.
 ``checkpoint``
     the crash-safe folder :meth:`PILCO.save` writes and :meth:`PILCO.load` reads.
 ``plots``
@@ -35,6 +39,7 @@ from pegtutor.pilco.agent import (
     StartOutsideWarning,
 )
 from pegtutor.pilco.checkpoint import cost_from_dict
+from pegtutor.pilco.diagnosis import CAUSES, Diagnosis, diagnose
 from pegtutor.pilco.plots import draw_trial, plot_history, plot_prediction, replay
 from pegtutor.pilco.propagation import (
     ROUNDING_TOL,
@@ -50,11 +55,13 @@ from pegtutor.pilco.search import OPTIMISERS, optimise_policy
 from pegtutor.pilco.trial import TrialRecord
 
 __all__ = [
+    "CAUSES",
     "MAX_LENGTHSCALE",
     "MAX_SNR",
     "OPTIMISERS",
     "PILCO",
     "ROUNDING_TOL",
+    "Diagnosis",
     "DynamicsGP",
     "IndefiniteCovarianceError",
     "Prediction",
@@ -63,6 +70,7 @@ __all__ = [
     "TrialRecord",
     "collision_probability",
     "cost_from_dict",
+    "diagnose",
     "draw_trial",
     "optimise_policy",
     "plot_history",
