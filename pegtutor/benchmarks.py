@@ -25,6 +25,10 @@ to rerun it::
   of the paper whose success rate the report quotes (Kamthe & Deisenroth 2018): the tip within
   8 cm of its target for ten consecutive steps, anywhere in the trial.
 
+Each benchmark's success test is also given as a distance to the goal, ``goal_error`` (at most
+1 at the goal), and ``hold_steps`` (the 11 states of the last second), from which
+:func:`pegtutor.pilco.diagnose` tells why a run failed.
+
 Taught in ``11_swing_up.ipynb``.
 """
 
@@ -83,6 +87,13 @@ class Benchmark:
         to ``solved``, never in its place (``solved`` decides when a run stops).
     published_test
         That test in words, with its source ("" where there is none).
+    goal_error
+        ``states (T+1, D) -> (T+1,)``, or None: each state's distance to the goal over its
+        tolerance (``<= 1`` at the goal), for :func:`pegtutor.pilco.diagnose`.
+    hold_steps
+        The number of final states that must all be at the goal (0 where there is no
+        ``goal_error``).  ``solved(agent)`` is then: the last ``hold_steps`` states of the last
+        trial all have ``goal_error <= 1``.
     """
 
     name: str
@@ -96,6 +107,8 @@ class Benchmark:
     dt: float = 0.1
     solved_as_published: Callable[[Any], bool] | None = None
     published_test: str = ""
+    goal_error: Callable[[np.ndarray], np.ndarray] | None = None
+    hold_steps: int = 0
 
 
 #: The PILCO settings both benchmarks share: one random trial, a window of 400 transitions,
@@ -193,10 +206,14 @@ def _longest_run(flags) -> int:
     return best
 
 
+def _last_second_steps(dt: float) -> int:
+    """The number of states in the last second of a trial of period ``dt`` (both ends in)."""
+    return round(1.0 / dt) + 1
+
+
 def _last_second(agent, dt: float) -> np.ndarray:
     states = _last_trial(agent)
-    n = round(1.0 / dt) + 1
-    return states[-n:]
+    return states[-_last_second_steps(dt) :]
 
 
 def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20) -> Benchmark:
@@ -250,6 +267,9 @@ def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20)
         last = _last_second(agent, 0.1)
         return bool(np.all(upright_error(last[:, 0], 0.0) <= 0.25))
 
+    def goal_error(states: np.ndarray) -> np.ndarray:  # solved()'s test, over its tolerance
+        return upright_error(np.asarray(states, dtype=float)[:, 0], 0.0) / 0.25
+
     return Benchmark(
         name="pendulum",
         make_env=make_env,
@@ -266,6 +286,8 @@ def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20)
         n_trials=n_trials,
         solved=solved,
         dt=0.1,
+        goal_error=goal_error,
+        hold_steps=_last_second_steps(0.1),
     )
 
 
@@ -466,6 +488,10 @@ def cartpole_swingup(
             np.all(upright_error(last[:, 3], np.pi) <= 0.25) and np.all(np.abs(last[:, 0]) <= 0.2)
         )
 
+    def goal_error(states: np.ndarray) -> np.ndarray:  # solved()'s two tests, over their tolerances
+        s = np.asarray(states, dtype=float)
+        return np.maximum(upright_error(s[:, 3], np.pi) / 0.25, np.abs(s[:, 0]) / 0.2)
+
     def solved_as_published(agent) -> bool:
         # Kamthe & Deisenroth (2018): the tip closer than 8 cm to its target for ten
         # consecutive steps, anywhere in the trial; the tip is (x + l sin th, -l cos th)
@@ -499,6 +525,8 @@ def cartpole_swingup(
         solved_as_published=solved_as_published,
         published_test="Kamthe & Deisenroth 2018: the tip closer than 8 cm to its target for "
         "ten consecutive steps",
+        goal_error=goal_error,
+        hold_steps=_last_second_steps(0.1),
     )
 
 

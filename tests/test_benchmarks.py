@@ -286,3 +286,48 @@ def test_a_seed_runs_on_until_it_has_passed_both_tests(monkeypatch):
     assert (row["first_success"], row["first_success_as_published"]) == (2, 4)
     row = run_one(0, "pendulum", n_trials=2, max_iter=1)  # the budget ends it first
     assert len(row["real_costs"]) == 3 and row["first_success_as_published"] is None
+
+
+@pytest.mark.parametrize("name", ["pendulum", "cartpole"])
+def test_the_goal_error_and_hold_of_a_benchmark_agree_with_its_solved(name):
+    """On agents with hand-made last trials, ``solved(agent)`` is the diagnosis ``"solved"``
+    from the benchmark's ``goal_error`` and ``hold_steps``; the final states are drawn at,
+    just inside and just outside the tolerances of solved() (0.25 rad; the cart's 0.2 m)."""
+    from pegtutor.pilco import TrialRecord, diagnose
+
+    b = {"pendulum": pendulum_swingup, "cartpole": cartpole_swingup}[name]()
+    assert b.hold_steps == 11  # the last second of 0.1 s steps, both ends in
+    angle, upright = (0, 0.0) if name == "pendulum" else (3, np.pi)
+    rng = np.random.default_rng(1)
+
+    def near(tol, n):  # the tolerance, the floats either side of it, well inside or outside
+        v = [
+            tol,
+            np.nextafter(tol, 0),
+            np.nextafter(tol, 1),
+            tol * (1 + 1e-9),
+            0.5 * tol,
+            1.2 * tol,
+        ]
+        pick = rng.choice(6, n, p=[0.1, 0.04, 0.04, 0.04, 0.76, 0.02])
+        return rng.choice([-1, 1], n) * np.array(v)[pick]
+
+    def trial(k, states, kind="policy"):
+        return TrialRecord(k, kind, 1.0, 1.0, 0.0, False, 0, 0, 0.0, states.tolist(),
+                           states.tolist() if kind == "policy" else [])  # fmt: skip
+
+    outcomes = []
+    for _ in range(200):
+        s = rng.normal(0, 0.05, (b.horizon + 1, 2 if name == "pendulum" else 4))
+        s[:, angle] = upright + 2 * np.pi * rng.integers(-1, 2) + near(0.25, len(s))
+        if name == "cartpole":
+            s[:, 0] = near(0.2, len(s))
+        start = np.zeros_like(s)
+        start[:, angle] = upright  # the model has seen the goal
+        agent = type("Agent", (), {})()
+        agent.history = [trial(0, start, "random"), trial(1, s)]
+        ok = bool(b.solved(agent))
+        outcomes.append(ok)
+        cause = diagnose(agent.history, b.goal_error, b.hold_steps).cause
+        assert ok == (cause == "solved"), (ok, cause)
+    assert 20 < sum(outcomes) < 180  # both outcomes drawn often
