@@ -248,6 +248,7 @@ def test_a_seed_records_the_papers_test_beside_its_own_and_the_summary_counts_bo
 
     row = run_one(0, "cartpole", n_trials=0)  # the random trial alone: a second
     assert row["solved"] == [False] and row["solved_as_published"] == [False]
+    assert (row["seed_set"], row["diagnosis"]) == ("development", None)  # nothing learned
     assert run_one(0, "pendulum", n_trials=0)["solved_as_published"] is None
     rows = [
         {"first_success": 3, "experience_s": 12.0, "seconds": [0, 5, 7],
@@ -331,3 +332,92 @@ def test_the_goal_error_and_hold_of_a_benchmark_agree_with_its_solved(name):
         cause = diagnose(agent.history, b.goal_error, b.hold_steps).cause
         assert ok == (cause == "solved"), (ok, cause)
     assert 20 < sum(outcomes) < 180  # both outcomes drawn often
+
+
+def _fake_pilco(real_states, plan_states):
+    """A stand-in for PILCO whose trials are drawn by hand: the random trial hangs down, each
+    learned trial runs ``real_states`` and records ``plan_states`` as its prediction."""
+    from pegtutor.pilco import TrialRecord
+
+    class FakePILCO:
+        def __init__(self, env, policy, cost, horizon, seed=0, **kwargs):
+            self.horizon, self.history = horizon, []
+
+        def run(self, n):
+            if not self.history:
+                down = np.tile([np.pi, 0.0], (self.horizon + 1, 1)).tolist()
+                self.history.append(TrialRecord(0, "random", 60.0, None, None, False, 0, 0,
+                                                0.5, down))  # fmt: skip
+            for _ in range(n):
+                k = len(self.history)
+                self.history.append(TrialRecord(k, "policy", 30.0, 20.0, 1.0, False, 0, 60 * k,
+                                                1.5, real_states, plan_states))  # fmt: skip
+            return self.history
+
+    return FakePILCO
+
+
+def test_a_seed_that_failed_carries_its_diagnosis_and_every_row_its_set(monkeypatch):
+    import json
+
+    import pegtutor.pilco as pilco
+    from pegtutor.experiments.swing_up import run_one, seed_set
+
+    # the pole never leaves the bottom, nor did it in the random trial: the model has never
+    # seen the goal; drawn on a pendulum of 61 states, the plan going up as wished
+    down = np.tile([np.pi, 0.0], (61, 1)).tolist()
+    up = np.tile([0.0, 0.0], (61, 1)).tolist()
+    monkeypatch.setattr(pilco, "PILCO", _fake_pilco(down, up))
+    row = run_one(1003, "pendulum", n_trials=2)
+    assert row["first_success"] is None and row["seed_set"] == "evaluation"
+    assert row["diagnosis"]["cause"] == "model has not seen the goal"
+    assert row["diagnosis"]["trial"] == 2 and row["diagnosis"]["first_at_goal_real"] is None
+    json.dumps(row)  # JSON-ready
+    # held upright all along: solved at the first learned trial, no diagnosis
+    monkeypatch.setattr(pilco, "PILCO", _fake_pilco(up, up))
+    row = run_one(4, "pendulum", n_trials=2)
+    assert (row["first_success"], row["diagnosis"], row["seed_set"]) == (2, None, "development")
+    assert [seed_set(s) for s in (0, 9, 10, 999, 1000, 1019, 1020)] == [
+        "development", "development", None, None, "evaluation", "evaluation", None,
+    ]  # fmt: skip
+
+
+def test_the_report_headlines_the_evaluation_seeds_and_labels_the_development_ones(
+    monkeypatch, tmp_path
+):
+    import pegtutor.experiments.swing_up as swing_up
+
+    def row(seed, first):
+        failed = {"cause": "policy search stuck", "reason": f"seed {seed} was stuck."}
+        return {
+            "seed": seed, "seed_set": swing_up.seed_set(seed), "first_success": first,
+            "experience_s": None if first is None else 6.0 * first, "seconds": [0.0, 2.0],
+            "solved_as_published": None, "first_success_as_published": None,
+            "real_costs": [50.0, 20.0], "wall_s": 3.0, "diagnosis": None if first else failed,
+        }  # fmt: skip
+
+    firsts = {1000: 2, 1001: None, 1002: 4, 0: 2, 1: 2}  # evaluation 2 of 3, development 2 of 2
+
+    def fake_map(fn, seeds, desc=None, on_result=None, **settings):
+        assert fn is swing_up.run_one and settings == {"benchmark": "pendulum"}
+        rows = [row(s, firsts[s]) for s in seeds]
+        for r in rows:
+            on_result(r["seed"], r)
+        return rows
+
+    monkeypatch.setattr(swing_up, "map_seeds", fake_map)
+    sec = swing_up._section("pendulum", tmp_path, evaluation=(1000, 1001, 1002), development=(0, 1))
+    text = sec.markdown
+    assert "evaluation seeds (1000-1002, never used to choose a setting): **2 of 3 succeeded**" in (
+        text
+    )
+    assert "development seeds (settings were chosen on these) (0-1): 2 of 2 succeeded" in text
+    assert text.count("**") == 2  # the only bold figure is the evaluation seeds'
+    assert sec.results["evaluation"]["succeeded"] == 2 and sec.results["development"]["seeds"] == 2
+    assert sec.results["evaluation"]["trials_median"] == 3.0  # of 2 and 4
+    assert "| evaluation | 1001 | none | - | - | 20.0 | policy search stuck | 3 |" in text
+    assert "| development | 0 | 2 | 12.0 | - | 20.0 | - | 3 |" in text
+    assert "- evaluation seed 1001: seed 1001 was stuck." in text
+    assert sorted(p.name for p in (tmp_path / "pendulum_swingup_seeds").iterdir()) == [
+        f"seed_{s}.json" for s in (0, 1, 1000, 1001, 1002)
+    ]
