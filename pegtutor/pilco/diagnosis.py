@@ -38,7 +38,7 @@ A step is a state index ``t`` in ``0 .. T``.
 
 Used by the swing-up experiments (:mod:`pegtutor.experiments.swing_up`, each failing seed's
 row) with the benchmarks' :attr:`pegtutor.benchmarks.Benchmark.goal_error`; it knows nothing
-of any task.  Taught in ``11_swing_up.ipynb``.
+of any task.  Meant for ``11_swing_up.ipynb`` and the teacher's guide (neither uses it yet).
 """
 
 from __future__ import annotations
@@ -50,7 +50,9 @@ import numpy as np
 
 from pegtutor import validation as check
 
-__all__ = ["CAUSES", "Diagnosis", "diagnose"]
+# documented once, where learners import them: pegtutor.pilco.diagnose, .Diagnosis, .CAUSES
+# (as pegtutor.pilco.TrialRecord is: two pages of one class make its bare name ambiguous)
+__all__: list[str] = []
 
 #: The causes :func:`diagnose` names, in the order its rows are tried.
 CAUSES = (
