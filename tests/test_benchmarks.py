@@ -411,7 +411,7 @@ def test_the_report_headlines_the_evaluation_seeds_and_labels_the_development_on
     assert "evaluation seeds (1000-1002, never used to choose a setting): **2 of 3 succeeded**" in (
         text
     )
-    assert "development seeds (settings were chosen on these) (0-1): 2 of 2 succeeded" in text
+    assert "development seeds (settings were chosen on these), seeds 0-1: 2 of 2 succeeded" in text
     assert text.count("**") == 2  # the only bold figure is the evaluation seeds'
     assert sec.results["evaluation"]["succeeded"] == 2 and sec.results["development"]["seeds"] == 2
     assert sec.results["evaluation"]["trials_median"] == 3.0  # of 2 and 4

@@ -88,7 +88,9 @@ def test_the_figures_are_those_of_the_drawing():
     assert (d.first_at_goal_real, d.first_at_goal_predicted) == (2, 2)
     assert (d.held_at_end, d.held_at_end_predicted) == (1, 0)
     assert d.closest_seen == 0.5 and (d.predicted_cost, d.real_cost) == (6.0, 5.0)
-    assert "step 2" in d.reason and "last 1 state" in d.reason
+    assert "step 2" in d.reason and "last 1 state" in d.reason and "plan does not stay" in d.reason
+    d = diagnose(history("..GGGG....", "..GGGGGGGG"), goal_error, HOLD)
+    assert "had left it" in d.reason and "expected it to stay" in d.reason
     d = diagnose(history("..........", "..........", UNSEEN), goal_error, HOLD)
     assert (d.first_at_goal_real, d.first_at_goal_predicted, d.held_at_end) == (None, None, 0)
     assert d.closest_seen == 3.0 and "3.00 times" in d.reason

@@ -227,7 +227,7 @@ def _section(
         f"{benchmark} swing-up (one random trial, then at most {b.n_trials} learned ones of "
         f"{trial_s:.0f} s each) over the {s['seeds']} evaluation seeds ({_span(evaluation)}, "
         f"never used to choose a setting): **{s['succeeded']} of {s['seeds']} succeeded**.  "
-        f"Beside them, the {d['seeds']} {DEVELOPMENT_LABEL} ({_span(development)}): "
+        f"Beside them, the {d['seeds']} {DEVELOPMENT_LABEL}, seeds {_span(development)}: "
         f"{d['succeeded']} of {d['seeds']} succeeded.",
         "",
         f"| | evaluation seeds: median | max | {DEVELOPMENT_LABEL}: median | max |",

@@ -258,21 +258,27 @@ def diagnose(history: Sequence, goal_error: Callable, hold_steps: int) -> Diagno
         )
     else:
         cause = "late hold"
-        how = (
-            f"arrived at step {first}, after step {latest}, too late to be held"
-            if first > latest
-            else f"arrived at step {first} but stayed only for the last {held} state(s)"
-        )
-        plan = (
-            "the model expected it to stay"
-            if held_pred >= hold_steps
-            else f"the model's own plan stays only for the last {held_pred} state(s)"
-        )
+        if first > latest:
+            how = f"arrived at step {first}, after step {latest}, too late to be held"
+        elif held == 0:
+            how = f"arrived at step {first} but had left it by the end"
+        else:
+            how = f"arrived at step {first} but stayed only for the last {held} state(s)"
+        if held_pred >= hold_steps:
+            what_next = (
+                f"the model expected it to stay{J}: it is nearly right, and the data of this "
+                "trial, near the goal, often fix it in the next trial (a larger budget)."
+            )
+        else:
+            what_next = (
+                f"the model's own plan does not stay either (at the goal for the last "
+                f"{held_pred} state(s)){J}: the search settled on passing through the goal; a "
+                "longer horizon makes the hold weigh more, and several starts of the search may "
+                "find a plan that holds."
+            )
         reason = (
             f"The real trial reached the goal but did not hold it for the {hold_steps} final "
-            f"states: it {how}; {plan}{J}.  The model is nearly right: the data of this trial, "
-            "near the goal, often fix it in the next trial (a larger budget), or a longer "
-            "horizon makes the hold weigh more."
+            f"states: it {how}; {what_next}"
         )
     return Diagnosis(
         cause=cause,
