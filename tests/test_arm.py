@@ -10,7 +10,6 @@ import pytest
 from gymnasium.utils.env_checker import check_env
 
 from pegtutor.arm import (
-    ArmSim,
     PegArmEnv,
     Recorder,
     collect_transitions,
@@ -26,6 +25,7 @@ from pegtutor.arm_control import (
     inverse_kinematics,
     jacobian,
 )
+from pegtutor.arm_sim import ArmSim
 from pegtutor.demo import load_truth
 from pegtutor.scene import COLORS, default_scene, obstacle_scene
 from pegtutor.video import track_object

@@ -11,7 +11,8 @@ from sklearn.gaussian_process.kernels import RBF, WhiteKernel
 from sklearn.gaussian_process.kernels import ConstantKernel as C
 from threadpoolctl import threadpool_limits
 
-from pegtutor.gp import GaussianProcess, JitterWarning, log_evidence, sample_prior, se_ard_kernel
+from pegtutor.gp import GaussianProcess
+from pegtutor.gp_kernel import JitterWarning, log_evidence, sample_prior, se_ard_kernel
 
 
 def toy_data(n=40, D=3, E=2, noise=0.1, seed=0):

@@ -15,18 +15,14 @@ from scipy.sparse.csgraph import shortest_path
 
 from pegtutor.grid import PegGridEnv, greedy_path
 from pegtutor.guidance import (
-    cell_path,
     compare,
     initial_q,
     naive_field,
-    path_states,
-    path_steps,
     potential,
     q0_from_model,
     q0_from_potential,
-    steps_to,
-    world_path,
 )
+from pegtutor.guidance_paths import cell_path, path_states, path_steps, steps_to, world_path
 from pegtutor.mdp import greedy_actions, value_iteration
 from pegtutor.qlearning import q_learning
 

@@ -290,7 +290,7 @@ def test_z_scores_of_exact_moments_look_standard_normal():
     must behave like standard normal draws, and a wrong moment must stand out."""
     from types import SimpleNamespace
 
-    from pegtutor.moment_matching import monte_carlo_moments, z_scores
+    from pegtutor.mm_monte_carlo import monte_carlo_moments, z_scores
 
     rng = np.random.default_rng(0)
     m, S = np.array([0.5, -1.0]), np.array([[1.0, 0.3], [0.3, 0.5]])

@@ -375,7 +375,7 @@ def test_the_policy_gradient_through_a_sparse_model_with_angles_matches_finite_d
 def test_both_gps_answer_the_one_interface(tmp_path):
     """GaussianProcess and SparseGP are GPModels: the weights sit on X_ / Xu_, the shared
     save/load round-trips each to the same predictions and names a damaged file."""
-    from pegtutor.gp import GPModel
+    from pegtutor.gp_interface import GPModel
     from pegtutor.storage import DamagedFileError, write_npz
 
     rng = np.random.default_rng(0)

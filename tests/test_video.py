@@ -18,18 +18,15 @@ from pegtutor.render import Camera
 from pegtutor.scene import default_scene, obstacle_scene
 from pegtutor.video import (
     ColorModel,
-    figure_3_1_indices,
     fill_gaps,
     lost_runs,
     path_to_cells,
-    read_frames,
     smooth_track,
-    tilted_camera,
     track_frames,
     track_object,
-    video_info,
-    write_video,
 )
+from pegtutor.video_io import read_frames, tilted_camera, video_info, write_video
+from pegtutor.video_plots import figure_3_1_indices
 
 MAKE_DEMOS = Path(__file__).resolve().parents[1] / "tools" / "make_demos.py"  # in a checkout
 NAMES = ("good", "poor", "occluded", "phone")
