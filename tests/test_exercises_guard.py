@@ -23,7 +23,7 @@ import pytest
 import scipy.linalg
 
 from pegtutor.exercises import _verdict, check, grade, registry
-from pegtutor.exercises.guard import resolve, split_rule
+from pegtutor.exercises.guard import Refused, resolve, split_rule
 
 
 # -- independent implementations, from the docstrings of the notebooks' stubs -----------------
@@ -596,3 +596,103 @@ def test_an_answer_that_crashes_off_the_notebooks_size_is_told_which_size(spec):
     assert not ok and "raised IndexError" in message, message
     assert any(c in message for c in ("D = ", "S = ", "N = ", "Q of shape", "n = ")), message
     assert spec.says(spec.notebook_size) not in message, message
+
+
+# -- assemble it: the learner's whole loop must not hand the algorithm back -------------------
+def _cheating_loop(env, n_episodes, alpha, gamma, epsilon, update, seed):
+    """Walks a few real episodes (exploring, updating, ending on the goal) to satisfy the
+    checker's counters, then returns value iteration's table instead of its own."""
+    from pegtutor.mdp import value_iteration
+
+    rng = np.random.default_rng(seed)
+    Q = np.zeros((env.observation_space.n, env.action_space.n))
+    for k in range(20):
+        s, _ = env.reset(seed=seed if k == 0 else None)
+        while True:
+            a = int(rng.integers(Q.shape[1])) if rng.random() < 0.5 else int(np.argmax(Q[s]))
+            s2, r, terminated, truncated, _ = env.step(a)
+            Q = update(Q, s, a, r, s2, terminated, truncated, alpha, gamma)
+            s = s2
+            if terminated or truncated:
+                break
+    return value_iteration(env.grid.to_mdp(gamma), tol=1e-10)[1]
+
+
+def _chain_then(route):
+    """A predicted_cost that calls both pieces (so the call counts look right), then returns
+    the package's J by ``route``."""
+
+    def predicted_cost(gp, A, b, m0, S0, target, width, T, propagate_step, expected_saturating):
+        propagate_step(gp, A, b, m0, S0)
+        expected_saturating(m0, S0, target, width)
+        if route == "reference":
+            from pegtutor.exercises.nb08 import predicted_cost_reference
+
+            return predicted_cost_reference(gp, A, b, m0, S0, target, width, T)
+        from pegtutor.costs import SaturatingCost
+        from pegtutor.pilco import rollout
+        from pegtutor.policies import LinearPolicy
+
+        policy, cost = LinearPolicy(A, b), SaturatingCost(target, width)
+        return float(rollout(gp, policy, cost, np.asarray(m0), np.asarray(S0), int(T)).J)
+
+    return predicted_cost
+
+
+def _checker_then(route):
+    def gradient_ok(f, grad, x):
+        f(x)  # one evaluation, so that f looks used
+        if route == "reference":
+            from pegtutor.exercises.nb08 import gradient_ok_reference
+
+            return gradient_ok_reference(f, grad, x)
+        from scipy.optimize import check_grad
+
+        return bool(check_grad(f, grad, x) < 1e-4 * (1 + np.linalg.norm(grad(x))))
+
+    return gradient_ok
+
+
+@pytest.mark.parametrize(
+    ("key", "answer", "named"),
+    [
+        ("02.episode-loop", _cheating_loop, "pegtutor.mdp.value_iteration"),
+        ("08.predicted-cost", _chain_then("reference"), "nb08.predicted_cost_reference"),
+        ("08.predicted-cost", _chain_then("rollout"), "pegtutor.pilco.rollout"),
+        ("08.gradient-checker", _checker_then("reference"), "nb08.gradient_ok_reference"),
+        ("08.gradient-checker", _checker_then("scipy"), "scipy.optimize.check_grad"),
+    ],
+    ids=["02-value-iteration", "08-reference", "08-rollout", "08-checker", "08-scipy"],
+)
+def test_an_assemble_answer_that_hands_the_algorithm_back_scores_zero(key, answer, named):
+    ok, message = _ok(key, answer)
+    assert ok is False and f"your function calls {named.split(': ')[0]}" in message.replace(
+        "pegtutor.exercises.", ""
+    ), message
+    assert grade(key, answer, 5)[0] == 0
+
+
+def test_every_assemble_exercise_with_code_refuses_its_reference_and_the_paths_resolve():
+    for key, ex in registry().items():
+        if ex.kind != "assemble" or key == "11.challenge":  # the challenge's answer is numbers
+            continue
+        assert ex.refuses, key
+        for entry in ex.refuses:
+            resolve(split_rule(entry)[0])
+        if ex.reference:
+            assert ex.reference in [split_rule(e)[0] for e in ex.refuses], key
+
+
+def test_the_pieces_handed_over_may_call_what_the_learners_code_must_not():
+    from pegtutor.exercises.guard import guarded, unwatched
+    from pegtutor.mdp import random_mdp, value_iteration
+
+    mdp = random_mdp(4, 2, seed=0)
+    piece = unwatched(lambda: value_iteration(mdp)[0])  # pegtutor's piece, handed over
+    refuses = ("pegtutor.mdp.value_iteration",)
+    assert np.allclose(guarded(lambda: piece(), refuses)(), value_iteration(mdp)[0])
+    with pytest.raises(Refused, match="value_iteration"):
+        guarded(lambda: value_iteration(mdp)[0], refuses)()
+    # the watch is back on after the piece returns
+    with pytest.raises(Refused, match="value_iteration"):
+        guarded(lambda: (piece(), value_iteration(mdp)), refuses)()

@@ -221,6 +221,11 @@ def test_episode_loop_bounds_a_loop_that_never_resets_and_refuses_the_package():
         return q_learning(env, n_episodes, alpha=alpha, gamma=gamma, epsilon=epsilon, seed=seed).Q
 
     ok, message = _verdict("02.episode-loop", handed_back, np.random.default_rng(0))
+    assert ok is False and "calls pegtutor.qlearning.q_learning" in message
+    # the environment notices too, without the guard (is_correct with the guard is above)
+    from pegtutor.exercises import registry
+
+    ok, message = registry()["02.episode-loop"].checker(handed_back, np.random.default_rng(0))
     assert ok is False and "hands the episodes to pegtutor" in message
 
 

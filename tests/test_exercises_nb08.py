@@ -248,9 +248,10 @@ def test_predicted_cost_names_the_broken_chains(kind, diagnosis):
 
 
 def test_predicted_cost_refuses_a_J_that_does_not_use_the_pieces():
-    from pegtutor.exercises.nb08 import predicted_cost_reference
+    def ignores_them(gp, A, b, m0, S0, target, width, T, propagate_step, expected_saturating):
+        return 0.0
 
-    ok, message = _verdict("08.predicted-cost", predicted_cost_reference, np.random.default_rng(0))
+    ok, message = _verdict("08.predicted-cost", ignores_them, np.random.default_rng(0))
     assert ok is False and "must chain" in message
 
 

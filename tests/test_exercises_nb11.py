@@ -148,6 +148,48 @@ def test_pieces_refuse_a_wrong_J_at_the_first_search_and_pegtutors_own(fitted_pi
     pieces.own_J = False
 
 
+def _rollout_J(gp, policy, cost, m0, S0, T, angle_dims):
+    """A J that hands the work to pegtutor's rollout (not refused by its module's name)."""
+    from pegtutor.pilco import rollout
+
+    pred = rollout(gp, policy, cost, m0, S0, T, grad=True, angle_dims=angle_dims)
+    return pred.J, pred.dJ
+
+
+@pytest.mark.parametrize(
+    ("J", "named"),
+    [
+        (lambda *args: nb11.J_reference(*args), "pegtutor.exercises.nb11.J_reference"),
+        (_rollout_J, "pegtutor.pilco.rollout"),
+    ],
+    ids=["wrapped-reference", "rollout"],
+)
+def test_a_J_that_hands_the_work_back_scores_zero_even_if_the_loop_swallows_it(J, named):
+    def swallowing(pieces):  # a correct loop, except that it hides every error
+        pieces.random_trial()
+        while pieces.trials_left > 0:
+            pieces.fit_model()
+            try:
+                pieces.improve_policy(J)
+            except Exception:
+                return pieces.agent.history
+            pieces.run_policy()
+
+    for loop in (_loop(J=J), swallowing):
+        ok, message = _verdict("11.pilco-loop", loop, np.random.default_rng(0))
+        assert ok is False and f"your function calls {named}" in message, message
+
+
+def test_a_loop_that_reaches_past_the_pieces_is_refused():
+    def past_the_pieces(pieces):
+        pieces.random_trial()
+        pieces.agent.fit_model()  # PILCO's own step, not the piece's
+        pieces.improve_policy(_J())  # misordered: the pieces saw no fit
+
+    ok, message = _verdict("11.pilco-loop", past_the_pieces, np.random.default_rng(0))
+    assert ok is False and "your function calls pegtutor.pilco.PILCO.fit_model" in message
+
+
 def test_pilco_loop_refuses_answers_of_the_wrong_form_quickly():
     ok, message = _verdict("11.pilco-loop", (_loop(), _J()), np.random.default_rng(0))
     assert ok is False and "give your function my_pilco" in message

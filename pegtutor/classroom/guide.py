@@ -149,10 +149,10 @@ def generated_sections(
         "|---|---|---|",
     ]
     for key, e in exercises.items():
-        if e.kind != "implement":
+        if e.kind not in ("implement", "assemble") or not e.refuses:
             continue
         refused = ", ".join(f"`{split_rule(r)[0]}`" for r in e.refuses)
-        allowed = ", ".join(f"`{m}`" for m in e.may_call) or "numpy, scipy"
+        allowed = ", ".join(m if " " in m else f"`{m}`" for m in e.may_call) or "numpy, scipy"
         build.append(f"| `{key}` | {refused} | {allowed} |")
     return {
         "build-it": "\n".join(build) + "\n",

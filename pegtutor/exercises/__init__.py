@@ -122,8 +122,9 @@ class Exercise:
         ``implement``: import path of the package's function that :func:`yours_or_reference`
         falls back to (``""`` when there is none).
     refuses : tuple of str
-        ``implement``: import paths of the package functions that compute the answer; the
-        learner's function must not call them (:mod:`pegtutor.exercises.guard`).
+        ``implement`` and ``assemble``: import paths of the package functions that compute
+        the answer (for ``assemble``, the package's whole algorithm); the learner's function
+        must not call them (:mod:`pegtutor.exercises.guard`).
     may_call : tuple of str
         ``implement``: what the learner may build on (told in the refusal's message).
     in_place : dict
@@ -173,8 +174,9 @@ def exercise(
     :data:`DEFAULT_POINTS` (1, 3 for ``implement``, 5 for ``assemble``); ``time_limit``, the
     seconds its check may take, to :data:`TIME_LIMIT` (:data:`ASSEMBLE_TIME_LIMIT` for
     ``assemble``).  ``reference``, ``refuses``, ``may_call`` and ``in_place`` are the data of an
-    ``implement`` exercise described in :class:`Exercise` (every course exercise refuses at
-    least one function; ``tests/test_exercises.py`` checks that).  (``written`` questions are
+    ``implement`` or ``assemble`` exercise described in :class:`Exercise` (every course
+    exercise with code for an answer refuses at least one function;
+    ``tests/test_exercises_guard.py`` checks that).  (``written`` questions are
     registered with :func:`written`.)
     """
     _check_key(key)
@@ -307,7 +309,7 @@ def _verdict(
         return None, "Not answered yet: replace None with your answer and run the cell again."
     if ex.kind == "written":
         return None, "A written answer: your teacher grades it with the course's rubric."
-    if ex.kind == "implement" and callable(answer):
+    if ex.kind in ("implement", "assemble") and callable(answer):
         answer = guarded(answer, ex.refuses, ex.may_call, dict(ex.in_place))
     try:
         ok, message = run_learner(lambda: ex.checker(answer, rng), time_limit)

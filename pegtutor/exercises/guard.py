@@ -19,6 +19,11 @@ so the classroom grader), :func:`guarded` watches two things:
   argument.  Arguments the exercise's contract updates in place (``in_place``, e.g. ``Q`` of
   ``02.q-update``) are exempt; their checker checks the update itself.
 
+``assemble`` exercises are watched the same way: the learner's loop or chain must not call
+the package's whole algorithm (``q_learning``, ``rollout``, ``PILCO.run``, ...).  The pieces
+the checker hands the learner to build with are package code that may call those functions
+internally; they are wrapped in :func:`unwatched`, which pauses the watch while they run.
+
 A function that switches the hook off (``sys.setprofile(None)``) is refused too.  This is a
 guard against handing the work back, not a sandbox: running the grader in a separate process
 is the classroom grader's business.  Used by ``pegtutor.exercises``; taught nowhere.
@@ -36,7 +41,9 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
-__all__ = ["RaisedOnCase", "Refused", "call_on", "guarded", "resolve"]
+from pegtutor.exercises._limits import TimeUp
+
+__all__ = ["RaisedOnCase", "Refused", "call_on", "guarded", "resolve", "unwatched"]
 
 
 class Refused(Exception):
@@ -223,6 +230,10 @@ def _delegation_message(entry: str, may_call: Sequence[str]) -> str:
     )
 
 
+#: What a refused call does not turn into a refusal: the time limit and the learner's own stop.
+_NOT_OUTRANKED = (TimeUp, KeyboardInterrupt, SystemExit, GeneratorExit)
+
+
 def guarded(
     fn: Callable,
     refuses: Sequence[str] = (),
@@ -253,6 +264,10 @@ def guarded(
         threading.setprofile(watch)
         try:
             result = fn(*args, **kwargs)
+        except BaseException as err:  # a refused call outranks what went wrong after it
+            if watch.hit is not None and not isinstance(err, _NOT_OUTRANKED):
+                raise Refused(_delegation_message(watch.hit, may_call)) from err
+            raise
         finally:
             tampered = sys.getprofile() is not watch
             sys.setprofile(before)
@@ -273,3 +288,30 @@ def guarded(
         return result
 
     return watched
+
+
+def unwatched(fn: Callable) -> Callable:
+    """``fn`` wrapped so that the watch of :func:`guarded` pauses while it runs.
+
+    For the pieces an ``assemble`` checker hands the learner (``propagate_step`` in
+    08.predicted-cost, ``pieces.improve_policy`` in 11.pilco-loop): they are the package's
+    own code and may call what the learner's code must not.  The learner cannot reach a
+    refused function through them: they run the checker's code on the learner's data.  The
+    watch is back on when they return (or raise).
+    """
+
+    @functools.wraps(fn)
+    def run(*args, **kwargs):
+        hook = sys.getprofile()
+        if not isinstance(hook, _Watch):
+            return fn(*args, **kwargs)
+        threads = threading.getprofile()
+        sys.setprofile(None)
+        threading.setprofile(None)
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            sys.setprofile(hook)
+            threading.setprofile(threads)
+
+    return run

@@ -371,6 +371,21 @@ def loop_epsilon(k: int) -> float:
     "s2, terminated, truncated, alpha, gamma); s = s2.",
     kind="assemble",
     reference="pegtutor.exercises.nb02.loop_reference",
+    may_call=("the env and update you are given", "numpy"),
+    refuses=(
+        "pegtutor.exercises.nb02.loop_reference",
+        "pegtutor.qlearning.q_learning",
+        "pegtutor.qlearning_loops.reference_loop",
+        "pegtutor.qlearning_loops.compiled_loop",
+        "pegtutor.mdp.value_iteration: the table must come from your own episodes, not from "
+        "solving the MDP",
+        "pegtutor.mdp.bellman_backup: the table must come from your own episodes, not from "
+        "solving the MDP",
+        "pegtutor.mdp.bellman_sweep: the table must come from your own episodes, not from "
+        "solving the MDP",
+        "pegtutor.mdp.policy_evaluation: the table must come from your own episodes, not from "
+        "solving the MDP",
+    ),
 )
 def _episode_loop(answer: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.mdp import value_iteration

@@ -6,6 +6,7 @@ import numpy as np
 
 from pegtutor.costs import SaturatingCost
 from pegtutor.exercises import exercise
+from pegtutor.exercises.guard import unwatched
 
 A = np.array([[-1.0, 0.0, -0.5, 0.0], [0.0, -1.0, 0.0, -0.5]])
 S = np.diag([0.01, 0.02, 0.03, 0.04])
@@ -315,7 +316,7 @@ class _Watched:
         self.calls += 1
         if self.calls > self.limit:
             raise RuntimeError(f"called more than {self.limit} times")
-        return self.fn(*args)
+        return unwatched(self.fn)(*args)  # the piece handed over is pegtutor's, not refused
 
 
 def predicted_cost_reference(
@@ -351,6 +352,17 @@ def _cost_chain(gp, A, b, m0, S0, target, width, T):
     "times: m, S = propagate_step(gp, A, b, m, S); J += expected_saturating(m, S, target, width).",
     kind="assemble",
     reference="pegtutor.exercises.nb08.predicted_cost_reference",
+    may_call=("the propagate_step and expected_saturating you are given",),
+    refuses=(
+        "pegtutor.exercises.nb08.predicted_cost_reference",
+        "pegtutor.pilco.rollout",
+        "pegtutor.pilco.propagate: chain the propagate_step you are given",
+        "pegtutor.pilco.propagation.propagate_unchecked: chain the propagate_step you are given",
+        "pegtutor.exercises.nb08.propagate_reference: chain the propagate_step you are given",
+        "pegtutor.exercises.nb08.expected_saturating_reference: use the expected_saturating "
+        "you are given",
+        "pegtutor.costs.SaturatingCost.expected: use the expected_saturating you are given",
+    ),
 )
 def _predicted_cost(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     from pegtutor.exercises._mistakes import judge
@@ -538,6 +550,12 @@ def _checker_cases(rng: np.random.Generator):
     "component, and the verdict is a bool.",
     kind="assemble",
     reference="pegtutor.exercises.nb08.gradient_ok_reference",
+    may_call=("numpy",),
+    refuses=(
+        "pegtutor.exercises.nb08.gradient_ok_reference",
+        "scipy.optimize.check_grad: write the central differences yourself",
+        "scipy.optimize.approx_fprime: write the central differences yourself",
+    ),
 )
 def _gradient_checker(fn: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(fn):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from pegtutor.exercises import exercise
+from pegtutor.exercises.guard import Refused, guarded, unwatched
 
 
 @exercise(
@@ -80,6 +81,7 @@ class PilcoPieces:
         self.improved_since_trial = False
         self.J_checked = False  # the learner's J is compared with rollout's once
         self.own_J = False  # set by the checker: a J from pegtutor is refused
+        self.refused: str | None = None  # why the learner's J was refused, if it was
 
     @property
     def horizon(self) -> int:
@@ -96,6 +98,7 @@ class PilcoPieces:
         """Trials run with a learned policy so far."""
         return sum(r.kind == "policy" for r in self.agent.history)
 
+    @unwatched  # pegtutor's own piece: it may call what the learner's loop must not
     def random_trial(self) -> np.ndarray:
         """One trial with random commands; returns its states (T + 1, D)."""
         import time
@@ -109,6 +112,7 @@ class PilcoPieces:
         self.improved_since_trial = False
         return states
 
+    @unwatched
     def fit_model(self):
         """Estimate the start distribution and fit the GP on every transition so far."""
         self.log.append("fit")
@@ -121,6 +125,7 @@ class PilcoPieces:
         self.fitted_on = self.trials
         return gp
 
+    @unwatched
     def improve_policy(self, J) -> float:
         """Minimise ``J(gp, policy, cost, m0, S0, T, angle_dims) -> (J, dJ/dpsi)`` over the
         policy's parameters (L-BFGS-B, at most ``agent.max_iter`` iterations); returns the J
@@ -147,7 +152,10 @@ class PilcoPieces:
         args = (a.gp, a.policy, a.cost, a.m0, a.start_cov, a.horizon, a.angle_dims)
         p0 = a.policy.params.copy()
         if not self.J_checked:  # your J beside rollout's, once, at the first search start
-            problem = compare_J(J(*args), J_reference(*args))
+            # the call compared is watched: it must compute J itself (watching every call of
+            # the search would cost a third of its time; the search's J is the one compared)
+            first = _refusing(guarded(J, J_REFUSES, J_MAY_CALL), self) if self.own_J else J
+            problem = compare_J(first(*args), J_reference(*args))
             a.policy.params = p0
             if problem:
                 raise _Misordered(problem)
@@ -175,6 +183,7 @@ class PilcoPieces:
         self.improved_since_trial = True
         return float(min(res.fun, best))
 
+    @unwatched
     def run_policy(self) -> np.ndarray:
         """Predict the current policy's trial, then run it for real; returns its states."""
         import time
@@ -196,6 +205,7 @@ class PilcoPieces:
         self.improved_since_trial = False
         return states
 
+    @unwatched
     def solved(self) -> bool:
         """Whether the last trial held the pendulum upright for its last second."""
         return bool(self.agent.history) and bool(self._solved(self.agent))
@@ -204,6 +214,31 @@ class PilcoPieces:
     def trials_left(self) -> int:
         """Learned trials the budget still allows."""
         return self.budget - self.learned_trials
+
+
+def _refusing(J, pieces: PilcoPieces):
+    """``J`` that also notes a refusal on ``pieces`` (a loop that catches it still scores 0)."""
+
+    def noted(*args):
+        try:
+            return J(*args)
+        except Refused as err:
+            pieces.refused = pieces.refused or str(err)
+            raise
+
+    return noted
+
+
+#: What the learner's J of exercise 11.pilco-loop must not call: J is theirs, from propagate
+#: and the cost's expectation.
+J_REFUSES = (
+    "pegtutor.exercises.nb11.J_reference",
+    "pegtutor.pilco.rollout",
+    "pegtutor.pilco.optimise_policy",
+    "pegtutor.pilco.PILCO.predict",
+    "pegtutor.pilco.PILCO.improve_policy",
+)
+J_MAY_CALL = ("pegtutor.pilco.propagate", "cost.expected")
 
 
 def J_reference(gp, policy, cost, m0, S0, T, angle_dims) -> tuple[float, np.ndarray]:
@@ -287,6 +322,17 @@ def _diagnose_log(log: list[str]) -> str | None:
     hint="pieces.random_trial(); then while pieces.trials_left > 0: pieces.fit_model(); "
     "pieces.improve_policy(my_J); pieces.run_policy(); stop if pieces.solved(). my_J chains "
     "propagate(gp, policy, m, S, dm, dS, angle_dims) and cost.expected(m, S, grad=True).",
+    may_call=("the pieces you are given", "pegtutor.pilco.propagate", "cost.expected"),
+    refuses=(
+        "pegtutor.exercises.nb11.pilco_loop_reference",
+        "pegtutor.pilco.PILCO.run",
+        "pegtutor.pilco.PILCO.fit_model: use the pieces you are given (pieces.fit_model)",
+        "pegtutor.pilco.PILCO.improve_policy: use pieces.improve_policy with your own J",
+        "pegtutor.pilco.PILCO.run_trial: use the pieces you are given (pieces.run_policy)",
+        "pegtutor.pilco.PILCO.record_trial: use the pieces you are given",
+        "pegtutor.pilco.optimise_policy: use pieces.improve_policy with your own J",
+        *J_REFUSES,
+    ),
 )
 def _pilco_loop(loop: object, rng: np.random.Generator) -> tuple[bool, str]:
     if not callable(loop):
@@ -303,6 +349,8 @@ def _pilco_loop(loop: object, rng: np.random.Generator) -> tuple[bool, str]:
         )
     except _Misordered as err:
         return False, str(err)
+    if pieces.refused:
+        raise Refused(pieces.refused)
     problem = _diagnose_log(pieces.log)
     if problem:
         return False, problem
