@@ -281,6 +281,23 @@ def test_challenge_fails_a_horizon_too_short_to_swing_up():
     assert len(message.split("real costs ")[1].split(". For")[0].split(", ")) == 1 + 3
 
 
+@pytest.mark.parametrize(
+    ("change", "why"),
+    [
+        # one iteration a search: the policy barely leaves its random start
+        ({"max_iter": 1}, "a search too short"),
+        # sigma_c = 0.05: the cost is flat (1) everywhere but within a few cm of upright, so a
+        # trial that hangs feels no slope towards the goal
+        ({"width": 0.05, "max_iter": 5, "n_centres": 5}, "a cost far too narrow"),
+    ],
+    ids=["one-iteration", "narrow-cost"],
+)
+def test_challenge_fails_settings_that_cannot_learn_in_three_trials(change, why):
+    ok, message = _verdict("11.challenge", _settings(**change), np.random.default_rng(0))
+    assert ok is False, (why, message)
+    assert "did not hold the pendulum upright" in message, (why, message)
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("seed", nb11.CHALLENGE_SEEDS)
 def test_challenge_accepts_the_reference_settings_after_one_learned_trial(seed, monkeypatch):
