@@ -1,6 +1,7 @@
 """Each notebook's run time with every exercise answered: the teacher's edition, graded.
 
     PYTHONPATH=$PWD python tests/benchmarks/bench_solution_edition.py [NN ...]   # ~8 min
+    PYTHONPATH=$PWD python tests/benchmarks/bench_solution_edition.py --run [NN ...]
 
 The course's budget is 90 s a notebook, and a notebook with its answers filled in also runs
 each exercise's check: the assemble-it exercises (08, 11) learn on hidden seeds as they are
@@ -10,6 +11,11 @@ grade`` does (nbgrader, a fresh kernel a notebook, one notebook after the other)
 for each notebook, the seconds nbgrader measured against the budget, and the points scored.
 The notebooks run one at a time, so on a quiet machine each figure is that notebook's own.
 Give notebook numbers (``08 11``) to time only those.
+
+``--run`` times what nbval does instead (the budget's own measure): the course's notebook with
+every answer filled in (the teacher's edition without nbgrader's graded cells), run top to
+bottom in a fresh kernel, so each exercise's ``check`` runs once (grading runs each a second
+time, in its graded cell); it prints each notebook's seconds and its cells over 1 s.
 """
 
 from __future__ import annotations
@@ -25,6 +31,53 @@ from pegtutor.classroom import grade_submissions, write_solutions_edition
 from pegtutor.classroom.editions import course_notebooks
 
 BUDGET_S = 90.0
+
+
+def _graded_code(cell) -> bool:
+    meta = cell.metadata.get("nbgrader", {})
+    return cell.cell_type == "code" and meta.get("grade", False) and not meta.get("solution")
+
+
+def run_only(only: list[str]) -> None:
+    """Each teacher's-edition notebook executed in a fresh kernel (as nbval runs it), timed."""
+    import nbformat
+    from nbclient import NotebookClient
+
+    paths = [p for p in course_notebooks() if not only or p.stem[:2] in only]
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        course = tmp / "course"
+        course.mkdir()
+        for p in paths:
+            shutil.copy(p, course / p.name)
+        write_solutions_edition(tmp / "teacher", course)
+        print(f"{'notebook':28s} {'seconds':>8s} {'budget':>7s}")
+        for p in sorted((tmp / "teacher").rglob("*.ipynb")):
+            nb = nbformat.read(p, as_version=4)
+            # the course's notebook with its answers in: the graded cells nbgrader runs go
+            nb.cells = [c for c in nb.cells if not _graded_code(c)]
+            cells: list[tuple[int, float]] = []
+
+            def timed(cell, cell_index, cells=cells, **_):
+                cells.append((cell_index, time.perf_counter()))
+
+            client = NotebookClient(
+                nb,
+                timeout=600,
+                kernel_name="python3",
+                resources={"metadata": {"path": str(p.parent)}},
+            )
+            client.on_cell_execute = timed
+            t0 = time.perf_counter()
+            client.execute()
+            seconds = time.perf_counter() - t0
+            verdict = "within" if seconds <= BUDGET_S else "OVER"
+            print(f"{p.stem:28s} {seconds:8.1f} {BUDGET_S:7.0f}  {verdict}")
+            ends = [t for _, t in cells[1:]] + [t0 + seconds]
+            for (i, start), end in zip(cells, ends, strict=True):
+                if end - start > 1.0:
+                    first = "".join(nb.cells[i].source).splitlines()[0][:60]
+                    print(f"    cell {i:2d} {end - start:6.1f} s  {first}")
 
 
 def main(only: list[str]) -> None:
@@ -55,4 +108,7 @@ def main(only: list[str]) -> None:
 
 
 if __name__ == "__main__":
-    main(sys.argv[1:])
+    if sys.argv[1:2] == ["--run"]:
+        run_only(sys.argv[2:])
+    else:
+        main(sys.argv[1:])
