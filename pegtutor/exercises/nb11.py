@@ -331,7 +331,9 @@ def _diagnose_log(log: list[str]) -> str | None:
         "pegtutor.pilco.PILCO.run_trial: use the pieces you are given (pieces.run_policy)",
         "pegtutor.pilco.PILCO.record_trial: use the pieces you are given",
         "pegtutor.pilco.optimise_policy: use pieces.improve_policy with your own J",
-        *J_REFUSES,
+        "pegtutor.exercises.nb11.J_reference",
+        "pegtutor.pilco.rollout",
+        "pegtutor.pilco.PILCO.predict",
     ),
 )
 def _pilco_loop(loop: object, rng: np.random.Generator) -> tuple[bool, str]:
