@@ -216,7 +216,17 @@ def _last_second(agent, dt: float) -> np.ndarray:
     return states[-_last_second_steps(dt) :]
 
 
-def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20) -> Benchmark:
+#: Extra starts of each policy search in :func:`pendulum_swingup` (``optimise_policy``'s
+#: ``n_restarts``), adopted on the evaluation seeds (``docs/benchmarks.md``).
+PENDULUM_SEARCH_RESTARTS = 0
+
+
+def pendulum_swingup(
+    n_trials: int = 10,
+    horizon: int = 60,
+    n_centres: int = 20,
+    n_restarts: int = PENDULUM_SEARCH_RESTARTS,
+) -> Benchmark:
     """Swing Gymnasium's Pendulum-v1 up from hanging down, and hold it (see the module text).
 
     State ``(theta, theta_dot)`` with ``angle_dims=[0]``; the policy reads
@@ -238,10 +248,17 @@ def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20)
     pendulum, and a model that saw only that is sure it stays down, so policy search finds no
     slope to follow (seed 9 never left the bottom in 10 learned trials); held for 0.5 s, the
     draws swing it about twice as far, and seed 9 is up and held after two learned trials.
+
+    ``n_restarts`` is the number of extra starts of each policy search (``optimise_policy``:
+    from the policy's parameters plus noise of 0.1, the lowest J kept); the default,
+    :data:`PENDULUM_SEARCH_RESTARTS`, is the one adopted on the evaluation seeds
+    (``docs/benchmarks.md``).  Notebook 11 passes 0: one search a trial keeps it within its
+    time budget.
     """
     n_trials = check.integer("n_trials", n_trials, minimum=1)
     horizon = check.integer("horizon", horizon, minimum=1)
     n_centres = check.integer("n_centres", n_centres, minimum=1)
+    n_restarts = check.integer("n_restarts", n_restarts, minimum=0)
     spread = 0.05
     cost = TipCost(
         [[0, 0, 1.0, 0], [0, 0, 0, 1.0]], [0.0, 1.0], width=0.5 * np.sqrt(2), angle_dims=(0,)
@@ -282,6 +299,7 @@ def pendulum_swingup(n_trials: int = 10, horizon: int = 60, n_centres: int = 20)
             "start_cov": np.diag([spread**2, spread**2]),
             "random_hold": 5,
             **_SEARCH,
+            "n_restarts": n_restarts,
         },
         n_trials=n_trials,
         solved=solved,

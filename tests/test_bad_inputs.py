@@ -315,6 +315,7 @@ CASES = [
     ("pendulum_swingup", lambda: pendulum_swingup(n_trials=-3), "n_trials"),
     ("pendulum_swingup", lambda: pendulum_swingup(horizon=0), "horizon"),
     ("pendulum_swingup", lambda: pendulum_swingup(n_centres=0), "n_centres"),
+    ("pendulum_swingup", lambda: pendulum_swingup(n_restarts=-1), "n_restarts"),
     ("cartpole_swingup", lambda: cartpole_swingup(n_trials=-3), "n_trials"),
     ("cartpole_swingup", lambda: cartpole_swingup(n_centres=0), "n_centres"),
     ("Benchmark.solved", lambda: pendulum_swingup().solved(no_trial()), "agent"),

@@ -262,10 +262,11 @@ def test_challenge_agent_has_the_settings_and_the_reference_is_the_benchmark():
         and agent.policy.n_params == pendulum_swingup(n_centres=7).make_policy(0).n_params
     )
     # the reference settings are the benchmark's own: the same cost at any state
-    b, ref = pendulum_swingup(), nb11.challenge_agent(_settings(), 0)
+    b, ref = pendulum_swingup(n_restarts=0), nb11.challenge_agent(_settings(), 0)
     x = np.random.default_rng(1).normal(size=(50, 2)) * [3.0, 4.0]
     assert np.allclose(ref.cost(x), b.cost(x)) and ref.horizon == b.horizon
     assert ref.max_iter == b.pilco_kwargs["max_iter"]
+    assert ref.n_restarts == nb11.pendulum_pieces(0).agent.n_restarts == nb11.NOTEBOOK_RESTARTS
     with pytest.raises(ValueError, match="settings"):
         nb11.challenge_agent({"horizon": 60}, 0)
 

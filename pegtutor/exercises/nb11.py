@@ -273,12 +273,19 @@ LOOP_SEEDS = (3,)
 LOOP_BUDGET = 2
 
 
+#: Extra starts of each policy search in notebook 11's runs and exercises: none, so that one
+#: learned trial costs one search and the notebook keeps within its time budget (the
+#: benchmark's own setting, ``pegtutor.benchmarks.PENDULUM_SEARCH_RESTARTS``, may search more).
+NOTEBOOK_RESTARTS = 0
+
+
 def pendulum_pieces(seed: int, budget: int = LOOP_BUDGET) -> PilcoPieces:
-    """The pieces of exercise 11.pilco-loop on ``pendulum_swingup()``'s settings, seeded."""
+    """The pieces of exercise 11.pilco-loop on ``pendulum_swingup()``'s settings (one search
+    start, :data:`NOTEBOOK_RESTARTS`), seeded."""
     from pegtutor.benchmarks import pendulum_swingup
     from pegtutor.pilco import PILCO
 
-    b = pendulum_swingup()
+    b = pendulum_swingup(n_restarts=NOTEBOOK_RESTARTS)
     agent = PILCO(
         b.make_env(seed),
         b.make_policy(seed),
@@ -491,7 +498,9 @@ def challenge_agent(settings: dict, seed: int):
     s, problem = challenge_settings(settings)
     if s is None:
         raise ValueError(f"settings: {problem}")
-    b = pendulum_swingup(horizon=s["horizon"], n_centres=s["n_centres"])
+    b = pendulum_swingup(
+        horizon=s["horizon"], n_centres=s["n_centres"], n_restarts=NOTEBOOK_RESTARTS
+    )
     cost = TipCost(b.cost.G, b.cost.target, width=s["width"], angle_dims=b.cost.angle_dims)
     kwargs = {**b.pilco_kwargs, "max_iter": s["max_iter"]}
     return PILCO(

@@ -25,7 +25,7 @@ from pegtutor.pilco import PILCO
 
 
 def main() -> None:
-    b = pendulum_swingup()
+    b = pendulum_swingup(n_restarts=nb11.NOTEBOOK_RESTARTS)  # as notebook 11 runs it
     t0 = time.perf_counter()
     agent = PILCO(
         b.make_env(3), b.make_policy(3), b.cost, b.horizon, seed=3, progress=False, **b.pilco_kwargs
