@@ -95,7 +95,10 @@ def test_registry_describes_every_exercise_as_data():
         assert ex.kind in ("compute", "concept", "implement", "assemble", "written")
         assert isinstance(ex.points, int) and ex.points >= 1
         assert bool(ex.rubric) == (ex.kind == "written")  # a rubric for what is graded by hand
-        assert bool(ex.refuses) == (ex.kind == "implement")  # what a build-it must not call
+        # what a build-it answer, or an assemble-it answer in code, must not call (the challenge's
+        # answer is four numbers)
+        code = ex.kind == "implement" or (ex.kind == "assemble" and key != "11.challenge")
+        assert bool(ex.refuses) == code, key
 
 
 def test_grade_is_all_or_nothing_and_never_raises():
