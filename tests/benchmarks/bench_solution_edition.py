@@ -33,6 +33,15 @@ from pegtutor.classroom.editions import course_notebooks
 BUDGET_S = 90.0
 
 
+def _copy_course(paths: list[Path], tmp: Path) -> Path:
+    """The notebooks ``paths`` copied into ``tmp/course`` (the editions are written from it)."""
+    course = tmp / "course"
+    course.mkdir()
+    for p in paths:
+        shutil.copy(p, course / p.name)
+    return course
+
+
 def _graded_code(cell) -> bool:
     meta = cell.metadata.get("nbgrader", {})
     return cell.cell_type == "code" and meta.get("grade", False) and not meta.get("solution")
@@ -46,10 +55,7 @@ def run_only(only: list[str]) -> None:
     paths = [p for p in course_notebooks() if not only or p.stem[:2] in only]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        course = tmp / "course"
-        course.mkdir()
-        for p in paths:
-            shutil.copy(p, course / p.name)
+        course = _copy_course(paths, tmp)
         write_solutions_edition(tmp / "teacher", course)
         print(f"{'notebook':28s} {'seconds':>8s} {'budget':>7s}")
         for p in sorted((tmp / "teacher").rglob("*.ipynb")):
@@ -84,10 +90,7 @@ def main(only: list[str]) -> None:
     paths = [p for p in course_notebooks() if not only or p.stem[:2] in only]
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
-        course = tmp / "course"
-        course.mkdir()
-        for p in paths:
-            shutil.copy(p, course / p.name)
+        course = _copy_course(paths, tmp)
         write_solutions_edition(tmp / "subs" / "teacher", course)
         t0 = time.perf_counter()
         result = grade_submissions(tmp / "subs", tmp / "out", notebooks=course, seed=12)
