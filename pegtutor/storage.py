@@ -124,12 +124,12 @@ def write_json(path: str | Path, obj: object, indent: int | None = None) -> Path
     return write_text(path, json.dumps(obj, indent=indent, default=_json_default))
 
 
-def read_json(path: str | Path) -> object:
-    """Read a JSON file; a missing or unreadable one raises ``FileNotFoundError`` /
-    :class:`DamagedFileError` naming it."""
+def read_json(path: str | Path, data: bytes | None = None) -> object:
+    """Read a JSON file (or parse ``data``, its bytes already read, in its name); a missing or
+    unreadable one raises ``FileNotFoundError`` / :class:`DamagedFileError` naming it."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8") if data is None else data.decode("utf-8")
     except UnicodeDecodeError as err:
         raise DamagedFileError(path, f"not UTF-8 text ({err})") from None
     try:

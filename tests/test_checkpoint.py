@@ -364,6 +364,37 @@ def test_two_writers_on_one_folder_are_refused_and_no_trial_is_lost(tmp_path):
     assert len(PILCO.load(tmp_path, progress=False).history) == 4 == len(resumed.history)
 
 
+def test_a_load_that_another_writer_commits_during_is_refused_at_its_save(tmp_path, monkeypatch):
+    """The kill race's lost trial (CI on 4d1e6c6), in a fixed order: a load reads the manifest,
+    and while it reads the trial files another writer commits twice.  The loaded agent holds
+    the old trials, so its save must be refused; before, the load took the checksum of the
+    manifest by reading it a second time, at its end, so the save matched the newer manifest,
+    went through, and committed one trial fewer than the folder held."""
+    from pegtutor.pilco import checkpoint
+    from pegtutor.pilco.checkpoint import FolderChangedError
+
+    first = make_agent(Config(n_random=1, n_policy=0, delay=0), save_dir=tmp_path)
+    first.run(0)
+    first.close()
+    read_blob = checkpoint._read_blob
+    interrupted = []
+
+    def commit_meanwhile(*args):
+        if not interrupted:
+            interrupted.append(True)
+            other = PILCO.load(tmp_path, env=make_env(), progress=False)
+            one_more_trial(one_more_trial(other)).close()  # the folder now holds 3 trials
+        return read_blob(*args)
+
+    monkeypatch.setattr(checkpoint, "_read_blob", commit_meanwhile)
+    stale = PILCO.load(tmp_path, env=make_env(), progress=False)
+    monkeypatch.setattr(checkpoint, "_read_blob", read_blob)
+    assert interrupted and len(stale.history) == 1
+    with pytest.raises(FolderChangedError, match="3 trials"):
+        one_more_trial(stale)
+    assert len(PILCO.load(tmp_path, progress=False).history) == 3
+
+
 def test_a_save_checks_the_files_the_folder_holds_not_its_own_record(tmp_path):
     """A trial file deleted or changed behind the agent's back is written again by its next
     save (before, the save trusted its in-memory record and committed a manifest naming a

@@ -354,7 +354,8 @@ class Checkpoint:
                     "reads; rerun the experiment",
                 )
             raise FileNotFoundError(f"no PILCO checkpoint in {str(folder)!r} (no {MANIFEST})")
-        m = read_json(mpath)
+        data = mpath.read_bytes()  # read once: its checksum is of the manifest the state is
+        m = read_json(mpath, data)
         _need(
             isinstance(m, dict) and m.get("format") == CHECKPOINT_FORMAT,
             mpath,
@@ -492,5 +493,8 @@ class Checkpoint:
         checkpoint.folder, checkpoint._key = folder, str(folder.resolve())
         checkpoint.trials = list(trials)
         checkpoint._loaded = True
-        checkpoint._manifest = _digest(mpath.read_bytes())
+        # the checksum of the bytes read above: another writer may have committed since, and
+        # then this state is not the folder's (reading the manifest again here made a stale
+        # state look current, and its save commit fewer trials than the folder held)
+        checkpoint._manifest = _digest(data)
         return checkpoint, state
