@@ -142,11 +142,33 @@ def trig_moments(
     return trig_moments_unchecked(m, S, angle_dims, grad)
 
 
+#: The last moments computed, ``(key, TrigMoments)``: a rollout asks for the moments at each
+#: Gaussian twice, once for the cost of ``x_t`` and once for the step from it, so the second
+#: call is answered from here (the same arrays, made read-only, not the same numbers again).
+_LAST: tuple = (None, None)
+
+
 def trig_moments_unchecked(
     m: np.ndarray, S: np.ndarray, angle_dims: Sequence[int], grad: bool = False
 ) -> TrigMoments:
     """:func:`trig_moments` without the checks of ``m`` and ``S``: the internal API that
-    propagation calls at every step of a rollout, on moments it has already checked."""
+    propagation and :class:`TipCost` call at every step of a rollout, on moments already
+    checked.  A call with the same ``m``, ``S`` (bit for bit), angles and ``grad`` as the one
+    before it returns that call's moments, whose arrays are read-only."""
+    global _LAST
+    key = (m.shape, m.tobytes(), S.shape, S.tobytes(), tuple(angle_dims), bool(grad))
+    last_key, last = _LAST
+    if key == last_key:
+        return last
+    tm = _trig_moments(m, S, angle_dims, grad)
+    for a in vars(tm).values():
+        if a is not None:
+            a.setflags(write=False)
+    _LAST = (key, tm)  # one assignment: a thread sees the old pair or the new one
+    return tm
+
+
+def _trig_moments(m: np.ndarray, S: np.ndarray, angle_dims: Sequence[int], grad: bool):
     D = m.shape[0]
     A = list(check_angle_dims(angle_dims, D))
     k = len(A)
@@ -301,19 +323,15 @@ class TipCost:
         S: np.ndarray,
         grad: bool = False,
         var: bool = False,
-        trig: TrigMoments | None = None,
     ) -> ExpectedCost:
         """``E[c(x)]`` for ``x ~ N(m, S)`` (Eq 3-18 on the moment-matched augmented state), with ``dm`` (D,)
         and ``dS`` (D, D) if ``grad``, and ``Var[c(x)]`` if ``var``.
 
-        ``trig``: ``trig_moments(m, S, self.angle_dims, grad=grad)`` if the caller has it
-        already (:func:`pegtutor.pilco.rollout`, for a (m, S) it has checked); then it is
-        used as it is.
+        The trigonometric moments at ``(m, S)`` are those the next propagation step from
+        ``(m, S)`` uses: computed once for both (see :func:`trig_moments_unchecked`).
         """
-        tm = trig
-        if tm is None:
-            m, S = check.gaussian(m, S, self.state_dim)
-            tm = trig_moments_unchecked(m, S, self.angle_dims, grad=grad)
+        m, S = check.gaussian(m, S, self.state_dim)
+        tm = trig_moments_unchecked(m, S, self.angle_dims, grad=grad)
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
         e = expected_bump_unchecked(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
         b = float(e["value"][0])

@@ -207,42 +207,67 @@ def test_a_prediction_without_the_models_noise_matches_its_own_monte_carlo_and_g
     assert np.abs(pred.dJ - g).max() <= 1e-3 * np.abs(g).max()
 
 
-def test_a_rollout_computes_the_trig_moments_once_a_step_for_cost_and_prediction(monkeypatch):
-    """The tip cost and the next step need the trig moments at the same Gaussian: ``rollout``
-    computes them once and hands them to both.  The prediction and its gradient are the same
-    numbers as when each computes its own (a cost that is not a ``TipCost`` is not given
-    them), and the count of calls halves."""
+def test_the_trig_moments_are_computed_once_a_step_for_cost_and_prediction(monkeypatch):
+    """The tip cost of x_t and the step from x_t need the trig moments at the same Gaussian:
+    they are computed once a step, in ``rollout`` and in a J chained from the public
+    ``propagate`` and ``cost.expected`` alike (a learner's, exercise 11.pilco-loop), and both
+    give the numbers that computing them afresh at every call gives, bit for bit.  The moments
+    handed out twice are read-only."""
     import pegtutor.angles as angles
     import pegtutor.pilco as pilco
     from pegtutor.policies import RBFPolicy
 
-    class OwnMoments:  # the same cost, computing its own trig moments
-        def __init__(self, cost):
-            self.cost = cost
+    computed = {"n": 0}
+    real = angles._trig_moments
 
-        def expected(self, m, S, grad=False, var=False):
-            return self.cost.expected(m, S, grad=grad, var=var)
+    def counted(*args):
+        computed["n"] += 1
+        return real(*args)
 
-    calls = {"n": 0}
-    real = angles.trig_moments_unchecked
+    def J_chained(gp, policy, cost, m, S, T, angle_dims):
+        P = policy.n_params
+        dm, dS = np.zeros((2, P)), np.zeros((2, 2, P))
+        J, dJ = cost.expected(m, S).mean, np.zeros(P)
+        for _ in range(T):
+            m, S, dm, dS, _ = pilco.propagate(gp, policy, m, S, dm, dS, angle_dims)
+            e = cost.expected(m, S, grad=True)
+            J, dJ = J + e.mean, dJ + e.dm @ dm + np.einsum("ij,ijp->p", e.dS, dS)
+        return J, dJ
 
-    def counted(*args, **kwargs):
-        calls["n"] += 1
-        return real(*args, **kwargs)
+    remembered = angles.trig_moments_unchecked
 
-    monkeypatch.setattr(angles, "trig_moments_unchecked", counted)
-    monkeypatch.setattr(pilco.propagation, "trig_moments_unchecked", counted)
+    def afresh(*args, **kwargs):  # forget the last moments before every call
+        monkeypatch.setattr(angles, "_LAST", (None, None))
+        return remembered(*args, **kwargs)
+
+    monkeypatch.setattr(angles, "_trig_moments", counted)
     gp = pendulum_gp()
     policy = RBFPolicy.random(np.zeros(3), 1.0, 1, n_basis=5, u_max=2.0, weight_scale=1.0, seed=2)
     cost = TipCost([[0, 0, 1.0, 0], [0, 0, 0, 1.0]], [0.0, 1.0], width=0.7, angle_dims=(0,))
     m0, S0 = np.array([np.pi - 0.2, 0.0]), np.diag([0.05**2, 0.05**2])
     T = 8
-    runs = {}
-    for name, c in (("shared", cost), ("own", OwnMoments(cost))):
-        calls["n"] = 0
-        runs[name] = pilco.rollout(gp, policy, c, m0, S0, T, grad=True, var=True, angle_dims=(0,))
-        runs[name + " calls"] = calls["n"]
-    assert runs["shared calls"] == T + 1 and runs["own calls"] == 2 * T + 1
+    runs, counts = {}, {}
+    for fresh in (False, True):
+        if fresh:
+            monkeypatch.setattr(angles, "trig_moments_unchecked", afresh)
+            monkeypatch.setattr(pilco.propagation, "trig_moments_unchecked", afresh)
+        computed["n"] = 0
+        runs[fresh] = pilco.rollout(
+            gp, policy, cost, m0, S0, T, grad=True, var=True, angle_dims=(0,)
+        )
+        counts["rollout", fresh] = computed["n"]
+        computed["n"] = 0
+        runs["J", fresh] = J_chained(gp, policy, cost, m0, S0, T, (0,))
+        counts["J", fresh] = computed["n"]
+    # the chained J's first cost asks for no derivatives, the first step does: one more
+    assert (counts["rollout", False], counts["J", False]) == (T + 1, T + 2)
+    assert counts["rollout", True] == counts["J", True] == 2 * T + 1
     for field in ("means", "covs", "cost_means", "cost_vars", "dJ"):
-        np.testing.assert_array_equal(getattr(runs["shared"], field), getattr(runs["own"], field))
-    assert runs["shared"].J == runs["own"].J
+        np.testing.assert_array_equal(getattr(runs[False], field), getattr(runs[True], field))
+    assert runs[False].J == runs[True].J
+    assert runs["J", False][0] == runs["J", True][0]
+    np.testing.assert_array_equal(runs["J", False][1], runs["J", True][1])
+    np.testing.assert_allclose(runs["J", False][1], runs[False].dJ, rtol=1e-12, atol=1e-15)
+    tm = angles.trig_moments_unchecked(m0, S0, (0,), grad=True)
+    with pytest.raises(ValueError, match="read-only"):
+        tm.cov[0, 0] = 1.0

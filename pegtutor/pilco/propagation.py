@@ -37,8 +37,6 @@ import numpy as np
 
 from pegtutor import validation as check
 from pegtutor.angles import (
-    TipCost,
-    TrigMoments,
     augment,
     check_angle_dims,
     input_dims,
@@ -59,7 +57,6 @@ def propagate(
     dS: np.ndarray | None = None,
     angle_dims: tuple[int, ...] = (),
     noise: bool = True,
-    trig: TrigMoments | None = None,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, tuple]:
     """One step of long-term prediction, ``N(m, S) -> N(m', S')`` (Eq 3-11, 3-13, 3-14).
 
@@ -84,10 +81,6 @@ def propagate(
         *observation*, ``moment_match(noise=True)``).  False: the latent function's only, as
         in Deisenroth's PILCO code, whose ``gp0``/``gp1`` leave the noise out: there it is
         the sensors' noise in the data, not a random force on the system.
-    trig
-        ``trig_moments(m, S, angle_dims, grad=dm is not None)`` if the caller already has it
-        (:func:`rollout` shares it with a :class:`pegtutor.angles.TipCost` on the same
-        angles, which needs the same moments at the same Gaussian); computed here otherwise.
 
     Returns
     -------
@@ -116,15 +109,15 @@ def propagate(
         P = getattr(policy, "n_params", None)
         dm = check.array("dm", dm, (D, P))
         dS = check.array("dS", dS, (D, D, P))
-    return propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise, trig)
+    return propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise)
 
 
 def propagate_unchecked(
-    gp, policy, m, S, dm=None, dS=None, angle_dims=(), noise=True, trig=None
+    gp, policy, m, S, dm=None, dS=None, angle_dims=(), noise=True
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None, tuple]:
     """:func:`propagate` without its input checks (called at every step of a rollout)."""
     if len(angle_dims):
-        return _propagate_angles(gp, policy, m, S, dm, dS, tuple(angle_dims), noise, trig)
+        return _propagate_angles(gp, policy, m, S, dm, dS, tuple(angle_dims), noise)
     grad = dm is not None
     D = m.shape[0]
     pm = _policy_moments(policy, m, S, grad)
@@ -159,7 +152,7 @@ def propagate_unchecked(
     return m1, S1, dm1, dS1, u_moments
 
 
-def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True, trig=None):
+def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True):
     """:func:`propagate` when some coordinates are angles (as Deisenroth's ``propagate``).
 
     1. ``z = (x, sin x_A, cos x_A)`` gets its exact mean and covariance
@@ -176,7 +169,8 @@ def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True, trig=Non
     """
     grad = dm is not None
     D = m.shape[0]
-    tm = trig_moments_unchecked(m, S, angle_dims, grad=grad) if trig is None else trig
+    # a tip cost at (m, S) has just asked for the same moments: they are not computed twice
+    tm = trig_moments_unchecked(m, S, angle_dims, grad=grad)
     ip = input_dims(D, angle_dims)
     mz, Sz = tm.mean, tm.cov
     mp, Sp = mz[ip], Sz[np.ix_(ip, ip)]
@@ -296,18 +290,9 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     dS = np.zeros((D, D, P)) if grad else None
     means, covs, cms, cvs, ums, ucs = [m], [S], [], [], [], []
     dJ = np.zeros(P) if grad else None
-    # a tip cost on the same angles needs the trig moments that the next step computes at the
-    # same Gaussian: computed once a step and handed to both (the same numbers either way)
-    share = bool(angle_dims) and isinstance(cost, TipCost) and cost.angle_dims == angle_dims
-    tm = None
 
     def add_cost(m, S, dm, dS):
-        nonlocal tm
-        if share:
-            tm = trig_moments_unchecked(m, S, angle_dims, grad=grad)
-            e = cost.expected(m, S, grad=grad, var=var, trig=tm)
-        else:
-            e = cost.expected(m, S, grad=grad, var=var)
+        e = cost.expected(m, S, grad=grad, var=var)
         cms.append(e.mean)
         cvs.append(e.var)
         if grad:
@@ -318,9 +303,7 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     if grad:
         dJ += g
     for _ in range(int(horizon)):
-        m, S, dm, dS, (mu_u, Su) = propagate_unchecked(
-            gp, policy, m, S, dm, dS, angle_dims, noise, tm
-        )
+        m, S, dm, dS, (mu_u, Su) = propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise)
         means.append(m)
         covs.append(S)
         ums.append(mu_u)
