@@ -331,6 +331,13 @@ class TipCost:
         ``(m, S)`` uses: computed once for both (see :func:`trig_moments_unchecked`).
         """
         m, S = check.gaussian(m, S, self.state_dim)
+        return self.expected_unchecked(m, S, grad, var)
+
+    def expected_unchecked(
+        self, m: np.ndarray, S: np.ndarray, grad: bool = False, var: bool = False
+    ) -> ExpectedCost:
+        """:meth:`expected` without the checks of ``m`` and ``S``: what
+        :func:`pegtutor.pilco.rollout` calls at every step, on moments it has computed."""
         tm = trig_moments_unchecked(m, S, self.angle_dims, grad=grad)
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
         e = expected_bump_unchecked(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)

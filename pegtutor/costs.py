@@ -314,6 +314,13 @@ class _BumpSum:
             Also return the variance ``Var[c(x)]`` (a double sum over pairs of bumps).
         """
         m, S = _check_gaussian(m, S)
+        return self.expected_unchecked(m, S, grad, var)
+
+    def expected_unchecked(
+        self, m: np.ndarray, S: np.ndarray, grad: bool = False, var: bool = False
+    ) -> ExpectedCost:
+        """:meth:`expected` without the checks of ``m`` and ``S``: what
+        :func:`pegtutor.pilco.rollout` calls at every step, on moments it has computed."""
         D = m.shape[0]
         terms = [(a, *bump.full(D)) for a, bump in self._terms()]
         mean = float(self.offset)

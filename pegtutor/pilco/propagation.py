@@ -274,7 +274,10 @@ def rollout(
 
     ``grad`` adds ``dJ/dpsi`` with respect to ``policy.params``; ``var`` the cost variances
     (NaN otherwise); ``angle_dims`` declares angle coordinates and ``noise`` whether each
-    step adds the GP's noise variance (see :func:`propagate`).
+    step adds the GP's noise variance (see :func:`propagate`).  ``cost`` needs
+    ``expected(m, S, grad=, var=)`` returning an :class:`pegtutor.costs.ExpectedCost`; one of
+    pegtutor's costs is called through its ``expected_unchecked``, the same computation
+    without re-checking moments that the rollout itself computed.
     """
     angle_dims = tuple(angle_dims)
     m, S = check.gaussian(m0, S0, policy.state_dim - len(angle_dims), "m0", "S0")
@@ -290,9 +293,11 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     dS = np.zeros((D, D, P)) if grad else None
     means, covs, cms, cvs, ums, ucs = [m], [S], [], [], [], []
     dJ = np.zeros(P) if grad else None
+    # the moments below are checked (m0, S0) or computed here: pegtutor's costs skip their checks
+    expected = getattr(cost, "expected_unchecked", None) or cost.expected
 
     def add_cost(m, S, dm, dS):
-        e = cost.expected(m, S, grad=grad, var=var)
+        e = expected(m, S, grad=grad, var=var)
         cms.append(e.mean)
         cvs.append(e.var)
         if grad:
