@@ -633,3 +633,19 @@ def test_propagate_checks_its_inputs_as_rollout_does():
         propagate(gp(), squashed(), M4, I4, np.zeros((4, 10)), None)
     with pytest.raises(ValueError, match=r"^dS must have shape \(4, 4, 10\)"):
         propagate(gp(), squashed(), M4, I4, np.zeros((4, 10)), I4)
+
+
+def test_a_misspelt_pilco_setting_is_refused_not_ignored():
+    """``agent.maxiter = 1`` used to make a new attribute that nothing read (the search still
+    ran 100 iterations); now it raises, naming the setting meant.  Real settings still set."""
+    from pegtutor.benchmarks import pendulum_swingup
+    from pegtutor.pilco import PILCO
+
+    b = pendulum_swingup()
+    agent = PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **b.pilco_kwargs)
+    with pytest.raises(AttributeError, match="'maxiter'; did you mean 'max_iter'"):
+        agent.maxiter = 1
+    with pytest.raises(AttributeError, match="no attribute 'n_trials'"):
+        agent.n_trials = 3
+    agent.max_iter = 1
+    assert agent.max_iter == 1 and not hasattr(agent, "maxiter")

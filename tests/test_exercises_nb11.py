@@ -197,10 +197,14 @@ def test_pilco_loop_refuses_answers_of_the_wrong_form_quickly():
 
 @pytest.mark.slow
 def test_pilco_loop_accepts_an_independent_loop_and_J():
-    # the graded seed 3: pegtutor's own loop holds the pendulum after one learned trial there
-    # (notebook 11 runs exactly that, and nbval checks its real cost, 31.3); a loop and a J
-    # written from the docstrings, graded on the outcome, hold it too
-    assert nb11.LOOP_SEEDS == (3,)
+    # the graded seed 3: pegtutor's own loop holds the pendulum after one learned trial there,
+    # over the check's 5 s horizon (notebook 11's own run, over 6 s, holds it after one too);
+    # a loop and a J written from the docstrings, graded on the outcome, hold it too
+    assert nb11.LOOP_SEEDS == (3,) and nb11.LOOP_HORIZON == 50
+    pieces = nb11.pendulum_pieces(3)
+    nb11.pilco_loop_reference(pieces)
+    assert [r.kind for r in pieces.agent.history] == ["random", "policy"]
+    assert nb11._held(pieces, pieces.agent.history[-1])
     ok, message = _verdict("11.pilco-loop", _loop(J=_J()), np.random.default_rng(0))
     assert ok is True and "held the pendulum upright" in message, message
 

@@ -271,6 +271,11 @@ def pilco_loop_reference(pieces: PilcoPieces, J=None) -> list:
 #: on each (tests/test_exercises_nb11.py runs them); the grade allows two.
 LOOP_SEEDS = (3,)
 LOOP_BUDGET = 2
+#: The graded swing-up plans and runs over 5 s (50 steps), not the benchmark's 6 s, so that
+#: the check fits in the notebook's time: on seed 3 the package's loop then holds the pendulum
+#: after one learned trial in about 20 s instead of 28 s (24 December 2026; also after one on
+#: seed 5, after two on seed 6; over 4 s seed 3 is not held within two).
+LOOP_HORIZON = 50
 
 
 #: Extra starts of each policy search in notebook 11's runs and exercises: none, so that one
@@ -279,13 +284,16 @@ LOOP_BUDGET = 2
 NOTEBOOK_RESTARTS = 0
 
 
-def pendulum_pieces(seed: int, budget: int = LOOP_BUDGET) -> PilcoPieces:
-    """The pieces of exercise 11.pilco-loop on ``pendulum_swingup()``'s settings (one search
-    start, :data:`NOTEBOOK_RESTARTS`), seeded."""
+def pendulum_pieces(
+    seed: int, budget: int = LOOP_BUDGET, horizon: int = LOOP_HORIZON
+) -> PilcoPieces:
+    """The pieces of exercise 11.pilco-loop on ``pendulum_swingup()``'s settings but its
+    horizon (:data:`LOOP_HORIZON`) and with one search start (:data:`NOTEBOOK_RESTARTS`),
+    seeded."""
     from pegtutor.benchmarks import pendulum_swingup
     from pegtutor.pilco import PILCO
 
-    b = pendulum_swingup(n_restarts=NOTEBOOK_RESTARTS)
+    b = pendulum_swingup(horizon=horizon, n_restarts=NOTEBOOK_RESTARTS)
     agent = PILCO(
         b.make_env(seed),
         b.make_policy(seed),

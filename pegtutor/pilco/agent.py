@@ -11,6 +11,7 @@ Taught in ``08_pilco.ipynb`` (and used in ``09_constrained_costs.ipynb``).
 
 from __future__ import annotations
 
+import difflib
 import time
 import warnings
 from collections.abc import Callable
@@ -320,6 +321,19 @@ class PILCO:
         self.gp: GaussianProcess | None = None
         self.prediction: Prediction | None = None
         self._checkpoint = Checkpoint()  # what was saved where (a save writes only new trials)
+        self._ready = True
+
+    def __setattr__(self, name: str, value) -> None:
+        """Set an attribute the agent has; a new public one (a misspelt setting such as
+        ``agent.maxiter = 1``, which nothing would read) raises ``AttributeError``."""
+        if not name.startswith("_") and "_ready" in vars(self) and not hasattr(self, name):
+            public = [n for n in dir(self) if not n.startswith("_")]
+            close = difflib.get_close_matches(name, public, n=1)
+            hint = f"; did you mean {close[0]!r}?" if close else ""
+            raise AttributeError(
+                f"PILCO has no attribute {name!r}{hint} (a new one would be read by nothing)"
+            )
+        object.__setattr__(self, name, value)
 
     def run(self, n_trials: int) -> list[TrialRecord]:
         """Random trials first (if no data yet), then ``n_trials`` learned-policy trials.
