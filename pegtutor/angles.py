@@ -129,7 +129,9 @@ def trig_moments(
     -------
     TrigMoments
         The first D entries of the mean are ``m`` and the top-left block of the covariance is
-        ``S``; the rest is given in the module docstring.
+        ``S``; the rest is given in the module docstring.  Its arrays are read-only (they
+        may be handed to the next call at the same Gaussian, see
+        :func:`trig_moments_unchecked`): copy one to change it.
 
     Raises
     ------
