@@ -318,6 +318,7 @@ CASES = [
     ("pendulum_swingup", lambda: pendulum_swingup(n_restarts=-1), "n_restarts"),
     ("cartpole_swingup", lambda: cartpole_swingup(n_trials=-3), "n_trials"),
     ("cartpole_swingup", lambda: cartpole_swingup(n_centres=0), "n_centres"),
+    ("cartpole_swingup", lambda: cartpole_swingup(n_restarts=1.5), "n_restarts"),
     ("Benchmark.solved", lambda: pendulum_swingup().solved(no_trial()), "agent"),
     ("Benchmark.solved", lambda: cartpole_swingup().solved(no_trial()), "agent"),
     (

@@ -26,7 +26,8 @@ UCL-SML/pilco-matlab tree (not part of the course; nothing of it is copied here)
    searches, the trial), after one random trial: ``tests/benchmarks/pilco_matlab/run_cartpole.m``
    (pilco-matlab's functions with ``settings_cp.m``'s settings, its own random draws) against
    ``PILCO`` with ``cartpole_swingup(n_restarts=0)``'s settings, the original's one start
-   (the median of three runs of ours around one of Octave's, which takes minutes).
+   (the median of three runs of ours around one of Octave's, which takes minutes); then ours
+   with the benchmark's two starts (``CARTPOLE_SEARCH_RESTARTS``), on two seeds.
 
 The ratios, measured minutes apart on one machine, are the figures (issue 39).
 """
@@ -194,12 +195,13 @@ def compare_moment_matching(repeats: int, rounds: int, pilco_dir: str) -> None:
 
 
 # -- one cart-pole iteration ----------------------------------------------------------------------
-def python_iteration(seed: int) -> dict:
-    """One learned cart-pole iteration at 40 points (the benchmark's settings, one start)."""
+def python_iteration(seed: int, n_restarts: int = 0) -> dict:
+    """One learned cart-pole iteration at 40 points (the benchmark's settings, with
+    ``n_restarts`` extra starts of the search: 0 is the original's one)."""
     import pegtutor.pilco as pilco
     from pegtutor.benchmarks import cartpole_swingup
 
-    b = cartpole_swingup(n_restarts=0)
+    b = cartpole_swingup(n_restarts=n_restarts)
     kw = {**b.pilco_kwargs, "progress": False}
     agent = pilco.PILCO(b.make_env(seed), b.make_policy(seed), b.cost, b.horizon, seed=seed, **kw)
     agent.run(0)  # the random trial: 40 points
@@ -249,6 +251,11 @@ def compare_iteration(pilco_dir: str) -> None:
         f"{theirs:.0f} s (its process {wall:.0f} s with start-up), pegtutor {med:.1f} s "
         f"(median of {each}): {theirs / med:.1f}x"
     )
+    two = [in_worker(["iteration", str(s), "1"])["seconds"] for s in (0, 1)]
+    print(
+        "the same iteration with the benchmark's two starts of the search "
+        f"(CARTPOLE_SEARCH_RESTARTS = 1), seeds 0 and 1: {two[0]:.1f} s, {two[1]:.1f} s"
+    )
 
 
 def main() -> None:
@@ -267,7 +274,7 @@ def main() -> None:
 
             print(json.dumps({"terms": term_scale(full_gp(rest[0])[0])}))
         else:
-            print(json.dumps(python_iteration(int(rest[0]))))
+            print(json.dumps(python_iteration(*map(int, rest))))
         return
     pilco_dir = os.environ.get("PILCO_MATLAB")
     if not pilco_dir or not (Path(pilco_dir) / "gp" / "gp0d.m").is_file():

@@ -19,7 +19,8 @@ Cases:
    (the GP mean through 10 pseudo-inputs, bounded by ``gSat``), where the policy's moments
    are most of the time (a baseline older than ``GPMeanPolicy`` reports it as n/a);
 3. ``iteration-pendulum``, ``iteration-cartpole``: one PILCO iteration (fit the GP, search the
-   policy with the benchmark's settings, run the trial) after five random trials (n = 200);
+   policy with the benchmark's settings but one start, as in every baseline, run the trial)
+   after five random trials (n = 200);
 4. ``iteration-arm``: one iteration of the ``pilco-arm`` experiment's configuration (the RBF
    policy of 20 centres, the two-width cost, its iteration limit, its FITC model) on the 300
    arm transitions of ``bench_pilco.py``, as that script's last figure.
@@ -169,7 +170,9 @@ def measure(case: str, repeats: int) -> dict:
         from pegtutor.benchmarks import cartpole_swingup, pendulum_swingup
 
         b = pendulum_swingup() if case.endswith("pendulum") else cartpole_swingup()
-        kw = {**b.pilco_kwargs, "n_random_trials": 5, "progress": False}
+        # one start of each search in both trees: the two-start defaults adopted since
+        # (PENDULUM_SEARCH_RESTARTS, CARTPOLE_SEARCH_RESTARTS) would double the working tree's
+        kw = {**b.pilco_kwargs, "n_random_trials": 5, "progress": False, "n_restarts": 0}
 
         search = {}
 
