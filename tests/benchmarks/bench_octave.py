@@ -21,7 +21,7 @@ UCL-SML/pilco-matlab tree (not part of the course; nothing of it is copied here)
    of (``bench_moment_matching.term_scale``).  The same mathematics, computed
    independently.  ``gp0d`` keeps the Gram matrix's inverse between calls; so does pegtutor's
    fitted GP, so both times are of the prediction alone (the median of ``--repeats`` warm
-   calls, the best of ``--rounds`` alternating rounds; both on one thread).
+   calls, the best of ``--rounds`` alternating rounds).
 2. **One learned cart-pole iteration at 40 points** (model fit, policy search of 150 line
    searches, the trial), after one random trial: ``tests/benchmarks/pilco_matlab/run_cartpole.m``
    (pilco-matlab's functions with ``settings_cp.m``'s settings, its own random draws) against
@@ -29,7 +29,9 @@ UCL-SML/pilco-matlab tree (not part of the course; nothing of it is copied here)
    (the median of three runs of ours around one of Octave's, which takes minutes); then ours
    with the benchmark's two starts (``CARTPOLE_SEARCH_RESTARTS``), on two seeds.
 
-The ratios, measured minutes apart on one machine, are the figures (issue 39).
+Every process runs on one thread (BLAS, and pegtutor's sharing of the output pairs among
+threads, ``PEGTUTOR_THREADS=1``), as Octave does.  The ratios, measured minutes apart on one
+machine, are the figures (issue 39).
 """
 
 from __future__ import annotations
@@ -50,7 +52,14 @@ import numpy as np
 HERE = Path(__file__).resolve().parent
 REPO = HERE.parents[1]
 CASES = ("cartpole-400", "arm-300")
-ONE_THREAD = {"OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1", "MKL_NUM_THREADS": "1"}
+# one thread everywhere: BLAS in both codes, and pegtutor's own sharing of the output pairs
+# (pegtutor.parallel.thread_map), which Octave's gp0d has no counterpart of
+ONE_THREAD = {
+    "OMP_NUM_THREADS": "1",
+    "OPENBLAS_NUM_THREADS": "1",
+    "MKL_NUM_THREADS": "1",
+    "PEGTUTOR_THREADS": "1",
+}
 
 _GP0D = r"""
 more off; warning('off', 'all');
