@@ -222,17 +222,16 @@ def python_iteration(seed: int, n_restarts: int = 0) -> dict:
 def octave_iteration(seed: int, pilco_dir: str) -> float:
     """One learned iteration of run_cartpole.m (pilco-matlab's functions) at 40 points."""
     with tempfile.TemporaryDirectory() as tmp:
-        code = (
-            f"addpath(genpath('{pilco_dir}')); addpath('{HERE / 'pilco_matlab'}'); "
-            f"run_cartpole({seed}, 1, '{tmp}/cp.txt')"
-        )
         # pilco-matlab's propagate*.m use the variable `do`, a keyword in Octave: a renamed copy
         tree = Path(tmp) / "pilco"
         shutil.copytree(pilco_dir, tree)
         for f in ("propagate.m", "propagated.m"):
             p = tree / "base" / f
             p.write_text(re.sub(r"\bdo\b", "dox", p.read_text()))
-        code = code.replace(pilco_dir, str(tree))
+        code = (
+            f"addpath(genpath('{tree}')); addpath('{HERE / 'pilco_matlab'}'); "
+            f"run_cartpole({seed}, 1, '{tmp}/cp.txt')"
+        )
         res = subprocess.run(
             ["octave-cli", "--no-gui", "-q", "--eval", f"more off; warning('off', 'all'); {code}"],
             env={**os.environ, **ONE_THREAD},
