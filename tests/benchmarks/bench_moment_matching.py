@@ -139,7 +139,7 @@ def main() -> None:
             ["git", "-C", str(REPO), "archive", a.baseline], capture_output=True, check=True
         ).stdout
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
-        codes = {"baseline": (base, None), "numpy": (REPO, "numpy"), "compiled": (REPO, None)}
+        codes = {"baseline": (base, None), "numpy": (REPO, "numpy"), "compiled": (REPO, "compiled")}
         print(
             f"moment_match(grad=True): baseline {a.baseline} against the working tree {REPO} "
             f"(median of {a.repeats} calls, best of {a.rounds} alternating rounds; ms)"

@@ -29,7 +29,6 @@ import numpy as np
 
 from pegtutor.arm import PegArmEnv
 from pegtutor.costs import SaturatingCost
-from pegtutor.experiments.pilco_arm import COST_WIDTHS, N_CENTRES, POLICY_MAX_ITER, arm_rbf_policy
 from pegtutor.pilco import PILCO, DynamicsGP, rollout
 from pegtutor.policies import LinearPolicy, RBFPolicy
 from pegtutor.sparse_gp import SparseGP
@@ -71,7 +70,14 @@ def best_of(fn, repeats: int = 3) -> float:
 def main() -> None:
     # imported here, not at the top: bench_swing_up.py imports arm_data from this file on
     # checkouts older than these settings
-    from pegtutor.experiments.pilco_arm import MAX_DATA, N_PSEUDO
+    from pegtutor.experiments.pilco_arm import (
+        COST_WIDTHS,
+        MAX_DATA,
+        N_CENTRES,
+        N_PSEUDO,
+        POLICY_MAX_ITER,
+        arm_rbf_policy,
+    )
 
     env = PegArmEnv(horizon=HORIZON)
     X, Y = arm_data(N_DATA)
