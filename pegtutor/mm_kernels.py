@@ -35,7 +35,7 @@ Compiling takes a few seconds (45 s on a loaded machine), paid once by each proc
 the compiled path.  The kernels are not cached on disk: numba's cache is pickle-based, and the
 course saves nothing with pickle (:func:`pegtutor.qlearning_loops.compiled_kernel` makes the same
 choice).  The path is chosen by :func:`pegtutor.moment_matching.moment_match`: the NumPy one by
-default, this one with ``PEGTUTOR_MOMENT_MATCH=compiled``.  Not taught in a notebook: ``07_moment_matching.ipynb`` reads the NumPy path.
+default, this one with ``PEGTUTOR_KERNELS=compiled``.  Not taught in a notebook: ``07_moment_matching.ipynb`` reads the NumPy path.
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ Two paths compute each pair's n x n sums: the NumPy code below (``pairs`` in
 :func:`moment_match_unchecked`), the one ``07_moment_matching.ipynb`` reads and the default,
 and the same sums from compiled loops, :mod:`pegtutor.mm_kernels` (numba; no n x n array is
 stored, half of a diagonal pair's matrix is computed), chosen with the environment variable
-``PEGTUTOR_MOMENT_MATCH=compiled``.  They agree to rounding (``tests/test_mm_kernels.py``), not
+``PEGTUTOR_KERNELS=compiled``.  They agree to rounding (``tests/test_mm_kernels.py``), not
 bit for bit, so the compiled path stays opt-in until the course's seed tables are measured on
 it.
 
@@ -298,17 +298,13 @@ def _pair_derivative_sums(ps, r, c, ZaAZb, za, zb, sum_A, Az, Mzz) -> None:
 
 
 def compiled_default() -> bool:
-    """Whether moment matching takes the compiled path (:mod:`pegtutor.mm_kernels`): only if
-    the environment variable ``PEGTUTOR_MOMENT_MATCH`` is ``compiled``.  The NumPy path below,
-    the one the course reads, is the default: the compiled sums agree with it to rounding, not
-    bit for bit, and the course's stored seed tables were measured on it; the compiled path
-    becomes the default once those are measured again on it (issue 39)."""
-    import os
+    """Whether moment matching takes the compiled path (:mod:`pegtutor.mm_kernels`):
+    :func:`pegtutor.numerics.compiled_kernels` (``PEGTUTOR_KERNELS=compiled``).  The NumPy path
+    below, the one the course reads, is the default: the compiled sums agree with it to
+    rounding, not bit for bit, and the course's stored seed tables were measured on it."""
+    from pegtutor.numerics import compiled_kernels
 
-    choice = os.environ.get("PEGTUTOR_MOMENT_MATCH", "numpy").strip().lower()
-    if choice not in {"compiled", "numpy"}:
-        raise ValueError(f"PEGTUTOR_MOMENT_MATCH must be 'compiled' or 'numpy'; got {choice!r}")
-    return choice == "compiled"
+    return compiled_kernels()
 
 
 def moment_match_unchecked(

@@ -72,3 +72,25 @@ def describe(environ: Mapping[str, str] = os.environ) -> str:
     if all(environ.get(k) == v for k, v in PINNED.items()):
         return "numpy's and OpenBLAS's AVX2 code paths (pinned, pegtutor.numerics)"
     return "this CPU's own code paths of numpy and OpenBLAS (not pinned)"
+
+
+#: The environment variable that chooses PILCO's kernels (:func:`compiled_kernels`).
+KERNELS_VARIABLE = "PEGTUTOR_KERNELS"
+
+
+def compiled_kernels(environ: Mapping[str, str] = os.environ) -> bool:
+    """Whether long-term prediction takes its compiled kernels (numba): moment matching's
+    (:mod:`pegtutor.mm_kernels`), the policies' moments (:mod:`pegtutor.policy_kernels`) and
+    the angles' and costs' (:mod:`pegtutor.step_kernels`).  Only if ``PEGTUTOR_KERNELS`` is
+    ``compiled``; ``numpy`` or unset: the NumPy code the notebooks teach, which the compiled
+    kernels are tested against (they agree to rounding, not bit for bit).
+
+    Raises
+    ------
+    ValueError
+        ``PEGTUTOR_KERNELS`` is set to anything else.
+    """
+    choice = environ.get(KERNELS_VARIABLE, "numpy").strip().lower()
+    if choice not in {"compiled", "numpy"}:
+        raise ValueError(f"{KERNELS_VARIABLE} must be 'compiled' or 'numpy'; got {choice!r}")
+    return choice == "compiled"

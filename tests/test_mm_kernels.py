@@ -165,12 +165,12 @@ def test_compiled_numbers_repeat_bit_for_bit_on_any_number_of_threads():
 
 
 def test_the_environment_variable_chooses_the_path(monkeypatch):
-    monkeypatch.setenv("PEGTUTOR_MOMENT_MATCH", "numpy")
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "numpy")
     assert mm_module.compiled_default() is False
-    monkeypatch.setenv("PEGTUTOR_MOMENT_MATCH", "compiled")
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
     assert mm_module.compiled_default() is True
-    monkeypatch.delenv("PEGTUTOR_MOMENT_MATCH")
+    monkeypatch.delenv("PEGTUTOR_KERNELS")
     assert mm_module.compiled_default() is False  # the NumPy path, the course's, by default
-    monkeypatch.setenv("PEGTUTOR_MOMENT_MATCH", "fortran")
-    with pytest.raises(ValueError, match="PEGTUTOR_MOMENT_MATCH"):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "fortran")
+    with pytest.raises(ValueError, match="PEGTUTOR_KERNELS"):
         mm_module.compiled_default()

@@ -172,7 +172,7 @@ def test_derivatives_with_respect_to_S_are_symmetric_and_grad_keeps_values():
 def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit(monkeypatch, path):
     """Above THREADS_FROM_N the pairs are shared among threads, below it they go in one batch;
     the numbers must not move (on either path of the pairs' sums)."""
-    monkeypatch.setenv("PEGTUTOR_MOMENT_MATCH", path)
+    monkeypatch.setenv("PEGTUTOR_KERNELS", path)
     pairs_seen = []
     real = mm_module.thread_map
 

@@ -8,7 +8,7 @@ pseudo-inputs) and the arm's on 300 transitions (n = 300,
 D = 6, E = 4, ``bench_pilco.py``'s data), each at an input Gaussian like those of a rollout
 (the mean a data point, the covariance 5 % of the data's).  Three codes, each in a fresh
 process: ``REF`` (``git archive``; default ``7f1bc35``, the code before the compiled kernels),
-the working tree with the NumPy path (``PEGTUTOR_MOMENT_MATCH=numpy``, the course's reading)
+the working tree with the NumPy path (``PEGTUTOR_KERNELS=numpy``, the course's reading)
 and the working tree's compiled path, alternating ``--rounds`` times.  A process times
 ``moment_match(gp, m, S, grad=True)`` ``--repeats`` times after one warm call (the compiled
 path's first call also compiles or loads its cache) and reports the median and the best; the
@@ -107,9 +107,9 @@ def measure(case: str, repeats: int) -> dict:
 def run(tree: Path, case: str, repeats: int, path: str | None) -> dict:
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
     env["OPENBLAS_NUM_THREADS"] = env["MKL_NUM_THREADS"] = "1"
-    env.pop("PEGTUTOR_MOMENT_MATCH", None)
+    env.pop("PEGTUTOR_KERNELS", None)
     if path is not None:
-        env["PEGTUTOR_MOMENT_MATCH"] = path
+        env["PEGTUTOR_KERNELS"] = path
     cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", case]
     res = subprocess.run(
         [*cmd, "--repeats", str(repeats)], env=env, capture_output=True, text=True, check=False

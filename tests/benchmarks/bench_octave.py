@@ -111,7 +111,7 @@ def python_times(case: str, repeats: int, path: str) -> dict:
     from pegtutor.moment_matching import moment_match
 
     gp, m, S = full_gp(case)
-    os.environ["PEGTUTOR_MOMENT_MATCH"] = path
+    os.environ["PEGTUTOR_KERNELS"] = path
     mm = moment_match(gp, m, S, noise=False, grad=True)  # warm (and compile)
     times = []
     for _ in range(repeats):
