@@ -46,7 +46,7 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
-__all__ = ["exp", "pair_sums"]
+__all__ = ["exp", "moment_match", "pair_sums"]
 
 # exp(x) = 2^k exp(r), x = k ln 2 + r, |r| <= ln 2 / 2 (fdlibm's split of ln 2: k ln2_hi exact)
 _LOG2E = 1.4426950408889634
@@ -272,3 +272,320 @@ def pair_sums(
         c,
         ZaAZb,
     )
+
+
+# -- the whole of moment matching, around the pair sums ------------------------------------------
+# The NumPy path spends, at the sizes PILCO uses, as much time in its small steps (inverses of
+# D x D matrices, the (E, n, D) products, the derivatives' D^3 tensors: about a hundred numpy
+# calls, each a few microseconds) as in the pair sums.  Here the steps before the pair sums
+# (``front``) and after them (``back``) are compiled loops too, in the order of the NumPy code
+# in :func:`pegtutor.moment_matching.moment_match_unchecked`, whose comments name the equations.
+
+
+@_jit
+def inv_logdet(A):
+    """The inverse of a small square matrix and log|det A| (Gauss-Jordan elimination with
+    partial pivoting; loops, not LAPACK, which would take seconds more to compile)."""
+    D = A.shape[0]
+    M = A.copy()
+    inv = np.eye(D)
+    logdet = 0.0
+    for k in range(D):
+        piv = k
+        for i in range(k + 1, D):
+            if abs(M[i, k]) > abs(M[piv, k]):
+                piv = i
+        if piv != k:
+            for j in range(D):
+                M[k, j], M[piv, j] = M[piv, j], M[k, j]
+                inv[k, j], inv[piv, j] = inv[piv, j], inv[k, j]
+        d = M[k, k]
+        logdet += np.log(abs(d))
+        for j in range(D):
+            M[k, j] /= d
+            inv[k, j] /= d
+        for i in range(D):
+            if i != k:
+                f = M[i, k]
+                if f != 0.0:
+                    for j in range(D):
+                        M[i, j] -= f * M[k, j]
+                        inv[i, j] -= f * inv[k, j]
+    return inv, logdet
+
+
+@_jit
+def mat(A, B):  # A @ B for small matrices (loops: no BLAS call to compile)
+    out = np.zeros((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            for j in range(B.shape[1]):
+                out[i, j] += a * B[k, j]
+    return out
+
+
+@_jit
+def front(X, m, S, beta, ell2, sf, ia, ib):
+    n, D = X.shape
+    E, Pn = beta.shape[0], ia.size
+    nu = np.empty((n, D))
+    for i in range(n):
+        for k in range(D):
+            nu[i, k] = X[i, k] - m[k]
+    P = np.empty((E, D, D))
+    nuP = np.empty((E, n, D))
+    w = np.empty((E, n))
+    mean, Pg = np.zeros(E), np.zeros((E, D))
+    for a in range(E):  # mean and input-output covariance (Eq 3-16)
+        A = S.copy()
+        logl = 0.0
+        for k in range(D):
+            A[k, k] += ell2[a, k]
+            logl += np.log(ell2[a, k])
+        Pa, logdet_A = inv_logdet(A)
+        Pa = 0.5 * (Pa + Pa.T)
+        P[a] = Pa
+        logdet_B = logdet_A - logl  # log|S Lambda^-1 + I|
+        scale = sf[a] * np.exp(-0.5 * logdet_B)
+        for i in range(n):
+            quad = 0.0
+            for k in range(D):
+                s = 0.0
+                for l in range(D):
+                    s += nu[i, l] * Pa[l, k]
+                nuP[a, i, k] = s
+                quad += s * nu[i, k]
+            w[a, i] = beta[a, i] * (scale * np.exp(-0.5 * quad))
+            mean[a] += w[a, i]
+        g = np.zeros(D)
+        for i in range(n):
+            for k in range(D):
+                g[k] += w[a, i] * nu[i, k]
+        for k in range(D):
+            s = 0.0
+            for l in range(D):
+                s += Pa[k, l] * g[l]
+            Pg[a, k] = s
+    cross_cov = mat(S, Pg.T)  # (D, E)
+    # covariance (Eq 3-17): the factors of log Q_ij of every output pair a <= b
+    Z = np.empty((E, n, D))
+    logk = np.empty((E, n))
+    for a in range(E):
+        for i in range(n):
+            s = 0.0
+            for k in range(D):
+                z = nu[i, k] / ell2[a, k]
+                Z[a, i, k] = z
+                s += z * nu[i, k]
+            logk[a, i] = np.log(sf[a]) - 0.5 * s
+    Lab = np.empty((Pn, D))
+    Rinv = np.empty((Pn, D, D))
+    left = np.empty((Pn, n, D + 2))
+    rightT = np.empty((Pn, D + 2, n))
+    for p in range(Pn):
+        a, b = ia[p], ib[p]
+        R = np.empty((D, D))
+        for k in range(D):
+            Lab[p, k] = 1.0 / ell2[a, k] + 1.0 / ell2[b, k]
+        for k in range(D):
+            for l in range(D):
+                R[k, l] = S[k, l] * Lab[p, l] + (1.0 if k == l else 0.0)
+        Ri, logdet_R = inv_logdet(R)
+        Rinv[p] = Ri
+        T = mat(Ri, S)
+        T = 0.5 * (T + T.T)  # R^-1 S, symmetric
+        half_logdet_R = 0.5 * logdet_R
+        for i in range(n):
+            qa = qb = 0.0
+            for k in range(D):
+                ta = tb = 0.0
+                for l in range(D):
+                    ta += Z[a, i, l] * T[l, k]
+                    tb += Z[b, i, l] * T[l, k]
+                left[p, i, k] = ta
+                qa += ta * Z[a, i, k]
+                qb += tb * Z[b, i, k]
+                rightT[p, k, i] = Z[b, i, k]
+            left[p, i, D] = logk[a, i] + 0.5 * qa - half_logdet_R
+            left[p, i, D + 1] = 1.0
+            rightT[p, D, i] = 1.0
+            rightT[p, D + 1, i] = logk[b, i] + 0.5 * qb
+    return nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT
+
+
+@_jit
+def back(nu, S, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
+         gain, cross):
+    """The derivatives of the moments (the NumPy path's ``# ---- derivatives`` section)."""
+    n, D = nu.shape
+    E, Pn = mean.size, ia.size
+    # mean: d mu/dm = P g;  d mu/dS = 1/2 (P G P - mu P),  G = sum_i w_i nu_i nu_i^T
+    G = np.zeros((E, D, D))
+    third = np.zeros((E, D, D, D))  # 1/2 sum_i w_i (P nu_i)^(x3)
+    for a in range(E):
+        for i in range(n):
+            wi = w[a, i]
+            for k in range(D):
+                wk = wi * nu[i, k]
+                hk = 0.5 * wi * nuP[a, i, k]
+                for l in range(D):
+                    G[a, k, l] += wk * nu[i, l]
+                    hkl = hk * nuP[a, i, l]
+                    for q in range(D):
+                        third[a, k, l, q] += hkl * nuP[a, i, q]
+    dmean_dS = np.empty((E, D, D))
+    for a in range(E):
+        PGP = mat(mat(P[a], G[a]), P[a])
+        for k in range(D):
+            for l in range(D):
+                dmean_dS[a, k, l] = 0.5 * (PGP[k, l] - mean[a] * P[a, k, l])
+    dcross_dS = np.empty((0, 0, 0, 0))
+    dcross_dm3 = np.empty((0, 0, 0))
+    if cross:  # cross-covariance C_a = S P_a g_a
+        dcross_dm3 = np.empty((D, E, D))
+        dcross_dS = np.empty((D, E, D, D))
+        for a in range(E):
+            GP = mat(G[a], P[a])
+            for k in range(D):
+                GP[k, k] -= mean[a]
+            SPG = mat(mat(S, P[a]), GP)
+            for k in range(D):
+                for l in range(D):
+                    dcross_dm3[k, a, l] = SPG[k, l]
+            for k in range(D):
+                for l in range(D):
+                    for q in range(D):
+                        t2 = 0.0
+                        for j in range(D):
+                            t2 += S[k, j] * third[a, j, l, q]
+                        dcross_dS[k, a, l, q] = t2 - 0.5 * cross_cov[k, a] * P[a, l, q]
+            for k in range(D):  # term1, then symmetrised in the last two axes
+                for l in range(D):
+                    for q in range(D):
+                        t1 = 0.5 * (ell2[a, k] * P[a, k, l] * Pg[a, q]
+                                    + ell2[a, k] * P[a, k, q] * Pg[a, l])
+                        dcross_dS[k, a, l, q] += t1
+            for k in range(D):
+                for l in range(D):
+                    for q in range(l, D):
+                        s = 0.5 * (dcross_dS[k, a, l, q] + dcross_dS[k, a, q, l])
+                        dcross_dS[k, a, l, q] = s
+                        dcross_dS[k, a, q, l] = s
+    # covariance: d E_ab/dm = R^-T sum_ij A_ij z_ij;
+    # d E_ab/dS = 1/2 R^-T (sum_ij A_ij z_ij z_ij^T) R^-1 - 1/2 sum(A) Lab R^-1
+    dcov_dm = np.empty((E, E, D))
+    dcov_dS = np.empty((E, E, D, D))
+    for p in range(Pn):
+        a, b = ia[p], ib[p]
+        Az = np.zeros(D)
+        Mzz = ZaAZb[p] + ZaAZb[p].T
+        for i in range(n):
+            ri, ci = r[p, i], c[p, i]
+            for k in range(D):
+                zak, zbk = Z[a, i, k], Z[b, i, k]
+                Az[k] += zak * ri + zbk * ci
+                for l in range(D):
+                    Mzz[k, l] += (zak * ri) * Z[a, i, l] + (zbk * ci) * Z[b, i, l]
+        Ri = Rinv[p]
+        dS = 0.5 * mat(mat(Ri.T, Mzz), Ri)
+        for k in range(D):
+            s = 0.0
+            for l in range(D):
+                s += Ri[l, k] * Az[l]
+                dS[k, l] -= 0.5 * sum_A[p] * (Lab[p, k] * Ri[k, l])
+            dcov_dm[a, b, k] = s
+            dcov_dm[b, a, k] = s
+        dcov_dS[a, b] = dS
+        dcov_dS[b, a] = dS
+    for a in range(E):  # minus d(mu_a mu_b); then symmetrised
+        for b in range(E):
+            for k in range(D):
+                dcov_dm[a, b, k] -= mean[a] * Pg[b, k] + mean[b] * Pg[a, k]
+                for l in range(D):
+                    dcov_dS[a, b, k, l] -= mean[a] * dmean_dS[b, k, l] + mean[b] * dmean_dS[a, k, l]
+            for k in range(D):
+                for l in range(k, D):
+                    s = 0.5 * (dcov_dS[a, b, k, l] + dcov_dS[a, b, l, k])
+                    dcov_dS[a, b, k, l] = s
+                    dcov_dS[a, b, l, k] = s
+    dgain_dm = np.empty((0, 0, 0))
+    dgain_dS = np.empty((0, 0, 0, 0))
+    if gain:  # K_a = P_a g_a: dK/dm = P G P - mu P; dK/dS = the three terms of gp_gain
+        dgain_dm = np.empty((D, E, D))
+        dgain_dS = np.empty((D, E, D, D))
+        for a in range(E):
+            for k in range(D):
+                for l in range(D):
+                    dgain_dm[k, a, l] = 2.0 * dmean_dS[a, k, l]
+                    for q in range(D):
+                        dgain_dS[k, a, l, q] = (
+                            -0.5 * (P[a, k, l] * Pg[a, q] + P[a, k, q] * Pg[a, l])
+                            + third[a, k, l, q]
+                            - 0.5 * Pg[a, k] * P[a, l, q]
+                        )
+    for a in range(E):  # d mu/dS, symmetrised
+        for k in range(D):
+            for l in range(k, D):
+                s = 0.5 * (dmean_dS[a, k, l] + dmean_dS[a, l, k])
+                dmean_dS[a, k, l] = s
+                dmean_dS[a, l, k] = s
+    return dmean_dS, dcov_dm, dcov_dS, dcross_dm3, dcross_dS, dgain_dm, dgain_dS
+
+
+def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) -> dict:
+    """:func:`pegtutor.moment_matching.moment_match_unchecked` by compiled loops: the same
+    arguments; the fields of its :class:`pegtutor.moment_matching.MomentMatch` (to rounding),
+    as a dict.
+
+    Three compiled calls: :func:`front` (the mean, the input-output covariance and the factors
+    of every pair's log Q), the pair sums (:func:`pairs`, the pairs shared among ``threads``
+    threads, each pair's sums made by one thread in one order) and :func:`back` (the
+    covariance's derivatives and the rest).
+    """
+    from pegtutor.parallel import thread_map
+
+    beta, Kinv = np.ascontiguousarray(gp.beta_), np.ascontiguousarray(gp.Kinv_)
+    E = beta.shape[0]
+    ell2 = np.ascontiguousarray(gp.lengthscales**2, dtype=float).reshape(E, -1)
+    sf = np.ascontiguousarray(gp.signal_var, dtype=float).reshape(E)
+    ia, ib = (np.ascontiguousarray(v, dtype=np.int64) for v in np.triu_indices(E))
+    X, m, S = np.ascontiguousarray(X), np.ascontiguousarray(m), np.ascontiguousarray(S)
+    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
+        X, m, S, beta, ell2, sf, ia, ib
+    )
+    n, D = X.shape
+    Pn = ia.size
+    sum_A = np.empty(Pn)
+    r, c = np.empty((Pn, n)), np.empty((Pn, n))
+    ZaAZb = np.empty((Pn, D, D))
+    grad = bool(grad)
+    t = max(1, min(int(threads), Pn))
+    shares = [np.arange(k, Pn, t, dtype=np.int64) for k in range(t)]
+    if t == 1:
+        pairs(shares[0], ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb)
+    else:
+        thread_map(
+            lambda ps: pairs(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb),
+            shares,
+        )
+    cov = np.empty((E, E))
+    second = sum_A + np.where(ia == ib, sf[ia], 0.0)  # E[f_a f_b] + delta_ab E[var_a]
+    cov[ia, ib] = second
+    cov[ib, ia] = second
+    cov -= np.outer(mean, mean)
+    if noise:
+        cov[np.diag_indices(E)] += gp.noise_var
+    out = {"mean": mean, "cov": cov, "cross_cov": cross_cov, "gain": Pg.T}
+    if not grad:
+        return out
+    dmean_dS, dcov_dm, dcov_dS, dcross_dm, dcross_dS, dgain_dm, dgain_dS = back(
+        nu, S, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
+        bool(gain), bool(cross),
+    )  # fmt: skip
+    out.update(dmean_dm=Pg, dmean_dS=dmean_dS, dcov_dm=dcov_dm, dcov_dS=dcov_dS)
+    if gain:
+        out.update(dgain_dm=dgain_dm, dgain_dS=dgain_dS)
+    if cross:
+        out.update(dcross_dm=dcross_dm, dcross_dS=dcross_dS)
+    return out

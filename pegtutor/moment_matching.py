@@ -327,6 +327,11 @@ def moment_match_unchecked(
     :func:`compiled_default`."""
     if compiled is None:
         compiled = compiled_default()
+    if compiled:  # the same computation by compiled loops (pegtutor.mm_kernels)
+        from pegtutor import mm_kernels
+
+        t = current_threads() if X.shape[0] >= THREADS_FROM_N else 1
+        return MomentMatch(**mm_kernels.moment_match(gp, X, m, S, noise, grad, gain, cross, t))
     n, D = X.shape
     beta = gp.beta_  # (E, n)
     E = beta.shape[0]
@@ -373,21 +378,8 @@ def moment_match_unchecked(
         Mzz = np.empty((len(ia), D, D))  # sum_ij A_ij z_ij z_ij^T
     sum_A = np.empty(len(ia))  # sum_ij W_ij Q_ij, W = beta_a beta_b^T - delta_ab Kinv_a
 
-    if compiled:  # the same sums from one compiled loop (pegtutor.mm_kernels)
-        from pegtutor.mm_kernels import pair_sums
-
-        r_all, c_all = np.empty((len(ia), n)), np.empty((len(ia), n))
-        ZaAZb_all = np.empty((len(ia), D, D))
-        rightT = np.ascontiguousarray(right.transpose(0, 2, 1))
-
     def pairs(ps: np.ndarray) -> None:  # the sums of the output pairs ps, into their rows
         a, b = ia[ps], ib[ps]
-        if compiled:
-            pair_sums(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r_all, c_all, ZaAZb_all)
-            if grad:
-                r, c, ZaAZb = r_all[ps], c_all[ps], ZaAZb_all[ps]
-                _pair_derivative_sums(ps, r, c, ZaAZb, Za[ps], Zb[ps], sum_A, Az, Mzz)
-            return
         Q, H = _work_arrays(len(a), n)  # (k, n, n) each
         np.matmul(left[ps], right[ps].transpose(0, 2, 1), out=Q)
         np.exp(Q, out=Q)

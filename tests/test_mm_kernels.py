@@ -61,10 +61,10 @@ def term_scale(gp, X, m) -> float:
 
 def check(gp, X, m, S, **kw):
     """The oracle and the compiled path agree on this case (:func:`assert_close`)."""
-    assert_close(gp, X, m, *both_paths(gp, X, m, S, **kw))
+    assert_close(gp, X, m, *both_paths(gp, X, m, S, **kw), S=S)
 
 
-def assert_close(gp, X, m, oracle, compiled, rtol=1e-12):
+def assert_close(gp, X, m, oracle, compiled, rtol=1e-12, S=None):
     """Every field the same within ``rtol`` of the field's largest entry; the covariance and
     its derivatives, which are differences of larger terms, within that or 1e-15 of the
     terms' size (:func:`term_scale`, times max |z| per derivative with respect to m, max |z|^2
@@ -72,6 +72,13 @@ def assert_close(gp, X, m, oracle, compiled, rtol=1e-12):
     T = term_scale(gp, X, m)
     z = np.abs((X - m)[None] / gp.lengthscales[:, None, :] ** 2).max()
     terms = {"cov": T, "dcov_dm": T * z, "dcov_dS": T * z * z}
+    # the mean is a sum of terms of size alpha_a^2 |beta_ai| too (the compiled path adds them
+    # in its own order); its relatives (the gain, the cross-covariance and their derivatives)
+    # carry up to three more factors of z and one of S
+    T1 = float(np.max(gp.signal_var * np.abs(gp.beta_).sum(1)))
+    family = ("mean", "cross_cov", "gain", "dgain_dm", "dgain_dS", "dmean_dm", "dmean_dS")
+    for field in (*family, "dcross_dm", "dcross_dS"):
+        terms[field] = T1 * (1.0 + z) ** 3 * max(1.0, 0.0 if S is None else np.abs(S).max())
     for field in FIELDS:
         u, v = getattr(oracle, field), getattr(compiled, field)
         if u is None:

@@ -44,6 +44,7 @@ from pegtutor.angles import (
 )
 from pegtutor.gp import GaussianProcess, GPModel, JitterWarning, single_threaded_blas
 from pegtutor.moment_matching import SYMMETRY_TOL, moment_match, moment_match_unchecked
+from pegtutor.numerics import compiled_kernels
 from pegtutor.policies import Policy
 
 
@@ -129,6 +130,15 @@ def propagate_unchecked(
     u_moments = (pm.mean, pm.cov)
     if not grad:
         return m1, S1, None, None, u_moments
+    if compiled_kernels():  # the same chain rule as one compiled call
+        from pegtutor.pilco.chain_kernels import plain_chain
+
+        dm1, dS1 = plain_chain(
+            dm, dS, pm.dmean_dm, pm.dmean_dS, pm.dmean_dp, pm.dcov_dm, pm.dcov_dS, pm.dcov_dp,
+            pm.dcross_dm, pm.dcross_dS, pm.dcross_dp,
+            mm.dmean_dm, mm.dmean_dS, mm.dcov_dm, mm.dcov_dS, mm.dcross_dm, mm.dcross_dS,
+        )  # fmt: skip
+        return m1, S1, dm1, dS1, u_moments
     # chain rule: first the command's moments as functions of psi ...
     dmu_u = _td(pm.dmean_dm, dm, 1) + _td(pm.dmean_dS, dS, 2) + pm.dmean_dp
     dSu = _td(pm.dcov_dm, dm, 1) + _td(pm.dcov_dS, dS, 2) + pm.dcov_dp
@@ -192,6 +202,16 @@ def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True):
     u_moments = (pm.mean, pm.cov)
     if not grad:
         return m1, S1, None, None, u_moments
+    if compiled_kernels():  # the same chain rule as one compiled call
+        from pegtutor.pilco.chain_kernels import angles_chain
+
+        dm1, dS1 = angles_chain(
+            dm, dS, tm.dmean_dm, tm.dmean_dS, tm.dcov_dm, tm.dcov_dS, ip,
+            pm.dmean_dm, pm.dmean_dS, pm.dmean_dp, pm.dcov_dm, pm.dcov_dS, pm.dcov_dp,
+            pm.dcross_dm, pm.dcross_dS, pm.dcross_dp, Spr, Kp, Sz[:D, ip],
+            mm.dmean_dm, mm.dmean_dS, mm.dcov_dm, mm.dcov_dS, K, dK_dm, dK_dS, Cx_in,
+        )  # fmt: skip
+        return m1, S1, dm1, dS1, u_moments
     P = dm.shape[1]
     dmz = _td(tm.dmean_dm, dm, 1) + _td(tm.dmean_dS, dS, 2)  # (Dz, P)
     dSz = _td(tm.dcov_dm, dm, 1) + _td(tm.dcov_dS, dS, 2)  # (Dz, Dz, P)
