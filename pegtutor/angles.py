@@ -33,12 +33,14 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
 
 from pegtutor import validation as check
 from pegtutor.costs import ExpectedCost, expected_bump_product, expected_bump_unchecked
 from pegtutor.moment_matching import moment_match_unchecked
+from pegtutor.numerics import compiled_kernels
 
 __all__ = [
     "TipCost",
@@ -150,23 +152,45 @@ def trig_moments(
 _LAST: tuple = (None, None)
 
 
-def trig_moments_unchecked(
-    m: np.ndarray, S: np.ndarray, angle_dims: Sequence[int], grad: bool = False
-) -> TrigMoments:
-    """:func:`trig_moments` without the checks of ``m`` and ``S``: the internal API that
-    propagation and :class:`TipCost` call at every step of a rollout, on moments already
-    checked.  A call with the same ``m``, ``S`` (bit for bit), angles and ``grad`` as the one
-    before it returns that call's moments, whose arrays are read-only."""
-    global _LAST
+def _moments_key(m, S, angle_dims, grad, compiled) -> tuple:
+    """What makes two calls of :func:`trig_moments_unchecked` the same."""
     key = (m.shape, m.tobytes(), S.shape, S.tobytes(), tuple(angle_dims), bool(grad))
-    last_key, last = _LAST
-    if key == last_key:
-        return last
-    tm = _trig_moments(m, S, angle_dims, grad)
+    return (*key, bool(compiled))
+
+
+def _remember(key: tuple, tm: TrigMoments) -> None:
+    """Keep ``tm`` (made read-only) as the moments of the call ``key``."""
+    global _LAST
     for a in vars(tm).values():
         if a is not None:
             a.setflags(write=False)
     _LAST = (key, tm)  # one assignment: a thread sees the old pair or the new one
+
+
+def trig_moments_unchecked(
+    m: np.ndarray,
+    S: np.ndarray,
+    angle_dims: Sequence[int],
+    grad: bool = False,
+    compiled: bool | None = None,
+) -> TrigMoments:
+    """:func:`trig_moments` without the checks of ``m`` and ``S``: the internal API that
+    propagation and :class:`TipCost` call at every step of a rollout, on moments already
+    checked.  A call with the same ``m``, ``S`` (bit for bit), angles, ``grad`` and path as
+    the one before it returns that call's moments, whose arrays are read-only.  ``compiled``:
+    the moments by :mod:`pegtutor.step_kernels` (True) or by the NumPy code below (False);
+    None: :func:`pegtutor.numerics.compiled_kernels`."""
+    if compiled is None:
+        compiled = compiled_kernels()
+    key = _moments_key(m, S, angle_dims, grad, compiled)
+    last_key, last = _LAST
+    if key == last_key:
+        return last
+    if compiled:  # the same moments by compiled loops
+        tm = _trig_moments_compiled(m, S, angle_dims, grad)
+    else:
+        tm = _trig_moments(m, S, angle_dims, grad)
+    _remember(key, tm)
     return tm
 
 
@@ -233,6 +257,55 @@ def _trig_moments(m: np.ndarray, S: np.ndarray, angle_dims: Sequence[int], grad:
         d2_dS - f1_S[:, None] * f1[None, :, None, None] - f1[:, None, None, None] * f1_S[None]
     )
     return TrigMoments(mean, cov, dmean_dm, dmean_dS, dcov_dm, dcov_dS)
+
+
+# -- the compiled path (pegtutor.step_kernels): the same numbers, the NumPy code above the oracle
+@lru_cache(maxsize=64)
+def _angle_array(angle_dims: tuple, D: int) -> np.ndarray:
+    """The checked angle coordinates as the kernels take them (sorted, int64, read-only)."""
+    A = np.array(check_angle_dims(angle_dims, D), dtype=np.int64)
+    A.setflags(write=False)
+    return A
+
+
+def _trig_moments_compiled(m, S, angle_dims, grad: bool) -> TrigMoments:
+    """:func:`_trig_moments` by :func:`pegtutor.step_kernels.trig_moments`."""
+    from pegtutor import step_kernels as sk
+
+    m, S = sk.as_kernel_array(m), sk.as_kernel_array(S)
+    out = sk.trig_moments(m, S, _angle_array(tuple(angle_dims), m.shape[0]), bool(grad))
+    return TrigMoments(*out) if grad else TrigMoments(*out[:2])
+
+
+def _expected_cost(mean, variance, dm, dS, grad: bool) -> ExpectedCost:
+    """An :class:`ExpectedCost` from a kernel's four outputs."""
+    if not grad:
+        return ExpectedCost(mean=float(mean), var=float(variance))
+    return ExpectedCost(mean=float(mean), var=float(variance), dm=dm, dS=dS)
+
+
+def _tip_expected_compiled(cost, m, S, grad: bool, var: bool) -> ExpectedCost:
+    """:meth:`TipCost.expected_unchecked` by :func:`pegtutor.step_kernels.tip_cost`, moments
+    included; they are kept, as :func:`trig_moments_unchecked` keeps its own, for the
+    propagation step from the same Gaussian (or taken from there, if that came first)."""
+    from pegtutor import step_kernels as sk
+
+    grad, var = bool(grad), bool(var)
+    m, S = sk.as_kernel_array(m), sk.as_kernel_array(S)
+    centre, W = sk.as_kernel_array(cost.centre), sk.as_kernel_array(cost.W)
+    key = _moments_key(m, S, cost.angle_dims, grad, True)
+    last_key, last = _LAST
+    if key == last_key:  # kept read-only: writable copies, the arrays the kernels compile for
+        if grad:
+            kept = (last.mean, last.cov, last.dmean_dm, last.dmean_dS, last.dcov_dm, last.dcov_dS)
+        else:  # zero-length derivatives, as the kernels return them
+            kept = (last.mean, last.cov, *(np.zeros((0,) * n) for n in (2, 3, 3, 4)))
+        kept = tuple(sk.as_kernel_array(a) for a in kept)
+        return _expected_cost(*sk.tip_cost_from_moments(*kept, centre, W, grad, var), grad)
+    A = _angle_array(cost.angle_dims, m.shape[0])
+    out = sk.tip_cost(m, S, A, centre, W, grad, var)
+    _remember(key, TrigMoments(*out[4:]) if grad else TrigMoments(*out[4:6]))
+    return _expected_cost(*out[:4], grad)
 
 
 def gp_gain(gp, m: np.ndarray, S: np.ndarray, grad: bool = False):
@@ -336,11 +409,22 @@ class TipCost:
         return self.expected_unchecked(m, S, grad, var)
 
     def expected_unchecked(
-        self, m: np.ndarray, S: np.ndarray, grad: bool = False, var: bool = False
+        self,
+        m: np.ndarray,
+        S: np.ndarray,
+        grad: bool = False,
+        var: bool = False,
+        compiled: bool | None = None,
     ) -> ExpectedCost:
         """:meth:`expected` without the checks of ``m`` and ``S``: what
-        :func:`pegtutor.pilco.rollout` calls at every step, on moments it has computed."""
-        tm = trig_moments_unchecked(m, S, self.angle_dims, grad=grad)
+        :func:`pegtutor.pilco.rollout` calls at every step, on moments it has computed.
+        ``compiled``: computed by :mod:`pegtutor.step_kernels` (True, moments included) or by
+        the NumPy code below (False); None: :func:`pegtutor.numerics.compiled_kernels`."""
+        if compiled is None:
+            compiled = compiled_kernels()
+        if compiled:  # the same numbers by one compiled call (pegtutor.step_kernels)
+            return _tip_expected_compiled(self, m, S, grad, var)
+        tm = trig_moments_unchecked(m, S, self.angle_dims, grad=grad, compiled=False)
         # the augmented moments are exact and W = 2 G^T G / width^2 was made PSD in __init__
         e = expected_bump_unchecked(tm.mean, tm.cov, self.centre[None], self.W, grad, dW=None)
         b = float(e["value"][0])

@@ -38,6 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from pegtutor import validation as check
+from pegtutor.numerics import compiled_kernels
 from pegtutor.validation import gaussian
 
 __all__ = [
@@ -317,10 +318,21 @@ class _BumpSum:
         return self.expected_unchecked(m, S, grad, var)
 
     def expected_unchecked(
-        self, m: np.ndarray, S: np.ndarray, grad: bool = False, var: bool = False
+        self,
+        m: np.ndarray,
+        S: np.ndarray,
+        grad: bool = False,
+        var: bool = False,
+        compiled: bool | None = None,
     ) -> ExpectedCost:
         """:meth:`expected` without the checks of ``m`` and ``S``: what
-        :func:`pegtutor.pilco.rollout` calls at every step, on moments it has computed."""
+        :func:`pegtutor.pilco.rollout` calls at every step, on moments it has computed.
+        ``compiled``: computed by :mod:`pegtutor.step_kernels` (True) or by the NumPy code
+        below (False); None: :func:`pegtutor.numerics.compiled_kernels`."""
+        if compiled is None:
+            compiled = compiled_kernels()
+        if compiled:  # the same numbers by one compiled call (pegtutor.step_kernels)
+            return _bump_sum_expected_compiled(self, m, S, grad, var)
         D = m.shape[0]
         terms = [(a, *bump.full(D)) for a, bump in self._terms()]
         mean = float(self.offset)
@@ -343,6 +355,40 @@ class _BumpSum:
             first = sum(a * v for (a, _, _), v in zip(terms, values, strict=True))
             variance = max(second - first**2, 0.0)
         return ExpectedCost(mean=mean, var=variance, dm=dm, dS=dS)
+
+
+#: A bump sum's terms stacked for the compiled path, by the terms' ``(a, id(z), id(W))``: the
+#: entry holds the arrays z and W, so their ids are not reused while it is kept.
+_STACKED: dict = {}
+
+
+def _stacked_terms(cost: _BumpSum, D: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(a (n,), Z (n, D), W (n, D, D))`` of ``cost``'s terms on a state of dimension D."""
+    terms = [(a, *bump.full(D)) for a, bump in cost._terms()]
+    key = tuple((float(a), id(z), id(W)) for a, z, W in terms)
+    hit = _STACKED.get(key)
+    if hit is None:
+        if len(_STACKED) >= 64:
+            _STACKED.clear()
+        a = np.array([t[0] for t in terms], dtype=np.float64)
+        Z = np.stack([np.asarray(t[1], dtype=np.float64) for t in terms])
+        Ws = np.stack([np.asarray(t[2], dtype=np.float64) for t in terms])
+        hit = (terms, a, Z, Ws)
+        _STACKED[key] = hit
+    return hit[1], hit[2], hit[3]
+
+
+def _bump_sum_expected_compiled(cost: _BumpSum, m, S, grad: bool, var: bool) -> ExpectedCost:
+    """:meth:`_BumpSum.expected_unchecked` by :func:`pegtutor.step_kernels.bump_sum`."""
+    from pegtutor import step_kernels as sk
+
+    grad, var = bool(grad), bool(var)
+    m, S = sk.as_kernel_array(m), sk.as_kernel_array(S)
+    a, Z, Ws = _stacked_terms(cost, m.shape[0])
+    mean, variance, dm, dS = sk.bump_sum(m, S, a, Z, Ws, float(cost.offset), grad, var)
+    if not grad:
+        return ExpectedCost(mean=float(mean), var=float(variance))
+    return ExpectedCost(mean=float(mean), var=float(variance), dm=dm, dS=dS)
 
 
 class SaturatingCost(_BumpSum):
