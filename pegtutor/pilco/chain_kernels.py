@@ -6,9 +6,10 @@ the policy's, then moment matching's, then Eq 3-13 and 3-14.  The NumPy code the
 ``08_pilco.ipynb`` and ``11_swing_up.ipynb`` teach) writes it as about twenty contractions of
 small arrays, each a numpy call of a few microseconds; at every step of every rollout of a
 policy search that is a large part of the time.  :func:`angles_chain` and :func:`plain_chain`
-compute the same contractions, in the same order, as one compiled call each (the products are
-BLAS's ``dgemm`` on the same reshaped arrays, so the numbers agree with the NumPy code's to
-rounding; ``tests/test_chain_kernels.py``).
+compute the same contractions as one compiled call each, in loops (numba's calls of BLAS and
+LAPACK took half a minute to compile; these products are a few tens of thousands of
+multiply-adds), so the numbers agree with the NumPy code's to rounding
+(``tests/test_chain_kernels.py``).
 
 The path is chosen with the other compiled kernels: ``PEGTUTOR_KERNELS=compiled``
 (:func:`pegtutor.numerics.compiled_kernels`); the NumPy code is the default.  Compiling takes a
@@ -20,39 +21,56 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from pegtutor.mm_kernels import inv_logdet
+
 __all__ = ["angles_chain", "plain_chain"]
 
 _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
 
 
 @_jit
+def gemm(A, B):  # A (a, K) @ B (K, P) by loops (the inner one along P, vectorised)
+    a, K = A.shape
+    P = B.shape[1]
+    out = np.zeros((a, P))
+    for i in range(a):
+        for k in range(K):
+            x = A[i, k]
+            for j in range(P):
+                out[i, j] += x * B[k, j]
+    return out
+
+
+@_jit
 def td2(J, d):  # contract the last axis of J (a, k) with the first of d (k, P)
-    return np.ascontiguousarray(J) @ np.ascontiguousarray(d)
+    return gemm(J, d)
 
 
 @_jit
 def td3(J, d):  # J (a, b, k) with d (k, P) -> (a, b, P)
     a, b, k = J.shape
-    return (np.ascontiguousarray(J).reshape(a * b, k) @ np.ascontiguousarray(d)).reshape(
-        a, b, d.shape[1]
-    )
+    return gemm(J.reshape(a * b, k), d).reshape(a, b, d.shape[1])
 
 
 @_jit
 def td_S2(J, d):  # J (a, k, l) with d (k, l, P) -> (a, P)
     a, k, l = J.shape
-    P = d.shape[2]
-    return np.ascontiguousarray(J).reshape(a, k * l) @ np.ascontiguousarray(d).reshape(k * l, P)
+    return gemm(J.reshape(a, k * l), d.reshape(k * l, d.shape[2]))
 
 
 @_jit
 def td_S3(J, d):  # J (a, b, k, l) with d (k, l, P) -> (a, b, P)
     a, b, k, l = J.shape
     P = d.shape[2]
-    flat = np.ascontiguousarray(J).reshape(a * b, k * l) @ np.ascontiguousarray(d).reshape(
-        k * l, P
-    )
-    return flat.reshape(a, b, P)
+    return gemm(J.reshape(a * b, k * l), d.reshape(k * l, P)).reshape(a, b, P)
+
+
+@_jit
+def stack(a, b):  # rows of a, then rows of b
+    out = np.empty((a.shape[0] + b.shape[0], a.shape[1]))
+    out[: a.shape[0]] = a
+    out[a.shape[0] :] = b
+    return out
 
 
 @_jit
@@ -87,15 +105,33 @@ def policy_chain(pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p, 
 
 
 @_jit
-def plain_chain(dm, dS, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p,
-                mdm_m, mdm_S, mdc_m, mdc_S, mdx_m, mdx_S):
+def plain_chain(
+    dm,
+    dS,
+    pdm_m,
+    pdm_S,
+    pdm_p,
+    pdc_m,
+    pdc_S,
+    pdc_p,
+    pdx_m,
+    pdx_S,
+    pdx_p,
+    mdm_m,
+    mdm_S,
+    mdc_m,
+    mdc_S,
+    mdx_m,
+    mdx_S,
+):
     """``dm1, dS1`` of :func:`pegtutor.pilco.propagation.propagate` without angles: the
     policy's Jacobians (``pd*``: mean, cov, cross; each d/dm, d/dS, d/dpsi) and moment
     matching's (``md*``: mean, cov, cross-covariance; each d/dm, d/dS)."""
     D = dm.shape[0]
-    dmu_u, dSu, dC = policy_chain(pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p,
-                                  dm, dS)
-    dmt = np.concatenate((dm, dmu_u))
+    dmu_u, dSu, dC = policy_chain(
+        pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p, dm, dS
+    )
+    dmt = stack(dm, dmu_u)
     dSt = joint(dS, dC, dSu)
     dmuD = td2(mdm_m, dmt) + td_S2(mdm_S, dSt)
     dSD = td3(mdc_m, dmt) + td_S3(mdc_S, dSt)
@@ -107,9 +143,35 @@ def plain_chain(dm, dS, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, 
 
 
 @_jit
-def angles_chain(dm, dS, tdm_m, tdm_S, tdc_m, tdc_S, ip,
-                 pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p,
-                 Spr, Kp, Szx, mdm_m, mdm_S, mdc_m, mdc_S, K, dK_m, dK_S, Cx_in):
+def angles_chain(
+    dm,
+    dS,
+    tdm_m,
+    tdm_S,
+    tdc_m,
+    tdc_S,
+    ip,
+    pdm_m,
+    pdm_S,
+    pdm_p,
+    pdc_m,
+    pdc_S,
+    pdc_p,
+    pdx_m,
+    pdx_S,
+    pdx_p,
+    Spr,
+    Kp,
+    Szx,
+    mdm_m,
+    mdm_S,
+    mdc_m,
+    mdc_S,
+    K,
+    dK_m,
+    dK_S,
+    Cx_in,
+):
     """``dm1, dS1`` of :func:`pegtutor.pilco.propagation.propagate` with angles: the trig
     moments' Jacobians (``td*``), the policy's (``pd*``) at the inputs ``ip`` it reads, the
     ridged ``Spr = Cov[z_p]``, ``Kp = Spr^-1 Cov[z_p, u]``, ``Szx = Cov[x, z_p]``, moment
@@ -130,8 +192,9 @@ def angles_chain(dm, dS, tdm_m, tdm_S, tdc_m, tdc_S, ip,
             dSp[u, v] = dSz[ip[u], ip[v]]
         for i in range(D):
             dSzx[i, u] = dSz[i, ip[u]]
-    dmu_u, dSu, dC = policy_chain(pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p,
-                                  dmp, dSp)
+    dmu_u, dSu, dC = policy_chain(
+        pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p, dmp, dSp
+    )
     # d Kp = Spr^-1 (dC - dSp Kp)
     rhs = np.empty((Dp, F, P))
     for u in range(Dp):
@@ -141,7 +204,7 @@ def angles_chain(dm, dS, tdm_m, tdm_S, tdc_m, tdc_S, ip,
                 for v in range(Dp):
                     s += dSp[u, v, p] * Kp[v, f]
                 rhs[u, f, p] = dC[u, f, p] - s
-    dKp = np.linalg.solve(Spr, rhs.reshape(Dp, F * P)).reshape(Dp, F, P)
+    dKp = gemm(inv_logdet(Spr)[0], rhs.reshape(Dp, F * P)).reshape(Dp, F, P)
     dCxu = np.zeros((D, F, P))
     for i in range(D):
         for f in range(F):
@@ -150,12 +213,14 @@ def angles_chain(dm, dS, tdm_m, tdm_S, tdc_m, tdc_S, ip,
                 for u in range(Dp):
                     s += dSzx[i, u, p] * Kp[u, f] + Szx[i, u] * dKp[u, f, p]
                 dCxu[i, f, p] = s
-    dm_in = np.concatenate((dmp, dmu_u))
+    dm_in = stack(dmp, dmu_u)
     dS_in = joint(dSp, dC, dSu)
     dmuD = td2(mdm_m, dm_in) + td_S2(mdm_S, dS_in)
     dSD = td3(mdc_m, dm_in) + td_S3(mdc_S, dS_in)
     dK = td3(dK_m, dm_in) + td_S3(dK_S, dS_in)  # (Dp + F, D, P)
-    dCx_in = np.concatenate((dSzx, dCxu), axis=1)  # (D, Dp + F, P)
+    dCx_in = np.empty((D, Dp + F, P))  # (d Cov[x, z_p], d Cov[x, u])
+    dCx_in[:, :Dp] = dSzx
+    dCx_in[:, Dp:] = dCxu
     Dt = Dp + F
     dCxd = np.zeros((D, D, P))
     for i in range(D):

@@ -133,11 +133,11 @@ def propagate_unchecked(
     if compiled_kernels():  # the same chain rule as one compiled call
         from pegtutor.pilco.chain_kernels import plain_chain
 
-        dm1, dS1 = plain_chain(
+        dm1, dS1 = plain_chain(*_contiguous(
             dm, dS, pm.dmean_dm, pm.dmean_dS, pm.dmean_dp, pm.dcov_dm, pm.dcov_dS, pm.dcov_dp,
             pm.dcross_dm, pm.dcross_dS, pm.dcross_dp,
             mm.dmean_dm, mm.dmean_dS, mm.dcov_dm, mm.dcov_dS, mm.dcross_dm, mm.dcross_dS,
-        )  # fmt: skip
+        ))  # fmt: skip
         return m1, S1, dm1, dS1, u_moments
     # chain rule: first the command's moments as functions of psi ...
     dmu_u = _td(pm.dmean_dm, dm, 1) + _td(pm.dmean_dS, dS, 2) + pm.dmean_dp
@@ -205,12 +205,12 @@ def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True):
     if compiled_kernels():  # the same chain rule as one compiled call
         from pegtutor.pilco.chain_kernels import angles_chain
 
-        dm1, dS1 = angles_chain(
+        dm1, dS1 = angles_chain(*_contiguous(
             dm, dS, tm.dmean_dm, tm.dmean_dS, tm.dcov_dm, tm.dcov_dS, ip,
             pm.dmean_dm, pm.dmean_dS, pm.dmean_dp, pm.dcov_dm, pm.dcov_dS, pm.dcov_dp,
             pm.dcross_dm, pm.dcross_dS, pm.dcross_dp, Spr, Kp, Sz[:D, ip],
             mm.dmean_dm, mm.dmean_dS, mm.dcov_dm, mm.dcov_dS, K, dK_dm, dK_dS, Cx_in,
-        )  # fmt: skip
+        ))  # fmt: skip
         return m1, S1, dm1, dS1, u_moments
     P = dm.shape[1]
     dmz = _td(tm.dmean_dm, dm, 1) + _td(tm.dmean_dS, dS, 2)  # (Dz, P)
@@ -479,6 +479,11 @@ def _lift_rounding(S: np.ndarray, what: str) -> np.ndarray:
         stacklevel=3,
     )
     return S - lam * np.eye(S.shape[0])
+
+
+def _contiguous(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The arrays in C order (the layout the compiled chain rule is compiled for, once)."""
+    return tuple(np.ascontiguousarray(a) for a in arrays)
 
 
 def _td(J: np.ndarray, d: np.ndarray, k: int) -> np.ndarray:
