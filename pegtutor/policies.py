@@ -29,6 +29,11 @@ Parameters are one flat vector ``policy.params`` (get and set) for the optimiser
 documents its layout.  Derivatives with respect to a covariance ``S`` follow the convention of
 :mod:`pegtutor.costs`: symmetric in the last two axes, ``dF = sum_ij dF/dS_ij dS_ij``.
 
+For RBF and GP-mean policies :meth:`Policy.moments_unchecked` can instead take one compiled
+call for the moments and the squash together (:mod:`pegtutor.policy_kernels`, numba; with
+``PEGTUTOR_KERNELS=compiled`` or ``compiled=True``); the NumPy code here is the default, the
+one the notebook reads, and the oracle the compiled kernel is tested against.
+
 Taught in ``08_pilco.ipynb``.
 """
 
@@ -38,6 +43,7 @@ import numpy as np
 
 from pegtutor import validation as check
 from pegtutor.costs import expected_bump_unchecked
+from pegtutor.numerics import compiled_kernels
 from pegtutor.policy_moments import (
     PolicyMoments,
     saturate_moments,
@@ -96,14 +102,32 @@ class Policy:
         m, S = check.gaussian(m, S, self.state_dim)
         return self.moments_unchecked(m, S, grad)
 
-    def moments_unchecked(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
+    def moments_unchecked(
+        self, m: np.ndarray, S: np.ndarray, grad: bool, compiled: bool | None = None
+    ) -> PolicyMoments:
         """:meth:`moments` on a Gaussian already checked (long-term prediction calls it at
-        every step of every objective evaluation, on covariances it has checked itself)."""
+        every step of every objective evaluation, on covariances it has checked itself).
+
+        ``compiled``: take the compiled kernel (:mod:`pegtutor.policy_kernels`, one numba call
+        for the moments and the squash, equal to rounding) where the policy has one (RBF and
+        GP-mean policies; others always take the NumPy path below, the one ``08_pilco.ipynb``
+        teaches).  None: :func:`pegtutor.numerics.compiled_kernels` (``PEGTUTOR_KERNELS``).
+        """
+        if compiled is None:
+            compiled = compiled_kernels()
+        if compiled:
+            out = self._compiled_moments(m, S, grad)
+            if out is not None:
+                return out
         inner = self._raw_moments(m, S, grad)
         if self.u_max is None:
             return inner
         squash = saturate_moments if self.squash == "sat" else squash_moments
         return squash(inner, self.u_max)
+
+    def _compiled_moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments | None:
+        """The squashed moments from a compiled kernel, or None if the policy has none."""
+        return None
 
     @property
     def n_params(self) -> int:
@@ -448,6 +472,23 @@ class RBFPolicy(Policy):
             axis=2,
         )
         return out
+
+    def _compiled_moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments | None:
+        # only where the moments are this class's or GPMeanPolicy's (a subclass's own
+        # _raw_moments has no kernel)
+        own = type(self)._raw_moments
+        if own is RBFPolicy._raw_moments:
+            jac = None
+        elif own is GPMeanPolicy._raw_moments:
+            jac = self._weight_jacobian() if grad else None
+        else:
+            return None
+        from pegtutor.policy_kernels import rbf_moments  # numba, imported on first use
+
+        squash = None if self.u_max is None else self.squash
+        return rbf_moments(
+            self.centres, self.weights, self.lengthscales, self.u_max, squash, m, S, grad, jac
+        )
 
     def to_dict(self) -> dict:
         """JSON-ready description (:meth:`Policy.from_dict` rebuilds the policy)."""

@@ -2,6 +2,7 @@
 
     python tests/benchmarks/bench_swing_up.py [--baseline REF] [--repeats 3] [--skip-iterations]
                                               [--only CASE ...] [--rounds 1]
+                                              [--kernels numpy|compiled]
 
 Every figure is measured twice in the same run: in a fresh Python process on the working tree
 and in one on a checkout of ``REF`` (``git archive``; default ``4bb9fe4``, the code before the
@@ -24,6 +25,11 @@ Cases:
 4. ``iteration-arm``: one iteration of the ``pilco-arm`` experiment's configuration (the RBF
    policy of 20 centres, the two-width cost, its iteration limit, its FITC model) on the 300
    arm transitions of ``bench_pilco.py``, as that script's last figure.
+
+``--kernels compiled`` runs the working tree's processes with ``PEGTUTOR_KERNELS=compiled``
+(its compiled kernels, :func:`pegtutor.numerics.compiled_kernels`; their first call, which
+compiles them, is a warm-up the J + dJ cases leave out and the iteration cases make before
+the clock starts); the baseline's run without the variable, on its NumPy code.
 
 Both processes get as many threads as this machine has cores (moment matching shares its
 output pairs among them since ``a4ab594``; BLAS stays at one thread in both).
@@ -89,6 +95,18 @@ def _best(fn, repeats: int) -> float:
 
     fn()  # warm: imports, caches
     return best_of(fn, repeats)
+
+
+def warm_up(gp, policy, cost, m0, S0, horizon: int, angle_dims=()) -> None:
+    """With the compiled kernels: compile them before the clock starts (one rollout with and
+    one without the gradient, as a policy search and a prediction make)."""
+    import pegtutor.pilco as pilco
+    from pegtutor.numerics import compiled_kernels
+
+    if compiled_kernels():
+        for grad in (True, False):
+            pilco.rollout(gp, policy, cost, m0, S0, 2, grad=grad, var=not grad,
+                          angle_dims=angle_dims, noise=False)  # fmt: skip
 
 
 def measure(case: str, repeats: int) -> dict:
@@ -159,6 +177,8 @@ def measure(case: str, repeats: int) -> dict:
         agent.m0 = np.asarray(env.reset(seed=0)[0], float)
         agent.X, agent.Y = X, Y
         agent.trial_of = np.zeros(len(X), dtype=int)
+        small = pilco.DynamicsGP(n_restarts=0, seed=0).fit(X[:40], Y[:40])
+        warm_up(small, arm_rbf_policy(0), cost, agent.m0, 1e-4 * np.eye(4), HORIZON)
         t0 = time.perf_counter()
         agent.fit_model()
         info = agent.improve_policy()
@@ -189,8 +209,15 @@ def measure(case: str, repeats: int) -> dict:
             agent.run(1)
             return agent.history[-1]
 
+        # compile the kernels (if asked for) on the model of one random trial
+        policy = b.make_policy(0) if b.name == "pendulum" else _cartpole_policy()
+        agent = pilco.PILCO(b.make_env(0), policy, b.cost, b.horizon, seed=0,
+                            **{**kw, "n_random_trials": 1})  # fmt: skip
+        agent.run(0)
+        m0, S0 = agent.start_distribution()
+        warm_up(agent.fit_model(), policy, b.cost, m0, S0, b.horizon, tuple(agent.angle_dims))
         t0 = time.perf_counter()
-        rec = run()  # an iteration is long: timed once, no warm-up
+        rec = run()  # an iteration is long: timed once
         out.update(seconds=time.perf_counter() - t0, J=rec.predicted_cost, n=rec.n_data)
         out.update(evaluations=search.get("evaluations"))
         return out
@@ -200,9 +227,10 @@ def measure(case: str, repeats: int) -> dict:
 
 
 # -- the comparison -----------------------------------------------------------------------------
-def in_process(tree: Path, case: str, repeats: int) -> dict | None:
+def in_process(tree: Path, case: str, repeats: int, kernels: str = "numpy") -> dict | None:
     env = {**os.environ, "PYTHONPATH": str(tree), "OMP_NUM_THREADS": "1"}
     env["OPENBLAS_NUM_THREADS"] = env["MKL_NUM_THREADS"] = "1"
+    env["PEGTUTOR_KERNELS"] = kernels
     cmd = [sys.executable, str(HERE / "bench_swing_up.py"), "--worker", case]
     cmd += ["--repeats", str(repeats)]
     res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
@@ -258,6 +286,9 @@ def main() -> None:
     ap.add_argument(
         "--rounds", type=int, default=1, help="alternate the two trees this many times (best kept)"
     )
+    ap.add_argument(
+        "--kernels", choices=("numpy", "compiled"), default="numpy", help="the working tree's"
+    )
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
@@ -273,8 +304,8 @@ def main() -> None:
         ).stdout
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
         print(
-            f"baseline {a.baseline} against the working tree {REPO} (best of {a.repeats}, "
-            f"{a.rounds} alternating round(s))"
+            f"baseline {a.baseline} against the working tree {REPO} with its {a.kernels} "
+            f"kernels (best of {a.repeats}, {a.rounds} alternating round(s))"
         )
         print("| case | baseline s | now s | speed-up | J baseline | J now |")
         print("|---|---|---|---|---|---|")
@@ -286,7 +317,8 @@ def main() -> None:
                 if got is None:
                     break
                 old = min(old, got, key=lambda r: r["seconds"])
-                new = min(new, in_process(REPO, case, a.repeats), key=lambda r: r["seconds"])
+                now = in_process(REPO, case, a.repeats, a.kernels)
+                new = min(new, now, key=lambda r: r["seconds"])
             if got is None:
                 print(f"| {case} | n/a: {a.baseline} has no GPMeanPolicy | | | | |", flush=True)
                 continue
