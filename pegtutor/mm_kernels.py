@@ -23,13 +23,15 @@ into the sums at once, Q never stored.  Two things make it fast:
 - a diagonal pair (a, a) has a symmetric Q (and A): only its upper triangle is computed, half
   the exponentials of that pair (four of the ten pairs for E = 4).
 
-Reproducibility.  Compiled without ``fastmath``: no reassociation of sums and no fused
-multiply-adds (the generated code has none), so each sum is taken in the order the loops
-write and every operation is an IEEE float64 one; the exponential is the polynomial above, not the C library's.  The numbers
-are therefore the same on any x86-64 CPU numba compiles for (AVX2 or AVX-512 vector widths
-change how many lanes run at once, not what each computes), and the same for any number of
-threads (each pair's sums are made by one thread, in one order).  They differ from the NumPy
-path's by rounding (a few 1e-16 relative in each term; ``tests/test_mm_kernels.py`` bounds it).
+Reproducibility.  Compiled with one of ``fastmath``'s licences only, ``contract``: a product
+and the sum that takes it may be one fused multiply-add (rounded once), but no sum is
+reassociated, so each is taken in the order the loops write; the exponential is the polynomial
+above, not the C library's.  The numbers are therefore the same on every x86-64 CPU with FMA
+(every one with AVX2: AVX2 or AVX-512 vector widths change how many lanes run at once, not
+what each computes; a CPU without FMA rounds the products apart and may differ in the last
+bits), and the same for any number of threads (each pair's sums are made by one thread, in
+one order).  They differ from the NumPy path's by rounding (a few 1e-16 relative in each term;
+``tests/test_mm_kernels.py`` bounds it).
 
 Compiling takes a few seconds (45 s on a loaded machine), paid once by each process that takes
 the compiled path.  The kernels are not cached on disk: numba's cache is pickle-based, and the
@@ -80,7 +82,9 @@ def from_bits(typingctx, k):
 
 
 c13, c12, c11, c10, c9, c8, c7, c6, c5, c4, c3, c2 = _TAYLOR
-_jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
+# "contract" only: a multiply and the add that takes its product may be fused into one FMA
+# instruction (one rounding instead of two; 20 % less time in the pair sums); no reassociation
+_jit = numba.njit(nogil=True, fastmath={"contract"}, error_model="numpy")
 
 
 @_jit

@@ -19,6 +19,10 @@ from pegtutor.gp import GaussianProcess
 from pegtutor.pilco import rollout
 from pegtutor.policies import GPMeanPolicy, RBFPolicy
 
+# one worker runs every test of the compiled kernels: each process compiles them once (numba
+# takes seconds to tens of seconds), so they are compiled once in a CI run, not once a worker
+pytestmark = pytest.mark.xdist_group("compiled-kernels")
+
 
 def gp_of(n: int, D_in: int, E: int, seed: int) -> GaussianProcess:
     rng = np.random.default_rng(seed)

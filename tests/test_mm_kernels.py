@@ -18,6 +18,10 @@ from pegtutor.gp import GaussianProcess
 from pegtutor.parallel import thread_limit
 from pegtutor.sparse_gp import SparseGP
 
+# one worker runs every test of the compiled kernels: each process compiles them once (numba
+# takes seconds to tens of seconds), so they are compiled once in a CI run, not once a worker
+pytestmark = pytest.mark.xdist_group("compiled-kernels")
+
 FIELDS = tuple(mm_module.MomentMatch.__dataclass_fields__)
 
 

@@ -15,6 +15,10 @@ import pytest
 from pegtutor import policy_kernels
 from pegtutor.policies import GPMeanPolicy, LinearPolicy, RBFPolicy
 
+# one worker runs every test of the compiled kernels: each process compiles them once (numba
+# takes seconds to tens of seconds), so they are compiled once in a CI run, not once a worker
+pytestmark = pytest.mark.xdist_group("compiled-kernels")
+
 FIELDS = (
     "mean",
     "cov",

@@ -14,6 +14,10 @@ from pegtutor.costs import ConstrainedCost, SaturatingCost
 from pegtutor.experiments.pilco_arm import COST_WIDTHS
 from pegtutor.scene import default_scene, obstacle_scene
 
+# one worker runs every test of the compiled kernels: each process compiles them once (numba
+# takes seconds to tens of seconds), so they are compiled once in a CI run, not once a worker
+pytestmark = pytest.mark.xdist_group("compiled-kernels")
+
 pytest.importorskip("numba")
 
 RTOL = 1e-12  # compiled against NumPy: rounding only
