@@ -1,4 +1,4 @@
-"""Compiled kernels for moment matching's per-pair n x n sums (numba).
+"""Moment matching by compiled loops (numba): the per-pair n x n sums, and the steps around them.
 
 :func:`pegtutor.moment_matching.moment_match` spends its time, at the sizes PILCO uses
 (n = 200-400 points, E = 4 outputs, ten output pairs), in one n x n matrix per pair of outputs
@@ -33,11 +33,17 @@ bits), and the same for any number of threads (each pair's sums are made by one 
 one order).  They differ from the NumPy path's by rounding (a few 1e-16 relative in each term;
 ``tests/test_mm_kernels.py`` bounds it).
 
-Compiling takes a few seconds (45 s on a loaded machine), paid once by each process that takes
-the compiled path.  The kernels are not cached on disk: numba's cache is pickle-based, and the
-course saves nothing with pickle (:func:`pegtutor.qlearning_loops.compiled_kernel` makes the same
-choice).  The path is chosen by :func:`pegtutor.moment_matching.moment_match`: the NumPy one by
-default, this one with ``PEGTUTOR_KERNELS=compiled``.  Not taught in a notebook: ``07_moment_matching.ipynb`` reads the NumPy path.
+The rest of moment matching (the mean, the input-output covariance, the factors of every
+pair's log Q, and after the sums every derivative) is compiled too (:func:`front`,
+:func:`back`; :func:`moment_match` calls the three), so that a call costs three compiled
+calls and no small numpy ones.
+
+Compiling takes 15-20 s (more on a loaded machine), paid once by each process that takes the
+compiled path.  The kernels are not cached on disk: numba's cache is pickle-based, and the
+course saves nothing with pickle (:func:`pegtutor.qlearning_loops.compiled_kernel` makes the
+same choice).  The path is chosen by :func:`pegtutor.moment_matching.moment_match`: the NumPy
+one by default, this one with ``PEGTUTOR_KERNELS=compiled``.  Not taught in a notebook:
+``07_moment_matching.ipynb`` reads the NumPy path.
 """
 
 from __future__ import annotations
@@ -419,8 +425,28 @@ def front(X, m, S, beta, ell2, sf, ia, ib):
 
 
 @_jit
-def back(nu, S, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
-         gain, cross):
+def back(
+    nu,
+    S,
+    P,
+    nuP,
+    w,
+    mean,
+    Pg,
+    cross_cov,
+    Z,
+    Lab,
+    Rinv,
+    ia,
+    ib,
+    sum_A,
+    r,
+    c,
+    ZaAZb,
+    ell2,
+    gain,
+    cross,
+):
     """The derivatives of the moments (the NumPy path's ``# ---- derivatives`` section)."""
     n, D = nu.shape
     E, Pn = mean.size, ia.size
@@ -467,8 +493,9 @@ def back(nu, S, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, 
             for k in range(D):  # term1, then symmetrised in the last two axes
                 for l in range(D):
                     for q in range(D):
-                        t1 = 0.5 * (ell2[a, k] * P[a, k, l] * Pg[a, q]
-                                    + ell2[a, k] * P[a, k, q] * Pg[a, l])
+                        t1 = 0.5 * (
+                            ell2[a, k] * P[a, k, l] * Pg[a, q] + ell2[a, k] * P[a, k, q] * Pg[a, l]
+                        )
                         dcross_dS[k, a, l, q] += t1
             for k in range(D):
                 for l in range(D):

@@ -48,13 +48,13 @@ batches, each a few stacked (k, n, n) numpy calls; for a GP of at least ``THREAD
 points each thread takes a batch (:func:`pegtutor.parallel.thread_map`), with the same
 numbers, bit for bit, as one batch of all of them.
 
-Two paths compute each pair's n x n sums: the NumPy code below (``pairs`` in
-:func:`moment_match_unchecked`), the one ``07_moment_matching.ipynb`` reads and the default,
-and the same sums from compiled loops, :mod:`pegtutor.mm_kernels` (numba; no n x n array is
-stored, half of a diagonal pair's matrix is computed), chosen with the environment variable
-``PEGTUTOR_KERNELS=compiled``.  They agree to rounding (``tests/test_mm_kernels.py``), not
-bit for bit, so the compiled path stays opt-in until the course's seed tables are measured on
-it.
+Two paths compute it: the NumPy code below, the one ``07_moment_matching.ipynb`` reads and the
+default, and compiled loops, :mod:`pegtutor.mm_kernels` (numba: the steps before and after
+the pair sums as loops too, no n x n array stored, half of a diagonal pair's matrix
+computed), chosen with the environment variable ``PEGTUTOR_KERNELS=compiled`` (with the
+policies', angles', costs' and chain rule's kernels, :func:`pegtutor.numerics.compiled_kernels`).
+They agree to rounding (``tests/test_mm_kernels.py``), not bit for bit, so the compiled path
+stays opt-in until the course's seed tables are measured on it.
 
 The check against Monte Carlo draws (sample moments, z-scores) is in
 :mod:`pegtutor.mm_monte_carlo`, re-exported here.

@@ -47,10 +47,10 @@ def derivatives(D: int, P: int, seed: int):
     return rng.standard_normal((D, P)), 0.5 * (dS + dS.transpose(1, 0, 2))
 
 
-def cartpole_case(seed: int):
+def cartpole_case(seed: int, n: int = 60):
     """The cart-pole's step: state 4 with the angle at 3, the GP-mean policy on 5 inputs."""
     b = cartpole_swingup()
-    return gp_of(60, 6, 4, seed), b.make_policy(seed), (3,), 4
+    return gp_of(n, 6, 4, seed), b.make_policy(seed), (3,), 4
 
 
 def arm_case(seed: int):
@@ -85,9 +85,9 @@ def test_the_compiled_chain_rule_equals_the_numpy_one(case, seed, monkeypatch):
         assert np.abs(u - v).max() <= 1e-12 * np.abs(u).max(), np.abs(u - v).max()
 
 
-def cartpole_rollout(compiled: bool, monkeypatch, policy=None, grad=True):
+def cartpole_rollout(compiled: bool, monkeypatch, policy=None, grad=True, n=60):
     monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled" if compiled else "numpy")
-    gp, p, angle_dims, _ = cartpole_case(3)
+    gp, p, angle_dims, _ = cartpole_case(3, n)
     policy = p if policy is None else policy
     m0, S0 = np.zeros(4), np.diag([0.1**2] * 4)
     return rollout(gp, policy, cartpole_swingup().cost, m0, S0, 40, grad=grad,
@@ -122,3 +122,16 @@ def test_a_compiled_rollouts_gradient_equals_finite_differences(monkeypatch):
 
 def test_gp_mean_policy_case_is_the_cartpoles():
     assert isinstance(cartpole_case(0)[1], GPMeanPolicy)
+
+
+def test_a_compiled_rollout_repeats_bit_for_bit_on_any_number_of_threads(monkeypatch):
+    from pegtutor.parallel import thread_limit
+
+    runs = []
+    for threads in (1, 2, 1):  # 150 points: moment matching shares its pairs among threads
+        with thread_limit(threads):
+            runs.append(cartpole_rollout(True, monkeypatch, n=150))
+    for other in runs[1:]:
+        assert other.J == runs[0].J
+        np.testing.assert_array_equal(other.dJ, runs[0].dJ)
+        np.testing.assert_array_equal(other.covs, runs[0].covs)

@@ -204,16 +204,23 @@ def compare_moment_matching(repeats: int, rounds: int, pilco_dir: str) -> None:
 
 
 # -- one cart-pole iteration ----------------------------------------------------------------------
-def python_iteration(seed: int, n_restarts: int = 0) -> dict:
+def python_iteration(seed: int, n_restarts: int = 0, kernels: str = "numpy") -> dict:
     """One learned cart-pole iteration at 40 points (the benchmark's settings, with
-    ``n_restarts`` extra starts of the search: 0 is the original's one)."""
+    ``n_restarts`` extra starts of the search: 0 is the original's one), on the NumPy or the
+    compiled kernels (compiled before the clock starts, by one short rollout each way)."""
     import pegtutor.pilco as pilco
     from pegtutor.benchmarks import cartpole_swingup
 
+    os.environ["PEGTUTOR_KERNELS"] = kernels
     b = cartpole_swingup(n_restarts=n_restarts)
     kw = {**b.pilco_kwargs, "progress": False}
     agent = pilco.PILCO(b.make_env(seed), b.make_policy(seed), b.cost, b.horizon, seed=seed, **kw)
     agent.run(0)  # the random trial: 40 points
+    if kernels == "compiled":
+        m0, S0 = agent.start_distribution()
+        for grad in (True, False):
+            pilco.rollout(agent.fit_model(), agent.policy, b.cost, m0, S0, 2, grad=grad,
+                          var=not grad, angle_dims=(3,), noise=False)  # fmt: skip
     t0 = time.perf_counter()
     agent.run(1)
     return {"seconds": time.perf_counter() - t0, "n": int(agent.history[-1].n_data)}
@@ -264,6 +271,16 @@ def compare_iteration(pilco_dir: str) -> None:
         "the same iteration with the benchmark's two starts of the search "
         f"(CARTPOLE_SEARCH_RESTARTS = 1), seeds 0 and 1: {two[0]:.1f} s, {two[1]:.1f} s"
     )
+    fast = [in_worker(["iteration", "0", "0", "compiled"]) for _ in range(3)]
+    med_c = float(np.median([r["seconds"] for r in fast]))
+    each = ", ".join(f"{r['seconds']:.1f}" for r in fast)
+    print(
+        f"on the compiled kernels (PEGTUTOR_KERNELS=compiled), one start: {med_c:.1f} s "
+        f"(median of {each}): {theirs / med_c:.1f}x pilco-matlab's, {med / med_c:.1f}x the "
+        "NumPy kernels'"
+    )
+    two = [in_worker(["iteration", str(s), "1", "compiled"])["seconds"] for s in (0, 1)]
+    print(f"  with two starts, seeds 0 and 1: {two[0]:.1f} s, {two[1]:.1f} s")
 
 
 def main() -> None:
@@ -282,7 +299,10 @@ def main() -> None:
 
             print(json.dumps({"terms": term_scale(full_gp(rest[0])[0])}))
         else:
-            print(json.dumps(python_iteration(*map(int, rest))))
+            seed, *more = rest
+            n_restarts = int(more[0]) if more else 0
+            kernels = more[1] if len(more) > 1 else "numpy"
+            print(json.dumps(python_iteration(int(seed), n_restarts, kernels)))
         return
     pilco_dir = os.environ.get("PILCO_MATLAB")
     if not pilco_dir or not (Path(pilco_dir) / "gp" / "gp0d.m").is_file():

@@ -101,8 +101,11 @@ def warm_up(gp, policy, cost, m0, S0, horizon: int, angle_dims=()) -> None:
     """With the compiled kernels: compile them before the clock starts (one rollout with and
     one without the gradient, as a policy search and a prediction make)."""
     import pegtutor.pilco as pilco
-    from pegtutor.numerics import compiled_kernels
 
+    try:
+        from pegtutor.numerics import compiled_kernels
+    except ImportError:  # a baseline from before the compiled kernels
+        return
     if compiled_kernels():
         for grad in (True, False):
             pilco.rollout(gp, policy, cost, m0, S0, 2, grad=grad, var=not grad,
@@ -110,9 +113,10 @@ def warm_up(gp, policy, cost, m0, S0, horizon: int, angle_dims=()) -> None:
 
 
 def measure(case: str, repeats: int) -> dict:
+    import pegtutor
     import pegtutor.pilco as pilco
 
-    out = {"pegtutor": str(Path(pilco.__file__).parents[1])}
+    out = {"pegtutor": str(Path(pegtutor.__file__).parents[1])}
     if case == "arm":
         from bench_pilco import HORIZON, N_DATA, arm_data
 
