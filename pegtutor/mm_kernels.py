@@ -54,6 +54,8 @@ from llvmlite import ir
 from numba import types
 from numba.extending import intrinsic
 
+from pegtutor.parallel import thread_map
+
 __all__ = ["exp", "moment_match", "pair_sums"]
 
 # exp(x) = 2^k exp(r), x = k ln 2 + r, |r| <= ln 2 / 2 (fdlibm's split of ln 2: k ln2_hi exact)
@@ -574,8 +576,6 @@ def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) ->
     threads, each pair's sums made by one thread in one order) and :func:`back` (the
     covariance's derivatives and the rest).
     """
-    from pegtutor.parallel import thread_map
-
     beta, Kinv = np.ascontiguousarray(gp.beta_), np.ascontiguousarray(gp.Kinv_)
     E = beta.shape[0]
     ell2 = np.ascontiguousarray(gp.lengthscales**2, dtype=float).reshape(E, -1)
@@ -592,14 +592,11 @@ def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) ->
     ZaAZb = np.empty((Pn, D, D))
     grad = bool(grad)
     t = max(1, min(int(threads), Pn))
-    shares = [np.arange(k, Pn, t, dtype=np.int64) for k in range(t)]
-    if t == 1:
-        pairs(shares[0], ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb)
-    else:
-        thread_map(
-            lambda ps: pairs(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb),
-            shares,
-        )
+    shares = [np.arange(k, Pn, t, dtype=np.int64) for k in range(t)]  # one share: this thread
+    thread_map(
+        lambda ps: pairs(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb),
+        shares,
+    )
     cov = np.empty((E, E))
     second = sum_A + np.where(ia == ib, sf[ia], 0.0)  # E[f_a f_b] + delta_ab E[var_a]
     cov[ia, ib] = second

@@ -165,7 +165,7 @@ def kill_rounds(cfg: Config, tmp_path, rng, min_kills: int = 0, max_rounds: int 
 @pytest.mark.slow
 def test_killed_saves_always_load_and_resume_to_the_uninterrupted_run(tmp_path):
     rng = np.random.default_rng(14)
-    saves = kill_rounds(SAVES, tmp_path / "saves", rng, min_kills=30, max_rounds=8)
+    saves = kill_rounds(SAVES, tmp_path / "saves", rng, min_kills=30, max_rounds=16)
     search = kill_rounds(SEARCH, tmp_path / "search", rng)
     total = {k: saves[k] + search[k] for k in saves}
     print("kill test:", total, "(saves:", saves, "search:", search, ")")

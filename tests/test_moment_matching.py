@@ -9,6 +9,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad
 
 import pegtutor.moment_matching as mm_module
+from pegtutor import mm_kernels
 from pegtutor.gp import GaussianProcess
 from pegtutor.moment_matching import moment_match, plot_figure_3_2
 from pegtutor.parallel import thread_limit
@@ -182,6 +183,7 @@ def test_the_output_pairs_on_two_threads_give_the_one_thread_numbers_bit_for_bit
         return real(fn, items)
 
     monkeypatch.setattr(mm_module, "thread_map", spy)
+    monkeypatch.setattr(mm_kernels, "thread_map", spy)  # the compiled path's own call
     real_from_n = mm_module.THREADS_FROM_N
     m, S = random_gaussian(3, scale=0.5)
     small = make_gp(n=20, D=3, E=4)
