@@ -56,7 +56,7 @@ from numba.extending import intrinsic
 
 from pegtutor.parallel import thread_map
 
-__all__ = ["exp", "moment_match", "pair_sums"]
+__all__ = ["exp", "moment_match"]
 
 # exp(x) = 2^k exp(r), x = k ln 2 + r, |r| <= ln 2 / 2 (fdlibm's split of ln 2: k ln2_hi exact)
 _LOG2E = 1.4426950408889634
@@ -220,6 +220,14 @@ def one_pair(p, a, b, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb):
 
 @_jit
 def pairs(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb):
+    """The sums of the output pairs ``ps`` (a thread's share) into their rows of the outputs.
+
+    ``ia, ib`` (P,) the pairs' outputs a <= b; ``left`` (P, n, D + 2) and ``rightT``
+    (P, D + 2, n) the factors of log Q_ij = left_i . rightT[:, j] (:func:`front`); ``beta``
+    (E, n), ``Kinv`` (E, n, n), ``Z`` (E, n, D) rows Lambda_a^-1 nu_i.  Row p of ``sum_A``
+    (P,), ``r``, ``c`` (P, n) and ``ZaAZb`` (P, D, D) gets sum(A), A 1, A^T 1 and Za^T A Zb of
+    pair p (the last three only with ``grad``).
+    """
     for k in range(ps.size):
         p = ps[k]
         one_pair(p, ia[p], ib[p], left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb)
@@ -232,58 +240,6 @@ def exp(x: np.ndarray) -> np.ndarray:
     out = np.empty_like(x)
     exp_array(x.reshape(-1), out.reshape(-1))
     return out
-
-
-def pair_sums(
-    ps: np.ndarray,
-    ia: np.ndarray,
-    ib: np.ndarray,
-    left: np.ndarray,
-    rightT: np.ndarray,
-    beta: np.ndarray,
-    Kinv: np.ndarray,
-    Z: np.ndarray,
-    grad: bool,
-    sum_A: np.ndarray,
-    r: np.ndarray,
-    c: np.ndarray,
-    ZaAZb: np.ndarray,
-) -> None:
-    """The sums of the output pairs ``ps`` into their rows of the output arrays.
-
-    Parameters
-    ----------
-    ps
-        (k,) int64 indices of the pairs to compute (a thread's share).
-    ia, ib
-        (P,) the pairs' outputs a <= b (``numpy.triu_indices(E)``).
-    left, rightT
-        (P, n, D + 2) and (P, D + 2, n): the augmented factors of
-        :func:`pegtutor.moment_matching.moment_match_unchecked` (``rightT`` transposed), log Q_ij =
-        left_i . rightT[:, j].
-    beta, Kinv, Z
-        (E, n) weights, (E, n, n) (K_a + sigma_a^2 I)^-1, (E, n, D) rows Lambda_a^-1 nu_i.
-    grad
-        Also the row sums, column sums and Za^T A Zb (else only ``sum_A``).
-    sum_A, r, c, ZaAZb
-        Outputs (P,), (P, n), (P, n), (P, D, D): row p gets sum(A), A 1, A^T 1, Za^T A Zb of
-        pair p (``r``, ``c``, ``ZaAZb`` only with ``grad``).
-    """
-    pairs(
-        np.ascontiguousarray(ps, dtype=np.int64),
-        ia.astype(np.int64),
-        ib.astype(np.int64),
-        np.ascontiguousarray(left),
-        np.ascontiguousarray(rightT),
-        np.ascontiguousarray(beta),
-        np.ascontiguousarray(Kinv),
-        np.ascontiguousarray(Z),
-        bool(grad),
-        sum_A,
-        r,
-        c,
-        ZaAZb,
-    )
 
 
 # -- the whole of moment matching, around the pair sums ------------------------------------------

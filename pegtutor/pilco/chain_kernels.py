@@ -97,6 +97,12 @@ def symmetrised(dS1):  # (dS1 + dS1^T) / 2 over the first two axes
 
 
 @_jit
+def step_end(dm, dS, dmuD, dSD, dCxd):  # Eq 3-13, 3-14 differentiated: dm1, dS1 (symmetrised)
+    dS1 = dS + dSD + dCxd + dCxd.transpose(1, 0, 2)
+    return dm + dmuD, symmetrised(dS1)
+
+
+@_jit
 def policy_chain(pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p, dmp, dSp):
     dmu_u = td2(pdm_m, dmp) + td_S2(pdm_S, dSp) + pdm_p
     dSu = td3(pdc_m, dmp) + td_S3(pdc_S, dSp) + pdc_p
@@ -137,9 +143,7 @@ def plain_chain(
     dSD = td3(mdc_m, dmt) + td_S3(mdc_S, dSt)
     dCr = td3(mdx_m, dmt) + td_S3(mdx_S, dSt)
     dCxd = dCr[:D]
-    dm1 = dm + dmuD
-    dS1 = dS + dSD + dCxd + dCxd.transpose(1, 0, 2)
-    return dm1, symmetrised(dS1)
+    return step_end(dm, dS, dmuD, dSD, dCxd)
 
 
 @_jit
@@ -230,6 +234,4 @@ def angles_chain(
                 for j in range(Dt):
                     s += dCx_in[i, j, p] * K[j, e] + Cx_in[i, j] * dK[j, e, p]
                 dCxd[i, e, p] = s
-    dm1 = dm + dmuD
-    dS1 = dS + dSD + dCxd + dCxd.transpose(1, 0, 2)
-    return dm1, symmetrised(dS1)
+    return step_end(dm, dS, dmuD, dSD, dCxd)
