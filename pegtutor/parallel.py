@@ -57,6 +57,8 @@ _STATE: dict[str, Any] = {"n_jobs": 1, "scheduler": None}
 # n: thread_limit's value (None: see current_threads); the pool, the process that made it, its size
 _THREADS: dict[str, Any] = {"n": None, "pool": None, "pid": None, "size": 0}
 _POOL_NAME = "pegtutor-thread"
+# per thread: True while it runs a share of a thread_map (a nested map then runs in it alone)
+_INSIDE = threading.local()
 
 
 class SeedFailed(RuntimeError):
@@ -140,9 +142,12 @@ DEFAULT_MAX_THREADS = 4
 def current_threads() -> int:
     """The number of threads :func:`thread_map` uses now.
 
-    What :func:`thread_limit` (or a worker of :func:`map_seeds`) set; else the environment
+    1 inside a call of :func:`thread_map` (the cores are taken by its shares); else what
+    :func:`thread_limit` (or a worker of :func:`map_seeds`) set; else the environment
     variable ``PEGTUTOR_THREADS``; else :func:`cpu_count`, at most ``DEFAULT_MAX_THREADS``.
     """
+    if getattr(_INSIDE, "share", False):
+        return 1
     if _THREADS["n"] is not None:
         return _THREADS["n"]
     env = os.environ.get("PEGTUTOR_THREADS", "").strip()
@@ -171,12 +176,13 @@ def thread_map(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
     Worth it only for calls that spend their time in numpy (which releases the GIL) and write
     nothing another call reads.  Thread ``k`` of ``n`` makes the calls ``k, k + n, ...`` in
     turn, this thread taking the first share; with one thread, one item, or from inside a
-    call, they all run in this thread.  The results come back in the order of ``items``; an
+    call (in any of the threads: there :func:`current_threads` is 1), they all run in this
+    thread.  The results come back in the order of ``items``; an
     exception in a call is raised here, once every share has finished.
     """
     items = list(items)
     n = min(current_threads(), len(items))
-    if n <= 1 or threading.current_thread().name.startswith(_POOL_NAME):  # no nesting
+    if n <= 1:  # (inside a share current_threads() is 1: no nesting)
         return [fn(item) for item in items]
     from concurrent.futures import ThreadPoolExecutor, wait
 
@@ -189,7 +195,11 @@ def thread_map(fn: Callable[[Any], Any], items: Iterable[Any]) -> list[Any]:
         _THREADS.update(pool=pool, pid=os.getpid(), size=n - 1)
 
     def share(k: int) -> list[Any]:
-        return [fn(item) for item in items[k::n]]
+        _INSIDE.share = True
+        try:
+            return [fn(item) for item in items[k::n]]
+        finally:
+            _INSIDE.share = False
 
     futures = [pool.submit(share, k) for k in range(1, n)]
     try:

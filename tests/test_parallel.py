@@ -213,12 +213,15 @@ def test_thread_map_with_one_thread_or_inside_a_call_stays_in_the_calling_thread
     with thread_limit(1):
         assert thread_map(lambda i: threading.current_thread().name, range(4)) == [me] * 4
 
-    def outer(i: int) -> list[str]:  # a nested map runs in the worker's own thread
-        return thread_map(lambda j: threading.current_thread().name, range(3))
+    def outer(i: int) -> tuple[int, list[str]]:  # a nested map runs in its caller's thread
+        return current_threads(), thread_map(lambda j: threading.current_thread().name, range(3))
 
     with thread_limit(2):
         inner = thread_map(outer, range(2))
-    assert len(set(inner[1])) == 1 and inner[1][0] != me
+        assert current_threads() == 2  # and outside the map, the setting again
+    assert [t for t, _ in inner] == [1, 1]  # inside a share there is one thread
+    assert inner[0][1] == [me] * 3  # this thread's share did not queue on the busy pool
+    assert len(set(inner[1][1])) == 1 and inner[1][1][0] != me
 
 
 def test_thread_map_raises_a_calls_error_after_every_share_has_finished():

@@ -551,6 +551,59 @@ def test_policy_search_rejects_overflowing_steps_and_reports_jitter(linear_model
     assert out["J"] < real_rollout(linear_model, policies()["rbf"], cost, M0, S0, 5).J
 
 
+def test_the_starts_of_a_search_share_the_threads_with_the_same_numbers(linear_model, monkeypatch):
+    """Restarts run side by side on two threads give the one-thread search's numbers bit for
+    bit, count each evaluation's jitter in its own thread, and leave the filters as they were."""
+    import threading
+
+    from pegtutor.parallel import thread_limit
+
+    cost = COSTS["saturating"]
+    real_rollout = pilco.search.rollout
+    threads = set()
+
+    def rollout_jittered_in_one_start(*args, **kwargs):  # jitter while the noisy starts run
+        threads.add(threading.current_thread().name)
+        if kwargs and args[1].params[0] != 0.0:
+            warnings.warn("added jitter 1e-12", pilco.RoundingJitterWarning, stacklevel=2)
+        return real_rollout(*args, **kwargs)
+
+    monkeypatch.setattr(pilco.search, "rollout", rollout_jittered_in_one_start)
+    filters = list(warnings.filters)
+    out, params = {}, {}
+    for n in (1, 2):
+        policy = policies()["linear"]
+        policy.params = np.zeros_like(policy.params)
+        threads.clear()
+        with thread_limit(n), pytest.warns(JitterWarning, match="evaluations needed jitter"):
+            out[n] = pilco.optimise_policy(
+                linear_model,
+                policy,
+                cost,
+                M0,
+                S0,
+                6,
+                n_restarts=3,
+                max_iter=15,
+                seed=4,
+                parallel=True,
+            )
+        params[n] = policy.params.copy()
+        assert len(threads) == n  # the starts ran on n threads
+    assert out[1] == out[2] and len(out[2]["runs"]) == 4
+    np.testing.assert_array_equal(params[1], params[2])
+    policy = policies()["linear"]
+    policy.params = np.zeros_like(policy.params)
+    with thread_limit(2), pytest.warns(JitterWarning):  # in turn (NumPy's default): the same
+        assert out[1] == pilco.optimise_policy(
+            linear_model, policy, cost, M0, S0, 6, n_restarts=3, max_iter=15, seed=4
+        )
+    np.testing.assert_array_equal(params[1], policy.params)
+    # the evaluation at the start of zeros never jitters; the noisy starts always do
+    assert 0 < out[2]["jitter"] < out[2]["evaluations"]
+    assert warnings.filters == filters
+
+
 # -- start distributions ----------------------------------------------------------------------------
 class NoisyStartPuck(PuckEnv):
     """The puck whose start position is drawn from N(start, diag(sd^2)) at every reset."""

@@ -34,6 +34,7 @@ import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dpotrf
 
 from pegtutor import validation as check
 from pegtutor.angles import (
@@ -399,10 +400,12 @@ def _gp_step(
     cross-covariance's if ``gain``; with the GP's noise variance if ``noise``); checks that
     the GP predicts D outputs."""
     mt = np.concatenate([m_in, pm.mean])
-    St = _lift_rounding(
-        np.block([[S_in, pm.cross_cov], [pm.cross_cov.T, pm.cov]]),
-        f"joint covariance of ({name}, u)",
-    )
+    Dp = m_in.shape[0]
+    St = np.empty((mt.size, mt.size))  # [[S_in, C], [C^T, Sigma_u]]
+    St[:Dp, :Dp], St[:Dp, Dp:], St[Dp:, :Dp], St[Dp:, Dp:] = (
+        S_in, pm.cross_cov, pm.cross_cov.T, pm.cov
+    )  # fmt: skip
+    St = _lift_rounding(St, f"joint covariance of ({name}, u)")
     mm = _moment_match(gp, mt, St, grad, gain, noise)
     if mm.mean.shape != (D,):
         raise ValueError(
@@ -464,6 +467,9 @@ def _lift_rounding(S: np.ndarray, what: str) -> np.ndarray:
     it is far from PSD."""
     S = (S + S.T) / 2
     scale = float(np.abs(S).max())
+    # positive definite (LAPACK's Cholesky factorisation succeeds: a tenth of eigvalsh's time)
+    if math.isfinite(scale) and dpotrf(S)[1] == 0:
+        return S
     lam = float(np.linalg.eigvalsh(S)[0])
     if lam >= -SYMMETRY_TOL * scale:
         return S
