@@ -129,6 +129,11 @@ class Policy:
         """The squashed moments from a compiled kernel, or None if the policy has none."""
         return None
 
+    def _kernel_args(self, grad: bool) -> tuple | None:
+        """The policy as :func:`pegtutor.policy_kernels.policy_moments` takes it (its first six
+        arguments), or None if the policy has no kernel."""
+        return None
+
     @property
     def n_params(self) -> int:
         """Length of the flat parameter vector."""
@@ -474,6 +479,14 @@ class RBFPolicy(Policy):
         return out
 
     def _compiled_moments(self, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments | None:
+        args = self._kernel_args(grad)
+        if args is None:
+            return None
+        from pegtutor.policy_kernels import moments_from_args
+
+        return moments_from_args(args, m, S, grad)
+
+    def _kernel_args(self, grad: bool) -> tuple | None:
         # only where the moments are this class's or GPMeanPolicy's (a subclass's own
         # _raw_moments has no kernel)
         own = type(self)._raw_moments
@@ -483,12 +496,10 @@ class RBFPolicy(Policy):
             jac = self._weight_jacobian() if grad else None
         else:
             return None
-        from pegtutor.policy_kernels import rbf_moments  # numba, imported on first use
+        from pegtutor.policy_kernels import kernel_args  # numba, imported on first use
 
         squash = None if self.u_max is None else self.squash
-        return rbf_moments(
-            self.centres, self.weights, self.lengthscales, self.u_max, squash, m, S, grad, jac
-        )
+        return kernel_args(self.centres, self.weights, self.lengthscales, self.u_max, squash, jac)
 
     def to_dict(self) -> dict:
         """JSON-ready description (:meth:`Policy.from_dict` rebuilds the policy)."""

@@ -54,7 +54,7 @@ import numpy as np
 
 from pegtutor.policy_moments import PolicyMoments
 
-__all__ = ["SQUASH_CODES", "rbf_moments"]
+__all__ = ["SQUASH_CODES", "kernel_args", "moments_from_args", "rbf_moments"]
 
 _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
 
@@ -579,6 +579,37 @@ def policy_moments(C, Y, ell, jac, u_max, squash, m, S, grad):
     )
 
 
+def kernel_args(
+    C: np.ndarray,
+    Y: np.ndarray,
+    ell: np.ndarray,
+    u_max: np.ndarray | None,
+    squash: str | None,
+    jacobian: np.ndarray | None = None,
+) -> tuple:
+    """The policy's first six arguments of :func:`policy_moments`, ``(C, Y, ell, jac, amp,
+    code)``, in the array types it is compiled for (C-contiguous float64; ``jac`` read-only);
+    the arguments as :func:`rbf_moments` takes them."""
+    C = np.ascontiguousarray(C, dtype=float)
+    Y = np.ascontiguousarray(Y, dtype=float)
+    F = Y.shape[1]
+    if u_max is None or squash is None:
+        code, amp = 0, np.ones(F)
+    else:
+        code = SQUASH_CODES[squash]
+        amp = u_max
+        if not (isinstance(amp, np.ndarray) and amp.shape == (F,) and amp.dtype == float):
+            amp = np.ascontiguousarray(np.broadcast_to(np.asarray(u_max, dtype=float), (F,)))
+    if jacobian is None:
+        jac = _NO_JACOBIAN
+    else:
+        jac = np.ascontiguousarray(jacobian, dtype=float)
+        if jac.flags.writeable:  # one compiled signature: read-only, as the policy keeps it
+            jac = jac.view()
+            jac.flags.writeable = False
+    return C, Y, np.ascontiguousarray(ell, dtype=float), jac, amp, code
+
+
 def rbf_moments(
     C: np.ndarray,
     Y: np.ndarray,
@@ -613,34 +644,13 @@ def rbf_moments(
     PolicyMoments
         As :meth:`pegtutor.policies.Policy.moments_unchecked` on the NumPy path, to rounding.
     """
-    C = np.ascontiguousarray(C, dtype=float)
-    Y = np.ascontiguousarray(Y, dtype=float)
-    F = Y.shape[1]
-    if u_max is None or squash is None:
-        code, amp = 0, np.ones(F)
-    else:
-        code = SQUASH_CODES[squash]
-        amp = u_max
-        if not (isinstance(amp, np.ndarray) and amp.shape == (F,) and amp.dtype == float):
-            amp = np.ascontiguousarray(np.broadcast_to(np.asarray(u_max, dtype=float), (F,)))
-    if jacobian is None:
-        jac = _NO_JACOBIAN
-    else:
-        jac = np.ascontiguousarray(jacobian, dtype=float)
-        if jac.flags.writeable:  # one compiled signature: read-only, as the policy keeps it
-            jac = jac.view()
-            jac.flags.writeable = False
-    fields = policy_moments(
-        C,
-        Y,
-        np.ascontiguousarray(ell, dtype=float),
-        jac,
-        amp,
-        code,
-        np.ascontiguousarray(m, dtype=float),
-        np.ascontiguousarray(S, dtype=float),
-        bool(grad),
-    )
+    return moments_from_args(kernel_args(C, Y, ell, u_max, squash, jacobian), m, S, grad)
+
+
+def moments_from_args(args: tuple, m: np.ndarray, S: np.ndarray, grad: bool) -> PolicyMoments:
+    """:func:`rbf_moments` of a policy given as :func:`kernel_args` gives it."""
+    m, S = np.ascontiguousarray(m, dtype=float), np.ascontiguousarray(S, dtype=float)
+    fields = policy_moments(*args, m, S, bool(grad))
     if not grad:
         return PolicyMoments(*fields[:3])
     return PolicyMoments(*fields)

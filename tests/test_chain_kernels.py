@@ -13,6 +13,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+import pegtutor.pilco.fused_step as fused_step
 import pegtutor.pilco.propagation as propagation
 from pegtutor.benchmarks import cartpole_swingup
 from pegtutor.gp import GaussianProcess
@@ -63,6 +64,7 @@ def arm_case(seed: int):
 
 def one_step(gp, policy, m, S, dm, dS, angle_dims, compiled_chain: bool, monkeypatch):
     monkeypatch.setattr(propagation, "compiled_kernels", lambda: compiled_chain)
+    monkeypatch.setattr(fused_step, "angles_step", lambda *args: None)  # (its own test)
     return propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, False)
 
 

@@ -179,6 +179,12 @@ def _propagate_angles(gp, policy, m, S, dm, dS, angle_dims, noise=True):
     The derivatives follow the same chain by the product rule.
     """
     grad = dm is not None
+    if grad and compiled_kernels():  # the whole step as one compiled call, where it applies
+        from pegtutor.pilco.fused_step import angles_step
+
+        fused = angles_step(gp, policy, m, S, dm, dS, angle_dims, noise)
+        if fused is not None:
+            return fused
     D = m.shape[0]
     # a tip cost at (m, S) has just asked for the same moments: they are not computed twice
     tm = trig_moments_unchecked(m, S, angle_dims, grad=grad)

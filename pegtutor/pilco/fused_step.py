@@ -1,0 +1,223 @@
+"""One step of long-term prediction with angles, with its derivatives, as one compiled call.
+
+:func:`pegtutor.pilco.propagation.propagate` with angles (the swing-ups' step) makes, on the
+compiled kernels, six compiled calls: the angles' moments, the policy's, the three of moment
+matching and the chain rule.  Between them sit about forty small numpy calls and the
+arguments' checks at each call's entry: at the swing-ups' sizes (n = 40 to 200 points) as
+much time as the kernels themselves, and all of it holding the GIL, so that two policy
+searches side by side (:func:`pegtutor.pilco.optimise_policy`) waited on each other.
+:func:`angles_step` makes the same step as one call: the same kernels, called from compiled
+code, in the order of :func:`pegtutor.pilco.propagation._propagate_angles`, whose comments name
+the equations; the few products between them (``Cov[z_p]^-1 Cov[z_p, u]`` and the
+covariances built from it) are loops, so the numbers agree with the step of six calls to
+rounding (``tests/test_fused_step.py``).
+
+It takes the step only where it can, and where it is faster: a GP model of fewer than
+:data:`FUSED_BELOW_N` points (weight inputs), a policy with a compiled kernel
+(:class:`pegtutor.policies.RBFPolicy`, :class:`pegtutor.policies.GPMeanPolicy`), a gradient
+asked for, and joint and next covariances that are positive definite (a Cholesky factor
+exists).  Anything else (a covariance that rounding left a little indefinite, which the
+six-call step lifts with a warning, or a dimension that does not match, which it names)
+returns None, and the caller takes the six-call step.  Chosen with the other compiled kernels,
+``PEGTUTOR_KERNELS=compiled`` (:func:`pegtutor.numerics.compiled_kernels`).
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+from pegtutor.angles import _angle_array, input_dims
+from pegtutor.gp import GPModel
+from pegtutor.mm_kernels import back, front, inv_logdet, pairs
+from pegtutor.pilco.chain_kernels import angles_chain, gemm
+from pegtutor.policy_kernels import policy_moments
+from pegtutor.step_kernels import trig_moments
+
+__all__ = ["angles_step"]
+
+_jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
+
+#: The fused step is taken for models of fewer points than this.  Its output pairs are summed on
+#: one thread, where the six-call step shares them among the threads from 100 points; one
+#: cart-pole J + dJ (40 steps, its GP-mean policy, 26 December 2026, two threads) took 19.7 ms
+#: fused against 34.8 ms at n = 40, 87.6 against 95.7 ms at n = 200, but 174 against 125 ms at
+#: n = 300 (FITC; on one thread 178 against 169 ms).  The choice depends on n alone, never on
+#: the number of threads, so that the numbers do not either.
+FUSED_BELOW_N = 250
+
+
+@_jit
+def positive_definite(A):
+    """True if the Cholesky factorisation of the symmetric ``A`` succeeds (all pivots > 0)."""
+    n = A.shape[0]
+    L = np.zeros((n, n))
+    for j in range(n):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:  # (NaN too)
+            return False
+        L[j, j] = np.sqrt(s)
+        for i in range(j + 1, n):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+    return True
+
+
+@_jit
+def symmetrised(A):  # (A + A^T) / 2, as numpy computes it
+    n = A.shape[0]
+    out = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            out[i, j] = (A[i, j] + A[j, i]) / 2
+    return out
+
+
+@_jit
+def ia_ib(E):  # the output pairs a <= b, row by row (numpy's triu_indices(E))
+    Pn = E * (E + 1) // 2
+    ia = np.empty(Pn, dtype=np.int64)
+    ib = np.empty(Pn, dtype=np.int64)
+    p = 0
+    for a in range(E):
+        for b in range(a, E):
+            ia[p], ib[p] = a, b
+            p += 1
+    return ia, ib
+
+
+@_jit
+def step_kernel(
+    m, S, dm, dS, A, ip, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf, noise_var, noise
+):
+    """``(ok, m1, S1, dm1, dS1, mean_u, cov_u)`` of one step with angles; ``ok`` False (and the
+    rest meaningless) where a covariance is not positive definite."""
+    D = m.shape[0]
+    Dp = ip.size
+    # 1. z = (x, sin x_A, cos x_A) and the part z_p the policy and the GP read
+    mz, Sz, tdm_m, tdm_S, tdc_m, tdc_S = trig_moments(m, S, A, True)
+    mp = np.empty(Dp)
+    Sp = np.empty((Dp, Dp))
+    Szx = np.empty((D, Dp))  # Cov[x, z_p]
+    for u in range(Dp):
+        mp[u] = mz[ip[u]]
+        for v in range(Dp):
+            Sp[u, v] = Sz[ip[u], ip[v]]
+        for i in range(D):
+            Szx[i, u] = Sz[i, ip[u]]
+    # 2. the policy's moments, and Cov[x, u] = Cov[x, z_p] Cov[z_p]^-1 Cov[z_p, u] (ridged)
+    mu, Su, Cpu, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p = policy_moments(
+        C, Y, ell, jac, amp, code, mp, Sp, True
+    )
+    F = mu.shape[0]
+    top = Sp[0, 0]
+    for u in range(1, Dp):
+        top = max(top, Sp[u, u])
+    Spr = Sp.copy()
+    for u in range(Dp):
+        Spr[u, u] = Sp[u, u] + 1e-12 * top
+    Kp = gemm(inv_logdet(Spr)[0], Cpu)  # (Dp, F)
+    Cxu = gemm(Szx, Kp)  # (D, F)
+    # 3. the joint Gaussian of x~ = (z_p, u), moment matched through the GP
+    Dt = Dp + F
+    mt = np.empty(Dt)
+    St0 = np.empty((Dt, Dt))
+    mt[:Dp] = mp
+    mt[Dp:] = mu
+    for u in range(Dt):
+        for v in range(Dt):
+            if u < Dp and v < Dp:
+                St0[u, v] = Sp[u, v]
+            elif u < Dp:
+                St0[u, v] = Cpu[u, v - Dp]
+            elif v < Dp:
+                St0[u, v] = Cpu[v, u - Dp]
+            else:
+                St0[u, v] = Su[u - Dp, v - Dp]
+    St = symmetrised(St0)
+    if not positive_definite(St):
+        return False, m, S, dm, dS, mu, Su
+    E = beta.shape[0]
+    ia, ib = ia_ib(E)
+    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
+        X, mt, St, beta, ell2, sf, ia, ib
+    )
+    Pn = ia.size
+    n = X.shape[0]
+    sum_A = np.empty(Pn)
+    r = np.empty((Pn, n))
+    c = np.empty((Pn, n))
+    ZaAZb = np.empty((Pn, Dt, Dt))
+    pairs(np.arange(Pn), ia, ib, left, rightT, beta, Kinv, Z, True, sum_A, r, c, ZaAZb)
+    cov = np.empty((E, E))
+    for p in range(Pn):
+        second = sum_A[p] + (sf[ia[p]] if ia[p] == ib[p] else 0.0)
+        cov[ia[p], ib[p]] = second
+        cov[ib[p], ia[p]] = second
+    for a in range(E):
+        for b in range(E):
+            cov[a, b] -= mean[a] * mean[b]
+        if noise:
+            cov[a, a] += noise_var[a]
+    dmean_dS, dcov_dm, dcov_dS, _, _, dK_m, dK_S = back(
+        nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
+        True, False,
+    )  # fmt: skip
+    # 4. Cov[x, Delta] = Cov[x, x~] K, and Eq 3-13, 3-14
+    K = np.empty((Dt, E))  # the gain, Pg^T
+    for j in range(Dt):
+        for e in range(E):
+            K[j, e] = Pg[e, j]
+    Cx_in = np.empty((D, Dt))  # Cov[x, (z_p, u)]
+    Cx_in[:, :Dp] = Szx
+    Cx_in[:, Dp:] = Cxu
+    Cxd = gemm(Cx_in, K)
+    m1 = m + mean
+    S1 = symmetrised(S + cov + Cxd + Cxd.T)
+    if not positive_definite(S1):
+        return False, m, S, dm, dS, mu, Su
+    dm1, dS1 = angles_chain(
+        dm, dS, tdm_m, tdm_S, tdc_m, tdc_S, ip, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p,
+        pdx_m, pdx_S, pdx_p, Spr, Kp, Szx, Pg, dmean_dS, dcov_dm, dcov_dS, K, dK_m, dK_S, Cx_in,
+    )  # fmt: skip
+    return True, m1, S1, dm1, dS1, mu, Su
+
+
+def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
+    """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
+    :func:`pegtutor.pilco.propagation.propagate_unchecked` with ``angle_dims``, to rounding, by
+    :func:`step_kernel`; None where it does not apply (see the module), for the six-call step.
+
+    ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
+    """
+    args = getattr(policy, "_kernel_args", None)
+    if not isinstance(gp, GPModel) or args is None:
+        return None
+    args = args(True)
+    if args is None:
+        return None
+    gp._require_data()
+    D = m.shape[0]
+    ip = input_dims(D, angle_dims)
+    X = np.ascontiguousarray(gp.weight_inputs_)  # a sparse GP's weights sit on its pseudo-inputs
+    beta, Kinv = np.ascontiguousarray(gp.beta_), np.ascontiguousarray(gp.Kinv_)
+    E = beta.shape[0]
+    if X.shape[0] >= FUSED_BELOW_N:
+        return None
+    if E != D or X.shape[1] != ip.size + args[1].shape[1]:
+        return None  # the six-call step names what does not match
+    ell2 = np.ascontiguousarray(gp.lengthscales**2, dtype=float).reshape(E, -1)
+    sf = np.ascontiguousarray(gp.signal_var, dtype=float).reshape(E)
+    noise_var = np.ascontiguousarray(np.broadcast_to(np.asarray(gp.noise_var, float), (E,)))
+    ok, m1, S1, dm1, dS1, mu, Su = step_kernel(
+        np.ascontiguousarray(m), np.ascontiguousarray(S), np.ascontiguousarray(dm),
+        np.ascontiguousarray(dS), _angle_array(tuple(angle_dims), D), ip, *args, X, beta, Kinv,
+        ell2, sf, noise_var, bool(noise),
+    )  # fmt: skip
+    if not ok:
+        return None
+    return m1, S1, dm1, dS1, (mu, Su)

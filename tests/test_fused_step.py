@@ -1,0 +1,136 @@
+"""The fused prediction step (pegtutor.pilco.fused_step) against the step of six compiled calls
+(and so, through ``test_chain_kernels.py`` and the kernels' own tests, against the NumPy step),
+its fall-back where a covariance is singular, and a fused rollout's gradient against finite
+differences.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pegtutor.pilco.fused_step as fused_step
+import pegtutor.pilco.propagation as propagation
+from pegtutor.benchmarks import cartpole_swingup
+from pegtutor.gp import GaussianProcess
+from pegtutor.pilco import rollout
+from pegtutor.policies import RBFPolicy
+from pegtutor.sparse_gp import SparseGP
+
+# one worker runs every test of the compiled kernels: each process compiles them once
+pytestmark = pytest.mark.xdist_group("compiled-kernels")
+NAMES = ("m1", "S1", "dm1", "dS1", "mean_u", "cov_u")
+
+
+def gp_of(n: int, D_in: int, E: int, seed: int) -> GaussianProcess:
+    rng = np.random.default_rng(seed)
+    X = rng.uniform(-1.5, 1.5, size=(n, D_in))
+    Y = 0.3 * np.sin(X @ rng.standard_normal((D_in, E))) + 0.01 * rng.standard_normal((n, E))
+    gp = GaussianProcess().set_data(X, Y)
+    gp.lengthscales = rng.uniform(0.7, 3.0, size=(E, D_in))
+    gp.signal_var = rng.uniform(0.05, 0.3, size=E)
+    gp.noise_var = gp.signal_var / 100.0**2
+    return gp
+
+
+def cartpole(seed: int, n: int = 60):
+    """The cart-pole's step: state 4, the angle at 3, the GP-mean policy (``gSat``) on 5 inputs."""
+    return gp_of(n, 6, 4, seed), cartpole_swingup().make_policy(seed), (3,)
+
+
+def cartpole_fitc(seed: int):
+    """The same on a FITC model (40 pseudo-inputs for 120 points)."""
+    gp = gp_of(120, 6, 4, seed)
+    sgp = SparseGP(n_pseudo=40, seed=0, pseudo_max_iter=10, n_restarts=0).fit(gp.X_, gp.Y_)
+    return sgp, cartpole_swingup().make_policy(seed), (3,)
+
+
+def pendulum(seed: int):
+    """A pendulum's step: state 2, the angle at 0, an RBF policy with the sine squash."""
+    rng = np.random.default_rng(seed)
+    policy = RBFPolicy(rng.normal(0, 1, (15, 3)), 0.3 * rng.standard_normal((15, 1)),
+                       [1.0, 0.8, 0.8], u_max=2.5, squash="sin")  # fmt: skip
+    return gp_of(50, 4, 2, seed), policy, (0,)
+
+
+def state(D: int, P: int, seed: int):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((D, D))
+    m, S = 0.3 * rng.standard_normal(D), 0.05 * A @ A.T / D
+    m[-1 if D == 4 else 0] = 0.7 * np.pi  # the angle
+    dS = rng.standard_normal((D, D, P))
+    return m, S, rng.standard_normal((D, P)), 0.5 * (dS + dS.transpose(1, 0, 2))
+
+
+def six_call_step(gp, policy, m, S, dm, dS, angle_dims, noise, monkeypatch):
+    with monkeypatch.context() as mp:
+        mp.setattr(fused_step, "angles_step", lambda *args: None)
+        return propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise)
+
+
+@pytest.mark.parametrize("case", [cartpole, cartpole_fitc, pendulum])
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("noise", [False, True])
+def test_the_fused_step_equals_the_six_call_step(case, seed, noise, monkeypatch):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy, angle_dims = case(seed)
+    m, S, dm, dS = state(gp.X_.shape[1] - policy.action_dim - len(angle_dims), policy.n_params,
+                         seed + 10)  # fmt: skip
+    got = fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, noise)
+    assert got is not None  # the fused step applies here
+    ref = six_call_step(gp, policy, m, S, dm, dS, angle_dims, noise, monkeypatch)
+    fields = [*got[:4], *got[4]], [*ref[:4], *ref[4]]
+    for name, u, v in zip(NAMES, fields[1], fields[0], strict=True):
+        assert v.shape == u.shape, name
+        err = np.abs(u - v).max() / np.abs(u).max()
+        assert err <= 1e-11, (name, err)
+    assert not np.array_equal(got[3], dS)  # (a step, not its input handed back)
+
+
+def test_the_fused_step_gives_way_where_a_covariance_is_singular(monkeypatch):
+    """A state the policy reads without spread (a zero row and column in S) makes the joint
+    covariance singular: the fused step declines, and the six-call step, which handles it,
+    makes the step."""
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy, angle_dims = cartpole(0)
+    m, S, dm, dS = state(4, policy.n_params, 3)
+    S[0, :] = S[:, 0] = 0.0
+    assert fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, False) is None
+    got = propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, False)
+    ref = six_call_step(gp, policy, m, S, dm, dS, angle_dims, False, monkeypatch)
+    for u, v in zip(ref[:4], got[:4], strict=True):
+        np.testing.assert_array_equal(u, v)
+
+
+def test_a_rollout_takes_the_fused_step_and_its_gradient_equals_finite_differences(monkeypatch):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy, angle_dims = cartpole(3)
+    cost = cartpole_swingup().cost
+    m0, S0 = np.zeros(4), np.diag([0.1**2] * 4)
+    calls = []
+    real = fused_step.angles_step
+
+    def counted(*args):
+        out = real(*args)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(fused_step, "angles_step", counted)
+    got = rollout(gp, policy, cost, m0, S0, 40, grad=True, angle_dims=angle_dims, noise=False)
+    assert len(calls) == 40 and all(calls)  # every step fused
+    with monkeypatch.context() as mp:
+        mp.setattr(fused_step, "angles_step", lambda *args: None)
+        ref = rollout(gp, policy, cost, m0, S0, 40, grad=True, angle_dims=angle_dims, noise=False)
+    assert abs(got.J - ref.J) <= 1e-10 * abs(ref.J)
+    assert np.abs(got.dJ - ref.dJ).max() <= 1e-8 * np.abs(ref.dJ).max()
+    p0 = policy.params.copy()
+    rng = np.random.default_rng(1)
+    for k in rng.choice(p0.size, size=5, replace=False):
+        h = 1e-5 * max(1.0, abs(p0[k]))
+        Js = []
+        for sign in (1, -1):
+            policy.params = p0 + sign * h * np.eye(p0.size)[k]
+            Js.append(rollout(gp, policy, cost, m0, S0, 40, angle_dims=angle_dims, noise=False).J)
+        policy.params = p0
+        fd = (Js[0] - Js[1]) / (2 * h)
+        assert abs(got.dJ[k] - fd) <= 1e-5 * np.abs(got.dJ).max(), (k, got.dJ[k], fd)
