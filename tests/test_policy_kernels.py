@@ -150,13 +150,13 @@ def test_compiled_finite_differences():
 
 def test_environment_chooses_path(monkeypatch):
     calls = []
-    original = policy_kernels.rbf_moments
+    original = policy_kernels.moments_from_args  # what the policies call (rbf_moments too)
 
     def spy(*args, **kwargs):
         calls.append(1)
         return original(*args, **kwargs)
 
-    monkeypatch.setattr(policy_kernels, "rbf_moments", spy)
+    monkeypatch.setattr(policy_kernels, "moments_from_args", spy)
     rng = np.random.default_rng(3)
     pol = _policy("gp-mean", 10, 5, 1, "sat", rng)
     m, S = np.zeros(5), 0.1 * np.eye(5)
