@@ -22,6 +22,10 @@ Read it as the algorithm box of the paper, in this order:
     the crash-safe folder :meth:`PILCO.save` writes and :meth:`PILCO.load` reads.
 ``plots``
     :func:`plot_prediction`, :func:`plot_history`, :func:`draw_trial`, :func:`replay`.
+``chain_kernels``, ``fused_step``
+    not taught: the compiled chain rule of a step, and a step with angles as one compiled
+    call, taken with ``PEGTUTOR_KERNELS=compiled`` (:mod:`pegtutor.numerics`); the NumPy code
+    of ``propagation`` is their oracle.
 
 PILCO runs on any Gymnasium environment; the peg task's own rules (collision probability
 against the scene, a trial's outcome in words) are in :mod:`pegtutor.peg_task`.  Every name
