@@ -10,7 +10,8 @@ each part's share is its functions' own time (tottime), the parts named by modul
 matching (``moment_matching``, ``mm_kernels``), the policy's moments (``policies``,
 ``policy_moments``, ``policy_kernels``), the angles' and costs' moments (``angles``,
 ``costs``, ``step_kernels``), the chain rule and the rest of a step (``propagation``,
-``chain_kernels``), numpy's and numba's own code (their Python functions and C calls, made
+``chain_kernels``, ``fused_step``: below 250 points the compiled step is one call, its moment
+matching and policy included, so at 40 points this part holds them), numpy's and numba's own code (their Python functions and C calls, made
 from all of these), and the rest (the standard library, the rollout's bookkeeping).
 """
 
@@ -32,7 +33,7 @@ PARTS = {
     "moment matching": ("moment_matching.py", "mm_kernels.py"),
     "policy moments": ("policies.py", "policy_moments.py", "policy_kernels.py"),
     "angles and costs": ("angles.py", "costs.py", "step_kernels.py"),
-    "chain rule, rest of a step": ("propagation.py", "chain_kernels.py"),
+    "chain rule, rest of a step": ("propagation.py", "chain_kernels.py", "fused_step.py"),
     "numpy's and numba's own code": ("numpy", "numba", "~"),
 }
 
