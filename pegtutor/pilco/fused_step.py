@@ -40,7 +40,7 @@ _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
 
 #: The fused step is taken for models of fewer points than this.  Its output pairs are summed on
 #: one thread, where the six-call step shares them among the threads from 100 points; one
-#: cart-pole J + dJ (40 steps, its GP-mean policy, 26 December 2026, two threads) took 19.7 ms
+#: cart-pole J + dJ (40 steps, its GP-mean policy, 25 December 2026, two threads) took 19.7 ms
 #: fused against 34.8 ms at n = 40, 87.6 against 95.7 ms at n = 200, but 174 against 125 ms at
 #: n = 300 (FITC; on one thread 178 against 169 ms).  The choice depends on n alone, never on
 #: the number of threads, so that the numbers do not either.

@@ -32,7 +32,7 @@ def worker(trials: int, serial: bool) -> dict:
 
     import pegtutor.pilco as pilco
 
-    # the starts in turn (as before 26 December 2026, each moment matching threaded) or side
+    # the starts in turn (as until 25 December 2026, each moment matching threaded) or side
     # by side, whatever the kernels (optimise_policy's default chooses by the kernels)
     search_policy = pilco.agent.optimise_policy
     pilco.agent.optimise_policy = lambda *a, **k: search_policy(*a, **k, parallel=not serial)
