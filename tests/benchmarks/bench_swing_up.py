@@ -29,7 +29,8 @@ Cases:
 ``--kernels compiled`` runs the working tree's processes with ``PEGTUTOR_KERNELS=compiled``
 (its compiled kernels, :func:`pegtutor.numerics.compiled_kernels`; their first call, which
 compiles them, is a warm-up the J + dJ cases leave out and the iteration cases make before
-the clock starts); the baseline's run without the variable, on its NumPy code.
+the clock starts); the baseline's run on its NumPy code, or with ``--baseline-kernels
+compiled`` on its own compiled kernels (a baseline from 25 December 2026 on).
 
 Both processes get as many threads as this machine has cores (moment matching shares its
 output pairs among them since ``a4ab594``; BLAS stays at one thread in both).
@@ -293,6 +294,11 @@ def main() -> None:
     ap.add_argument(
         "--kernels", choices=("numpy", "compiled"), default="numpy", help="the working tree's"
     )
+    ap.add_argument(
+        "--baseline-kernels", choices=("numpy", "compiled"), default="numpy",
+        help="the baseline's (compiled: a baseline that has the compiled kernels)",
+    )  # fmt: skip
+    ap.add_argument("--no-profile", action="store_true", help="leave out the profile")
     ap.add_argument("--worker", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.worker:
@@ -308,8 +314,9 @@ def main() -> None:
         ).stdout
         subprocess.run(["tar", "-x", "-C", str(base)], input=archive, check=True)
         print(
-            f"baseline {a.baseline} against the working tree {REPO} with its {a.kernels} "
-            f"kernels (best of {a.repeats}, {a.rounds} alternating round(s))"
+            f"baseline {a.baseline} (its {a.baseline_kernels} kernels) against the working tree "
+            f"{REPO} with its {a.kernels} kernels (best of {a.repeats}, {a.rounds} alternating "
+            "round(s))"
         )
         print("| case | baseline s | now s | speed-up | J baseline | J now |")
         print("|---|---|---|---|---|---|")
@@ -317,7 +324,7 @@ def main() -> None:
         for case in cases:
             old, new = {"seconds": np.inf}, {"seconds": np.inf}
             for _ in range(a.rounds):  # the best of each tree (this machine's speed varies)
-                got = in_process(base, case, a.repeats)
+                got = in_process(base, case, a.repeats, a.baseline_kernels)
                 if got is None:
                     break
                 old = min(old, got, key=lambda r: r["seconds"])
@@ -340,7 +347,8 @@ def main() -> None:
                     f"({old.get('evaluations')} in the baseline)"
                 )
     print("\n".join(searches))
-    profile_share()
+    if not a.no_profile:
+        profile_share()
 
 
 if __name__ == "__main__":
