@@ -87,17 +87,47 @@ def test_the_fused_step_equals_the_six_call_step(case, seed, noise, monkeypatch)
     assert not np.array_equal(got[3], dS)  # (a step, not its input handed back)
 
 
-def test_the_fused_step_gives_way_where_a_covariance_is_singular(monkeypatch):
+def test_semidefinite_is_the_eigenvalue_test_of_lift_rounding():
+    """``semidefinite`` says what ``_lift_rounding``'s smallest eigenvalue says (at least
+    -SYMMETRY_TOL max|S|), away from the boundary: singular matrices pass, indefinite ones and
+    NaN do not."""
+    from pegtutor.validation import SYMMETRY_TOL
+
+    rng = np.random.default_rng(0)
+    for D in (2, 5, 7):
+        for ratio in (-100.0, -3.0, -0.3, 0.0, 1e-3):  # lambda_min / (SYMMETRY_TOL lambda_max)
+            Q = np.linalg.qr(rng.standard_normal((D, D)))[0]
+            lam = np.sort(rng.uniform(0.2, 1.0, D))
+            lam[-1] = 1.0
+            lam[0] = ratio * SYMMETRY_TOL
+            A = (Q * lam) @ Q.T
+            A = (A + A.T) / 2
+            lam_min = np.linalg.eigvalsh(A)[0]
+            expected = lam_min >= -SYMMETRY_TOL * np.abs(A).max()
+            assert fused_step.semidefinite(A) == expected, (D, ratio, lam_min)
+    assert not fused_step.semidefinite(np.full((3, 3), np.nan))
+
+
+def test_the_fused_step_takes_a_singular_covariance_and_gives_way_to_a_lift(monkeypatch):
     """A state the policy reads without spread (a zero row and column in S) makes the joint
-    covariance singular: the fused step declines, and the six-call step, which handles it,
-    makes the step."""
+    covariance singular: the fused step takes it, as the six-call step does.  A joint
+    covariance that rounding left indefinite (an eigenvalue of -3e-7 max|S|) is one the six-call
+    step lifts, with a warning: the fused step declines it, and the six-call step makes it."""
     monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
     gp, policy, angle_dims = cartpole(0)
     m, S, dm, dS = state(4, policy.n_params, 3)
     S[0, :] = S[:, 0] = 0.0
-    assert fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, False) is None
-    got = propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, False)
+    got = fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, False)
+    assert got is not None
     ref = six_call_step(gp, policy, m, S, dm, dS, angle_dims, False, monkeypatch)
+    for u, v in zip(ref[:4], got[:4], strict=True):
+        assert np.abs(u - v).max() <= 1e-11 * np.abs(u).max()
+    S[0, 0] = -3e-7 * np.abs(S).max()
+    assert fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, False) is None
+    with pytest.warns(propagation.RoundingJitterWarning):
+        got = propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, False)
+    with pytest.warns(propagation.RoundingJitterWarning):
+        ref = six_call_step(gp, policy, m, S, dm, dS, angle_dims, False, monkeypatch)
     for u, v in zip(ref[:4], got[:4], strict=True):
         np.testing.assert_array_equal(u, v)
 

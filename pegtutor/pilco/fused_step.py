@@ -15,10 +15,11 @@ rounding (``tests/test_fused_step.py``).
 It takes the step only where it can, and where it is faster: a GP model of fewer than
 :data:`FUSED_BELOW_N` points (weight inputs), a policy with a compiled kernel
 (:class:`pegtutor.policies.RBFPolicy`, :class:`pegtutor.policies.GPMeanPolicy`), a gradient
-asked for, and joint and next covariances that are positive definite (a Cholesky factor
-exists).  Anything else (a covariance that rounding left a little indefinite, which the
-six-call step lifts with a warning, or a dimension that does not match, which it names)
-returns None, and the caller takes the six-call step.  Chosen with the other compiled kernels,
+asked for, and joint and next covariances that the six-call step would take as they are
+(positive semi-definite within ``SYMMETRY_TOL``, tested by a Cholesky factorisation of the
+covariance plus ``SYMMETRY_TOL max|S| I``).  Anything else (a covariance that rounding left a
+little indefinite, which the six-call step lifts with a warning, or a dimension that does not
+match, which it names) returns None, and the caller takes the six-call step.  Chosen with the other compiled kernels,
 ``PEGTUTOR_KERNELS=compiled`` (:func:`pegtutor.numerics.compiled_kernels`).
 """
 
@@ -33,6 +34,7 @@ from pegtutor.mm_kernels import back, front, inv_logdet, pairs
 from pegtutor.pilco.chain_kernels import angles_chain, gemm
 from pegtutor.policy_kernels import policy_moments
 from pegtutor.step_kernels import trig_moments
+from pegtutor.validation import SYMMETRY_TOL
 
 __all__ = ["angles_step"]
 
@@ -48,12 +50,20 @@ FUSED_BELOW_N = 250
 
 
 @_jit
-def positive_definite(A):
-    """True if the Cholesky factorisation of the symmetric ``A`` succeeds (all pivots > 0)."""
+def semidefinite(A):
+    """True if the symmetric ``A``'s smallest eigenvalue is at least ``-SYMMETRY_TOL max|A|``
+    (the test of :func:`pegtutor.pilco.propagation._lift_rounding`, which takes such an ``A``
+    as it is): the Cholesky factorisation of ``A + SYMMETRY_TOL max|A| I`` succeeds (all its
+    pivots are positive)."""
     n = A.shape[0]
+    lift = 0.0
+    for i in range(n):
+        for j in range(n):
+            lift = max(lift, abs(A[i, j]))
+    lift *= SYMMETRY_TOL
     L = np.zeros((n, n))
     for j in range(n):
-        s = A[j, j]
+        s = A[j, j] + lift
         for k in range(j):
             s -= L[j, k] * L[j, k]
         if not s > 0.0:  # (NaN too)
@@ -95,7 +105,7 @@ def step_kernel(
     m, S, dm, dS, A, ip, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf, noise_var, noise
 ):
     """``(ok, m1, S1, dm1, dS1, mean_u, cov_u)`` of one step with angles; ``ok`` False (and the
-    rest meaningless) where a covariance is not positive definite."""
+    rest meaningless) where a covariance is not :func:`semidefinite`."""
     D = m.shape[0]
     Dp = ip.size
     # 1. z = (x, sin x_A, cos x_A) and the part z_p the policy and the GP read
@@ -139,7 +149,7 @@ def step_kernel(
             else:
                 St0[u, v] = Su[u - Dp, v - Dp]
     St = symmetrised(St0)
-    if not positive_definite(St):
+    if not semidefinite(St):
         return False, m, S, dm, dS, mu, Su
     E = beta.shape[0]
     ia, ib = ia_ib(E)
@@ -178,7 +188,7 @@ def step_kernel(
     Cxd = gemm(Cx_in, K)
     m1 = m + mean
     S1 = symmetrised(S + cov + Cxd + Cxd.T)
-    if not positive_definite(S1):
+    if not semidefinite(S1):
         return False, m, S, dm, dS, mu, Su
     dm1, dS1 = angles_chain(
         dm, dS, tdm_m, tdm_S, tdc_m, tdc_S, ip, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p,

@@ -100,7 +100,8 @@ def _best(fn, repeats: int) -> float:
 
 def warm_up(gp, policy, cost, m0, S0, horizon: int, angle_dims=()) -> None:
     """With the compiled kernels: compile them before the clock starts (one rollout with and
-    one without the gradient, as a policy search and a prediction make)."""
+    one without the gradient, as a policy search and a prediction make, and one on the
+    six-call step)."""
     import pegtutor.pilco as pilco
 
     try:
@@ -111,6 +112,16 @@ def warm_up(gp, policy, cost, m0, S0, horizon: int, angle_dims=()) -> None:
         for grad in (True, False):
             pilco.rollout(gp, policy, cost, m0, S0, 2, grad=grad, var=not grad,
                           angle_dims=angle_dims, noise=False)  # fmt: skip
+        try:  # and the six-call step, which the fused one gives way to (since 25 December)
+            import pegtutor.pilco.fused_step as fused
+        except ImportError:
+            return
+        real, fused.angles_step = fused.angles_step, lambda *args: None
+        try:
+            pilco.rollout(gp, policy, cost, m0, S0, 2, grad=True, angle_dims=angle_dims,
+                          noise=False)  # fmt: skip
+        finally:
+            fused.angles_step = real
 
 
 def measure(case: str, repeats: int) -> dict:
