@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from test_chain_kernels import gp_of  # the same hand-set GPs as the chain rule's tests
 
 import pegtutor.pilco.fused_step as fused_step
 import pegtutor.pilco.propagation as propagation
 from pegtutor.benchmarks import cartpole_swingup
-from pegtutor.gp import GaussianProcess
 from pegtutor.pilco import rollout
 from pegtutor.policies import RBFPolicy
 from pegtutor.sparse_gp import SparseGP
@@ -20,17 +20,6 @@ from pegtutor.sparse_gp import SparseGP
 # one worker runs every test of the compiled kernels: each process compiles them once
 pytestmark = pytest.mark.xdist_group("compiled-kernels")
 NAMES = ("m1", "S1", "dm1", "dS1", "mean_u", "cov_u")
-
-
-def gp_of(n: int, D_in: int, E: int, seed: int) -> GaussianProcess:
-    rng = np.random.default_rng(seed)
-    X = rng.uniform(-1.5, 1.5, size=(n, D_in))
-    Y = 0.3 * np.sin(X @ rng.standard_normal((D_in, E))) + 0.01 * rng.standard_normal((n, E))
-    gp = GaussianProcess().set_data(X, Y)
-    gp.lengthscales = rng.uniform(0.7, 3.0, size=(E, D_in))
-    gp.signal_var = rng.uniform(0.05, 0.3, size=E)
-    gp.noise_var = gp.signal_var / 100.0**2
-    return gp
 
 
 def cartpole(seed: int, n: int = 60):

@@ -204,10 +204,10 @@ def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
 
     ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
     """
-    args = getattr(policy, "_kernel_args", None)
-    if not isinstance(gp, GPModel) or args is None:
+    of_policy = getattr(policy, "_kernel_args", None)
+    if not isinstance(gp, GPModel) or of_policy is None:
         return None
-    args = args(True)
+    args = of_policy(True)  # (C, Y, ell, jac, amp, code), or None: no kernel for this policy
     if args is None:
         return None
     gp._require_data()

@@ -153,29 +153,35 @@ class _Objective:
     def __call__(self, p: np.ndarray) -> tuple[float, np.ndarray]:
         self.counts["evaluations"] += 1
         log = _RECORDED.log = []
-        pred = None
-        self.policy.params = p
-        if np.all(np.isfinite(self.policy.params)):
-            try:
-                pred = rollout(
-                    self.gp,
-                    self.policy,
-                    self.cost,
-                    self.m0,
-                    self.S0,
-                    self.horizon,
-                    grad=True,
-                    angle_dims=self.angle_dims,
-                    noise=self.noise,
-                )
-            except (np.linalg.LinAlgError, IndefiniteCovarianceError):
-                pass
+        try:
+            pred = self._predict(p)
+        finally:
+            _RECORDED.log = None
         self.counts["jitter"] += any(issubclass(w.category, JitterWarning) for w in log)
-        _RECORDED.log = None
         if pred is None or not (np.isfinite(pred.J) and np.all(np.isfinite(pred.dJ))):
             self.counts["rejected"] += 1
             return 1e10, np.zeros_like(p)
         return pred.J, pred.dJ
+
+    def _predict(self, p: np.ndarray):
+        """The prediction with parameters ``p``, or None where they or it cannot be had."""
+        self.policy.params = p
+        if not np.all(np.isfinite(self.policy.params)):
+            return None
+        try:
+            return rollout(
+                self.gp,
+                self.policy,
+                self.cost,
+                self.m0,
+                self.S0,
+                self.horizon,
+                grad=True,
+                angle_dims=self.angle_dims,
+                noise=self.noise,
+            )
+        except (np.linalg.LinAlgError, IndefiniteCovarianceError):
+            return None
 
 
 # the warnings of the evaluation a thread is making (None between evaluations)
