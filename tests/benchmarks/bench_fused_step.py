@@ -18,20 +18,12 @@ import json
 import os
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 
-def best_of(fn, repeats: int = 5) -> float:
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
-
-
 def worker(trials: int) -> dict:
+    from bench_pilco import best_of  # (this folder is the script's, so on sys.path)
+
     import pegtutor.pilco as pilco
     import pegtutor.pilco.fused_step as fused
     from pegtutor.benchmarks import cartpole_swingup
@@ -48,11 +40,11 @@ def worker(trials: int) -> dict:
                              angle_dims=(3,), noise=False)  # fmt: skip
 
     fused_J = run().J  # (compiles)
-    fused_s = best_of(run)
+    fused_s = best_of(run, 5)
     real, fused.angles_step = fused.angles_step, lambda *args: None
     try:
         six_J = run().J  # (compiles the six-call step)
-        six_s = best_of(run)
+        six_s = best_of(run, 5)
     finally:
         fused.angles_step = real
     n = int(gp.weight_inputs_.shape[0])
