@@ -13,8 +13,8 @@ column sums c = A^T 1 and the D x D matrix Za^T A Zb.  The NumPy path of
 memory, takes its exp and multiplies; here one compiled loop makes each row of A and adds it
 into the sums at once, Q never stored.  Two things make it fast:
 
-- ``exp`` is written out (``exp1``: Cody-Waite reduction by ln 2, a degree-13 Taylor
-  polynomial, the power of two put into the exponent bits) so that the compiler turns a row of
+- ``exp`` is written out (``exp1``: Cody-Waite reduction by ln 2, a degree-11 polynomial, the
+  power of two put into the exponent bits) so that the compiler turns a row of
   them into AVX2 vector code, about twice as fast as the C library's ``exp`` that numpy calls
   for float64 on AVX2 one value at a time (the largest part of the time).  It agrees with it
   within 1 ulp (``tests/test_mm_kernels.py``).
@@ -22,6 +22,9 @@ into the sums at once, Q never stored.  Two things make it fast:
   numba's negative-index checks in it, and the vectoriser out: twice the time).
 - a diagonal pair (a, a) has a symmetric Q (and A): only its upper triangle is computed, half
   the exponentials of that pair (four of the ten pairs for E = 4).
+- rows are made two at a time, so that each load and store of the factors, the column sums and
+  the Za sums serves two rows (the loops are bound by the loads and stores as much as by the
+  arithmetic: 1.15x on the pair sums, with the shorter exponential, 25 December 2026).
 
 Reproducibility.  Compiled with one of ``fastmath``'s licences only, ``contract``: a product
 and the sum that takes it may be one fused multiply-add (rounded once), but no sum is
@@ -65,8 +68,22 @@ _LN2_LO = 1.90821492927058770002e-10
 _SHIFT = 6755399441055744.0  # 1.5 * 2^52: x / ln 2 + _SHIFT holds round(x / ln 2) in its low bits
 _SHIFT_BITS = 0x4338000000000000  # the bits of _SHIFT
 _LOW, _HIGH = -708.0, 709.0  # below: 0 (exp < 3.4e-308); above: clamped (exp > 8e307)
-# 1 / k! for k = 13, ..., 2 (Horner's scheme, highest power first)
-_TAYLOR = tuple(1.0 / float(np.prod(np.arange(1, k + 1))) for k in range(13, 1, -1))
+# exp(r) = 1 + r + r^2 g(r) on |r| <= ln 2 / 2, g of degree 9: its Chebyshev interpolant
+# (near-minimax; tools/exp_polynomial.py computes it with mpmath at 60 digits), within 1.7e-17
+# of exp(r) relative in exact arithmetic, where the degree-13 Taylor polynomial this replaced
+# needed two more terms for the same (25 December 2026: the exponentials 20 % faster)
+_G = (
+    2.5100375832561234e-08,
+    2.7620075879983367e-07,
+    2.7557268480310024e-06,
+    2.4801521322368692e-05,
+    0.00019841269863040545,
+    0.0013888888917196719,
+    0.008333333333330065,
+    0.041666666666624164,
+    0.16666666666666669,
+    0.5000000000000001,
+)
 
 
 @intrinsic
@@ -89,7 +106,7 @@ def from_bits(typingctx, k):
     return types.float64(types.int64), codegen
 
 
-c13, c12, c11, c10, c9, c8, c7, c6, c5, c4, c3, c2 = _TAYLOR
+g9, g8, g7, g6, g5, g4, g3, g2, g1, g0 = _G  # highest power first (Horner's scheme)
 # "contract" only: a multiply and the add that takes its product may be fused into one FMA
 # instruction (one rounding instead of two; 20 % less time in the pair sums); no reassociation
 _jit = numba.njit(nogil=True, fastmath={"contract"}, error_model="numpy")
@@ -102,18 +119,16 @@ def exp1(x):
     k = as_bits(t) - _SHIFT_BITS  # round(y / ln 2)
     kf = t - _SHIFT
     r = (y - kf * _LN2_HI) - kf * _LN2_LO
-    p = c13
-    p = p * r + c12
-    p = p * r + c11
-    p = p * r + c10
-    p = p * r + c9
-    p = p * r + c8
-    p = p * r + c7
-    p = p * r + c6
-    p = p * r + c5
-    p = p * r + c4
-    p = p * r + c3
-    p = p * r + c2
+    p = g9
+    p = p * r + g8
+    p = p * r + g7
+    p = p * r + g6
+    p = p * r + g5
+    p = p * r + g4
+    p = p * r + g3
+    p = p * r + g2
+    p = p * r + g1
+    p = p * r + g0
     p = (p * r) * r + r + 1.0
     e = p * from_bits((k + 1023) << 52)
     return 0.0 if x < _LOW else e
@@ -144,55 +159,66 @@ def one_pair(p, a, b, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb):
     n, m = left.shape[1], left.shape[2]
     D = Z.shape[2]
     own = a == b
-    row, q = np.empty(n), np.empty(n)
-    cs = np.zeros(n)  # column sums (of the upper triangle, for a diagonal pair)
+    row0, row1 = np.empty(n), np.empty(n)
+    cs = np.zeros(n)  # column sums (of the upper triangle, diagonal included, for a diagonal pair)
     rs = np.zeros(n)  # row sums (of the strict upper triangle, for a diagonal pair)
-    Sz = np.zeros((D, n))  # sum_i A_ij Za_i (strict upper triangle: i < j)
+    Sz = np.zeros((D, n))  # sum_i A_ij Za_i (the upper triangle, diagonal included)
     M = np.zeros((D, D))  # sum_i A_ii Za_i Za_i^T (diagonal pair)
     Lp, RT, ba, bb, Ka, za, zb = left[p], rightT[p], beta[a], beta[b], Kinv[a], Z[a], Z[b]
-    for i in range(n):
-        # row i of A from column j0 on (a diagonal pair: the upper triangle), in views that
-        # start at 0, so that the loops below run from 0 and are vectorised
+    for i in range(0, n, 2):
+        # rows i and k = i + 1 of A together (k = i again past the last row, then dropped), so
+        # that each load of rightT, the column sums and Sz serves two rows; from column j0 on
+        # (a diagonal pair: the upper triangle of row i; row k's entry in column i, below the
+        # diagonal, is set to 0), in views that start at 0, so that the loops are vectorised
+        k = min(i + 1, n - 1)
         j0 = i if own else 0
         L = n - j0
-        v, qv, bbv, csv = row[j0:], q[j0:], bb[j0:], cs[j0:]
-        l0, RT0 = Lp[i, 0], RT[0, j0:]
-        for t in range(L):  # log Q_ij
-            v[t] = l0 * RT0[t]
-        for d in range(1, m):
-            ld, RTd = Lp[i, d], RT[d, j0:]
+        v, w, bbv, csv = row0[j0:], row1[j0:], bb[j0:], cs[j0:]
+        # log Q_ij = left_i . rightT[:, j], whose last two terms are left_iD * 1 + 1 * rightT_D+1,j
+        lastv, RT0 = RT[m - 1, j0:], RT[0, j0:]
+        ci, ck, li, lk = Lp[i, m - 2], Lp[k, m - 2], Lp[i, 0], Lp[k, 0]
+        for t in range(L):
+            v[t] = (ci + lastv[t]) + li * RT0[t]
+            w[t] = (ck + lastv[t]) + lk * RT0[t]
+        for d in range(1, m - 2):
+            li, lk, RTd = Lp[i, d], Lp[k, d], RT[d, j0:]
             for t in range(L):
-                v[t] += ld * RTd[t]
-        exp_array(v, qv)
-        bi = ba[i]
+                v[t] += li * RTd[t]
+                w[t] += lk * RTd[t]
+        bi, bk = ba[i], ba[k]
         if own:
-            Kv = Ka[i, j0:]
+            Kvi, Kvk = Ka[i, j0:], Ka[k, j0:]
             for t in range(L):
-                v[t] = (bi * bbv[t] - Kv[t]) * qv[t]
+                v[t] = (bi * bbv[t] - Kvi[t]) * exp1(v[t])
+                w[t] = (bk * bbv[t] - Kvk[t]) * exp1(w[t])
+            w[0] = 0.0  # A_ki, below the diagonal
         else:
             for t in range(L):
-                v[t] = (bi * bbv[t]) * qv[t]
-        for t in range(L):  # row of A: into the sums
-            csv[t] += v[t]
+                v[t] = (bi * bbv[t]) * exp1(v[t])
+                w[t] = (bk * bbv[t]) * exp1(w[t])
+        if k == i:  # past the last row
+            for t in range(L):
+                w[t] = 0.0
+        for t in range(L):  # rows of A: into the sums
+            csv[t] += v[t] + w[t]
         if own:  # A_ii once; the strict upper triangle stands for both halves
-            strict = v[1:]
-            rs[i] = row_sum(strict)
-            if grad:
-                Aii = v[0]
-                for e in range(D):
-                    for f in range(D):
-                        M[e, f] += Aii * (za[i, e] * za[i, f])
-                for e in range(D):
-                    zie, Sze = za[i, e], Sz[e, i + 1 :]
-                    for t in range(L - 1):
-                        Sze[t] += zie * strict[t]
+            rs[i] = row_sum(v[1:])
+            if k != i:
+                rs[k] = row_sum(w[2:])
         else:
             rs[i] = row_sum(v)
-            if grad:
+            if k != i:
+                rs[k] = row_sum(w)
+        if grad:
+            if own:
+                Aii, Akk = v[0], (w[1] if k != i else 0.0)
                 for e in range(D):
-                    zie, Sze = za[i, e], Sz[e]
-                    for t in range(n):
-                        Sze[t] += zie * v[t]
+                    for f in range(D):
+                        M[e, f] += Aii * (za[i, e] * za[i, f]) + Akk * (za[k, e] * za[k, f])
+            for e in range(D):
+                zie, zke, Sze = za[i, e], za[k, e], Sz[e, j0:]
+                for t in range(L):
+                    Sze[t] += zie * v[t] + zke * w[t]
     if own:  # full row sums = column sums of the upper part + strict row sums
         for i in range(n):
             rs[i] += cs[i]
@@ -202,7 +228,7 @@ def one_pair(p, a, b, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb):
         return
     r[p] = rs
     c[p] = cs
-    # Za^T A Zb = sum_j (sum_i A_ij Za_i) Zb_j^T   (diagonal pair: M + U + U^T)
+    # Za^T A Zb = sum_j (sum_i A_ij Za_i) Zb_j^T   (diagonal pair: U + U^T - M, U the upper part)
     U = np.zeros((D, D))
     for e in range(D):
         for f in range(D):
@@ -213,7 +239,7 @@ def one_pair(p, a, b, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb):
     if own:
         for e in range(D):
             for f in range(D):
-                ZaAZb[p, e, f] = M[e, f] + U[e, f] + U[f, e]
+                ZaAZb[p, e, f] = (U[e, f] + U[f, e]) - M[e, f]
     else:
         ZaAZb[p] = U
 
