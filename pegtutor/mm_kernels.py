@@ -59,7 +59,7 @@ from numba.extending import intrinsic
 
 from pegtutor.parallel import thread_map
 
-__all__ = ["exp", "moment_match"]
+__all__ = ["exp", "moment_match", "pair_sums"]
 
 # exp(x) = 2^k exp(r), x = k ln 2 + r, |r| <= ln 2 / 2 (fdlibm's split of ln 2: k ln2_hi exact)
 _LOG2E = 1.4426950408889634
@@ -437,17 +437,27 @@ def back(
     # mean: d mu/dm = P g;  d mu/dS = 1/2 (P G P - mu P),  G = sum_i w_i nu_i nu_i^T
     G = np.zeros((E, D, D))
     third = np.zeros((E, D, D, D))  # 1/2 sum_i w_i (P nu_i)^(x3)
-    for a in range(E):
+    for a in range(E):  # both symmetric: made for k <= l <= q, then copied
         for i in range(n):
             wi = w[a, i]
             for k in range(D):
                 wk = wi * nu[i, k]
                 hk = 0.5 * wi * nuP[a, i, k]
-                for l in range(D):
+                for l in range(k, D):
                     G[a, k, l] += wk * nu[i, l]
                     hkl = hk * nuP[a, i, l]
-                    for q in range(D):
+                    for q in range(l, D):
                         third[a, k, l, q] += hkl * nuP[a, i, q]
+        for k in range(D):
+            for l in range(k, D):
+                G[a, l, k] = G[a, k, l]
+                for q in range(l, D):
+                    t = third[a, k, l, q]
+                    third[a, k, q, l] = t
+                    third[a, l, k, q] = t
+                    third[a, l, q, k] = t
+                    third[a, q, k, l] = t
+                    third[a, q, l, k] = t
     dmean_dS = np.empty((E, D, D))
     for a in range(E):
         PGP = mat(mat(P[a], G[a]), P[a])
@@ -494,14 +504,18 @@ def back(
     for p in range(Pn):
         a, b = ia[p], ib[p]
         Az = np.zeros(D)
-        Mzz = ZaAZb[p] + ZaAZb[p].T
+        Mzz = np.zeros((D, D))  # sum_i r_i za_i za_i^T + c_i zb_i zb_i^T: symmetric, k <= l
         for i in range(n):
             ri, ci = r[p, i], c[p, i]
             for k in range(D):
-                zak, zbk = Z[a, i, k], Z[b, i, k]
-                Az[k] += zak * ri + zbk * ci
-                for l in range(D):
-                    Mzz[k, l] += (zak * ri) * Z[a, i, l] + (zbk * ci) * Z[b, i, l]
+                zak, zbk = Z[a, i, k] * ri, Z[b, i, k] * ci
+                Az[k] += zak + zbk
+                for l in range(k, D):
+                    Mzz[k, l] += zak * Z[a, i, l] + zbk * Z[b, i, l]
+        for k in range(D):
+            for l in range(k, D):
+                Mzz[l, k] = Mzz[k, l]
+        Mzz += ZaAZb[p] + ZaAZb[p].T
         Ri = Rinv[p]
         dS = 0.5 * mat(mat(Ri.T, Mzz), Ri)
         for k in range(D):
@@ -548,6 +562,23 @@ def back(
     return dmean_dS, dcov_dm, dcov_dS, dcross_dm3, dcross_dS, dgain_dm, dgain_dS
 
 
+def pair_sums(ia, ib, left, rightT, beta, Kinv, Z, grad: bool, threads: int = 1) -> tuple:
+    """``(sum_A, r, c, ZaAZb)`` of every output pair (:func:`pairs`' outputs, its arguments'
+    shapes), the pairs shared among ``threads`` threads (every t-th pair a thread; each pair's
+    sums made by one thread in one order, so the numbers do not depend on ``threads``)."""
+    Pn, n, D = ia.size, left.shape[1], Z.shape[2]
+    sum_A = np.empty(Pn)
+    r, c = np.empty((Pn, n)), np.empty((Pn, n))
+    ZaAZb = np.empty((Pn, D, D))
+    t = max(1, min(int(threads), Pn))
+    shares = [np.arange(k, Pn, t, dtype=np.int64) for k in range(t)]  # one share: this thread
+    thread_map(
+        lambda ps: pairs(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb),
+        shares,
+    )
+    return sum_A, r, c, ZaAZb
+
+
 def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) -> dict:
     """:func:`pegtutor.moment_matching.moment_match_unchecked` by compiled loops: the same
     arguments; the fields of its :class:`pegtutor.moment_matching.MomentMatch` (to rounding),
@@ -567,18 +598,8 @@ def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) ->
     nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
         X, m, S, beta, ell2, sf, ia, ib
     )
-    n, D = X.shape
-    Pn = ia.size
-    sum_A = np.empty(Pn)
-    r, c = np.empty((Pn, n)), np.empty((Pn, n))
-    ZaAZb = np.empty((Pn, D, D))
     grad = bool(grad)
-    t = max(1, min(int(threads), Pn))
-    shares = [np.arange(k, Pn, t, dtype=np.int64) for k in range(t)]  # one share: this thread
-    thread_map(
-        lambda ps: pairs(ps, ia, ib, left, rightT, beta, Kinv, Z, grad, sum_A, r, c, ZaAZb),
-        shares,
-    )
+    sum_A, r, c, ZaAZb = pair_sums(ia, ib, left, rightT, beta, Kinv, Z, grad, threads)
     cov = np.empty((E, E))
     second = sum_A + np.where(ia == ib, sf[ia], 0.0)  # E[f_a f_b] + delta_ab E[var_a]
     cov[ia, ib] = second

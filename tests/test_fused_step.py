@@ -13,6 +13,9 @@ from test_chain_kernels import gp_of  # the same hand-set GPs as the chain rule'
 import pegtutor.pilco.fused_step as fused_step
 import pegtutor.pilco.propagation as propagation
 from pegtutor.benchmarks import cartpole_swingup
+from pegtutor.costs import SaturatingCost
+from pegtutor.experiments.pilco_arm import arm_rbf_policy
+from pegtutor.parallel import thread_limit
 from pegtutor.pilco import rollout
 from pegtutor.policies import RBFPolicy
 from pegtutor.sparse_gp import SparseGP
@@ -54,6 +57,7 @@ def state(D: int, P: int, seed: int):
 def six_call_step(gp, policy, m, S, dm, dS, angle_dims, noise, monkeypatch):
     with monkeypatch.context() as mp:
         mp.setattr(fused_step, "angles_step", lambda *args: None)
+        mp.setattr(fused_step, "plain_step", lambda *args: None)
         return propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise)
 
 
@@ -150,6 +154,110 @@ def test_a_rollout_takes_the_fused_step_and_its_gradient_equals_finite_differenc
         for sign in (1, -1):
             policy.params = p0 + sign * h * np.eye(p0.size)[k]
             Js.append(rollout(gp, policy, cost, m0, S0, 40, angle_dims=angle_dims, noise=False).J)
+        policy.params = p0
+        fd = (Js[0] - Js[1]) / (2 * h)
+        assert abs(got.dJ[k] - fd) <= 1e-5 * np.abs(got.dJ).max(), (k, got.dJ[k], fd)
+
+
+# -- the step without angles (the arm's) ------------------------------------------------------
+
+
+def arm(seed: int, n: int = 60):
+    """The arm's step: state 4 (block position and velocity), its 20-centre RBF policy (two
+    commands), a GP on the 6 inputs (x, u) with 4 outputs; ``n`` from 100 on shares its pairs
+    among the threads."""
+    return gp_of(n, 6, 4, seed), arm_rbf_policy(seed)
+
+
+def arm_shared(seed: int):
+    """The same at 120 points: its pairs shared among the threads."""
+    return arm(seed, 120)
+
+
+def arm_fitc(seed: int):
+    gp = gp_of(160, 6, 4, seed)
+    sgp = SparseGP(n_pseudo=120, seed=0, pseudo_max_iter=10, n_restarts=0).fit(gp.X_, gp.Y_)
+    return sgp, arm_rbf_policy(seed)
+
+
+def arm_state(P: int, seed: int):
+    rng = np.random.default_rng(seed)
+    A = rng.standard_normal((4, 4))
+    m, S = np.array([0.45, 0.5, 0.0, 0.0]) + 0.1 * rng.standard_normal(4), 0.01 * A @ A.T
+    dS = rng.standard_normal((4, 4, P))
+    return m, S, rng.standard_normal((4, P)), 0.5 * (dS + dS.transpose(1, 0, 2))
+
+
+@pytest.mark.parametrize("case", [arm, arm_shared, arm_fitc])
+@pytest.mark.parametrize("seed", [0, 1])
+@pytest.mark.parametrize("noise", [False, True])
+def test_the_plain_step_equals_the_six_call_step(case, seed, noise, monkeypatch):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy = case(seed)
+    m, S, dm, dS = arm_state(policy.n_params, seed + 10)
+    with thread_limit(2):
+        got = fused_step.plain_step(gp, policy, m, S, dm, dS, noise)
+    assert got is not None
+    ref = six_call_step(gp, policy, m, S, dm, dS, (), noise, monkeypatch)
+    fields = [*got[:4], *got[4]], [*ref[:4], *ref[4]]
+    for name, u, v in zip(NAMES, fields[1], fields[0], strict=True):
+        assert v.shape == u.shape, name
+        err = np.abs(u - v).max() / np.abs(u).max()
+        assert err <= 1e-11, (name, err)
+    with thread_limit(1):  # the pairs on one thread: the same numbers, bit for bit
+        one = fused_step.plain_step(gp, policy, m, S, dm, dS, noise)
+    for u, v in zip([*got[:4], *got[4]], [*one[:4], *one[4]], strict=True):
+        np.testing.assert_array_equal(u, v)
+
+
+def test_the_plain_step_gives_way_to_a_lift(monkeypatch):
+    """A joint covariance that rounding left indefinite is declined; the six-call step lifts it
+    with its warning, as without the plain step."""
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy = arm(0)
+    m, S, dm, dS = arm_state(policy.n_params, 3)
+    S[0, :] = S[:, 0] = 0.0
+    S[0, 0] = -3e-7 * np.abs(S).max()
+    assert fused_step.plain_step(gp, policy, m, S, dm, dS, False) is None
+    with pytest.warns(propagation.RoundingJitterWarning):
+        got = propagation.propagate_unchecked(gp, policy, m, S, dm, dS, (), False)
+    with pytest.warns(propagation.RoundingJitterWarning):
+        ref = six_call_step(gp, policy, m, S, dm, dS, (), False, monkeypatch)
+    for u, v in zip(ref[:4], got[:4], strict=True):
+        np.testing.assert_array_equal(u, v)
+
+
+def test_an_arm_rollout_takes_the_plain_step_and_its_gradient_equals_finite_differences(
+    monkeypatch,
+):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy = arm(2, 120)
+    cost = SaturatingCost(np.array([0.6, 0.3]), width=(0.05, 0.25))
+    m0, S0 = np.array([0.3, 0.7, 0.0, 0.0]), np.diag([0.02**2] * 4)
+    calls = []
+    real = fused_step.plain_step
+
+    def counted(*args):
+        out = real(*args)
+        calls.append(out is not None)
+        return out
+
+    monkeypatch.setattr(fused_step, "plain_step", counted)
+    got = rollout(gp, policy, cost, m0, S0, 30, grad=True)
+    assert len(calls) == 30 and all(calls)  # every step taken by the plain step
+    with monkeypatch.context() as mp:
+        mp.setattr(fused_step, "plain_step", lambda *args: None)
+        ref = rollout(gp, policy, cost, m0, S0, 30, grad=True)
+    assert abs(got.J - ref.J) <= 1e-10 * abs(ref.J)
+    assert np.abs(got.dJ - ref.dJ).max() <= 1e-8 * np.abs(ref.dJ).max()
+    p0 = policy.params.copy()
+    rng = np.random.default_rng(1)
+    for k in rng.choice(p0.size, size=5, replace=False):
+        h = 1e-5 * max(1.0, abs(p0[k]))
+        Js = []
+        for sign in (1, -1):
+            policy.params = p0 + sign * h * np.eye(p0.size)[k]
+            Js.append(rollout(gp, policy, cost, m0, S0, 30).J)
         policy.params = p0
         fd = (Js[0] - Js[1]) / (2 * h)
         assert abs(got.dJ[k] - fd) <= 1e-5 * np.abs(got.dJ).max(), (k, got.dJ[k], fd)

@@ -30,13 +30,15 @@ import numpy as np
 
 from pegtutor.angles import _angle_array, input_dims
 from pegtutor.gp import GPModel
-from pegtutor.mm_kernels import back, front, inv_logdet, pairs
-from pegtutor.pilco.chain_kernels import angles_chain, gemm
+from pegtutor.mm_kernels import back, front, inv_logdet, pair_sums, pairs
+from pegtutor.moment_matching import THREADS_FROM_N
+from pegtutor.parallel import current_threads
+from pegtutor.pilco.chain_kernels import angles_chain, gemm, plain_chain
 from pegtutor.policy_kernels import policy_moments
 from pegtutor.step_kernels import trig_moments
 from pegtutor.validation import SYMMETRY_TOL
 
-__all__ = ["angles_step"]
+__all__ = ["angles_step", "plain_step"]
 
 _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
 
@@ -231,3 +233,113 @@ def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
     if not ok:
         return None
     return m1, S1, dm1, dS1, (mu, Su)
+
+
+# -- the step without angles (the arm's) ----------------------------------------------------------
+# Its pair sums are shared among the threads (from THREADS_FROM_N points, as moment matching
+# shares them), so the step is four compiled calls around them: the policy's moments, the joint
+# Gaussian of (x, u), moment matching's front, and the rest (:func:`plain_end`), with none of the
+# six-call step's numpy glue between them.
+
+
+@_jit
+def joint_gaussian(m, S, mu, Su, Cpu):
+    """The mean (D + F,) and covariance of (x, u), ``[[S, C], [C^T, Su]]``, symmetrised."""
+    D, F = m.shape[0], mu.shape[0]
+    mt = np.empty(D + F)
+    St0 = np.empty((D + F, D + F))
+    mt[:D] = m
+    mt[D:] = mu
+    for u in range(D + F):
+        for v in range(D + F):
+            if u < D and v < D:
+                St0[u, v] = S[u, v]
+            elif u < D:
+                St0[u, v] = Cpu[u, v - D]
+            elif v < D:
+                St0[u, v] = Cpu[v, u - D]
+            else:
+                St0[u, v] = Su[u - D, v - D]
+    return mt, symmetrised(St0)
+
+
+@_jit
+def plain_end(
+    m, S, dm, dS, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p, nu, St, P, nuP,
+    w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2, sf, noise_var, noise,
+):  # fmt: skip
+    """``(ok, m1, S1, dm1, dS1)`` after the pair sums: the covariance of Delta, its derivatives
+    (``back``), Eq 3-13, 3-14 and the chain rule; ``ok`` False where the next covariance is not
+    :func:`semidefinite`."""
+    D, E = m.shape[0], mean.shape[0]
+    cov = np.empty((E, E))
+    for p in range(ia.size):
+        second = sum_A[p] + (sf[ia[p]] if ia[p] == ib[p] else 0.0)
+        cov[ia[p], ib[p]] = second
+        cov[ib[p], ia[p]] = second
+    for a in range(E):
+        for b in range(E):
+            cov[a, b] -= mean[a] * mean[b]
+        if noise:
+            cov[a, a] += noise_var[a]
+    dmean_dS, dcov_dm, dcov_dS, dcross_dm, dcross_dS, _, _ = back(
+        nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
+        False, True,
+    )  # fmt: skip
+    m1 = m + mean
+    S1 = np.empty((D, D))  # S + Cov[Delta] + Cov[x, Delta] + Cov[x, Delta]^T
+    for i in range(D):
+        for j in range(D):
+            S1[i, j] = ((S[i, j] + cov[i, j]) + cross_cov[i, j]) + cross_cov[j, i]
+    S1 = symmetrised(S1)
+    if not semidefinite(S1):
+        return False, m, S, dm, dS
+    dm1, dS1 = plain_chain(
+        dm, dS, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p,
+        Pg, dmean_dS, dcov_dm, dcov_dS, dcross_dm, dcross_dS,
+    )  # fmt: skip
+    return True, m1, S1, dm1, dS1
+
+
+def plain_step(gp, policy, m, S, dm, dS, noise):
+    """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
+    :func:`pegtutor.pilco.propagation.propagate_unchecked` without angles, to rounding, in
+    four compiled calls and the shared pair sums; None where it does not apply (the module's
+    conditions, without the bound on n), for the six-call step.
+
+    ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
+    """
+    of_policy = getattr(policy, "_kernel_args", None)
+    if not isinstance(gp, GPModel) or of_policy is None:
+        return None
+    args = of_policy(True)  # (C, Y, ell, jac, amp, code), or None: no kernel for this policy
+    if args is None:
+        return None
+    gp._require_data()
+    D = m.shape[0]
+    X = np.ascontiguousarray(gp.weight_inputs_)  # a sparse GP's weights sit on its pseudo-inputs
+    beta, Kinv = np.ascontiguousarray(gp.beta_), np.ascontiguousarray(gp.Kinv_)
+    E = beta.shape[0]
+    if E != D or X.shape[1] != D + args[1].shape[1]:
+        return None  # the six-call step names what does not match
+    m, S = np.ascontiguousarray(m), np.ascontiguousarray(S)
+    pol = policy_moments(*args, m, S, True)  # (mu, Su, Cov[x, u], then the nine Jacobians)
+    mt, St = joint_gaussian(m, S, pol[0], pol[1], pol[2])
+    if not semidefinite(St):
+        return None
+    ell2 = np.ascontiguousarray(gp.lengthscales**2, dtype=float).reshape(E, -1)
+    sf = np.ascontiguousarray(gp.signal_var, dtype=float).reshape(E)
+    noise_var = np.ascontiguousarray(np.broadcast_to(np.asarray(gp.noise_var, float), (E,)))
+    ia, ib = ia_ib(E)
+    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
+        X, mt, St, beta, ell2, sf, ia, ib
+    )
+    threads = current_threads() if X.shape[0] >= THREADS_FROM_N else 1
+    sums = pair_sums(ia, ib, left, rightT, beta, Kinv, Z, True, threads)
+    ok, m1, S1, dm1, dS1 = plain_end(
+        m, S, np.ascontiguousarray(dm), np.ascontiguousarray(dS), *pol[3:], nu, St, P, nuP, w,
+        mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, *sums, ell2, sf, noise_var, bool(noise),
+    )  # fmt: skip
+    if not ok:
+        return None
+    return m1, S1, dm1, dS1, (pol[0], pol[1])

@@ -121,6 +121,12 @@ def propagate_unchecked(
     if len(angle_dims):
         return _propagate_angles(gp, policy, m, S, dm, dS, tuple(angle_dims), noise)
     grad = dm is not None
+    if grad and compiled_kernels():  # the step in four compiled calls, where it applies
+        from pegtutor.pilco.fused_step import plain_step
+
+        fused = plain_step(gp, policy, m, S, dm, dS, noise)
+        if fused is not None:
+            return fused
     D = m.shape[0]
     pm = _policy_moments(policy, m, S, grad)
     F = pm.mean.shape[0]
