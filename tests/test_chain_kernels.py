@@ -64,7 +64,8 @@ def arm_case(seed: int):
 
 def one_step(gp, policy, m, S, dm, dS, angle_dims, compiled_chain: bool, monkeypatch):
     monkeypatch.setattr(propagation, "compiled_kernels", lambda: compiled_chain)
-    monkeypatch.setattr(fused_step, "angles_step", lambda *args: None)  # (its own test)
+    monkeypatch.setattr(fused_step, "angles_step", lambda *args: None)  # (their own test)
+    monkeypatch.setattr(fused_step, "plain_step", lambda *args: None)
     return propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, False)
 
 

@@ -61,7 +61,12 @@ def six_call_step(gp, policy, m, S, dm, dS, angle_dims, noise, monkeypatch):
         return propagation.propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise)
 
 
-@pytest.mark.parametrize("case", [cartpole, cartpole_fitc, pendulum])
+def cartpole_shared(seed: int):
+    """The cart-pole's step at 120 points: its pairs shared among the threads."""
+    return cartpole(seed, 120)
+
+
+@pytest.mark.parametrize("case", [cartpole, cartpole_shared, cartpole_fitc, pendulum])
 @pytest.mark.parametrize("seed", [0, 1])
 @pytest.mark.parametrize("noise", [False, True])
 def test_the_fused_step_equals_the_six_call_step(case, seed, noise, monkeypatch):
@@ -69,8 +74,13 @@ def test_the_fused_step_equals_the_six_call_step(case, seed, noise, monkeypatch)
     gp, policy, angle_dims = case(seed)
     m, S, dm, dS = state(gp.X_.shape[1] - policy.action_dim - len(angle_dims), policy.n_params,
                          seed + 10)  # fmt: skip
-    got = fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, noise)
+    with thread_limit(2):
+        got = fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, noise)
     assert got is not None  # the fused step applies here
+    with thread_limit(1):  # the pairs on one thread: the same numbers, bit for bit
+        one = fused_step.angles_step(gp, policy, m, S, dm, dS, angle_dims, noise)
+    for u, v in zip([*got[:4], *got[4]], [*one[:4], *one[4]], strict=True):
+        np.testing.assert_array_equal(u, v)
     ref = six_call_step(gp, policy, m, S, dm, dS, angle_dims, noise, monkeypatch)
     fields = [*got[:4], *got[4]], [*ref[:4], *ref[4]]
     for name, u, v in zip(NAMES, fields[1], fields[0], strict=True):

@@ -1,26 +1,34 @@
-"""One step of long-term prediction with angles, with its derivatives, as one compiled call.
+"""One step of long-term prediction, with its derivatives, in a few compiled calls.
 
-:func:`pegtutor.pilco.propagation.propagate` with angles (the swing-ups' step) makes, on the
-compiled kernels, six compiled calls: the angles' moments, the policy's, the three of moment
-matching and the chain rule.  Between them sit about forty small numpy calls and the
-arguments' checks at each call's entry: at the swing-ups' sizes (n = 40 to 200 points) as
-much time as the kernels themselves, and all of it holding the GIL, so that two policy
-searches side by side (:func:`pegtutor.pilco.optimise_policy`) waited on each other.
-:func:`angles_step` makes the same step as one call: the same kernels, called from compiled
-code, in the order of :func:`pegtutor.pilco.propagation._propagate_angles`, whose comments name
-the equations; the few products between them (``Cov[z_p]^-1 Cov[z_p, u]`` and the
-covariances built from it) are loops, so the numbers agree with the step of six calls to
-rounding (``tests/test_fused_step.py``).
+:func:`pegtutor.pilco.propagation.propagate` makes, on the compiled kernels, six compiled
+calls a step with angles (the swing-ups': the angles' moments, the policy's, the three of
+moment matching and the chain rule; four without angles, the arm's).  Between them sit about
+forty small numpy calls and the arguments' checks at each call's entry: at the course's sizes
+(n = 40 to 200 points) as much time as the kernels themselves, and all of it holding the GIL,
+so that two policy searches side by side (:func:`pegtutor.pilco.optimise_policy`) waited on
+each other.  :func:`angles_step` and :func:`plain_step` make the same step with the same
+kernels, called from compiled code, in the order of
+:func:`pegtutor.pilco.propagation._propagate_angles` and
+:func:`pegtutor.pilco.propagation.propagate_unchecked`, whose comments name the equations; the
+few products between them (``Cov[z_p]^-1 Cov[z_p, u]`` and the covariances built from it) are
+loops, so the numbers agree with the six-call step to rounding (``tests/test_fused_step.py``).
+Each is three compiled calls around moment matching's pair sums: up to the joint Gaussian of
+(input, u), moment matching's front, then the rest (moment matching's back, Eq 3-13, 3-14 and
+the chain rule).  The pair sums between them are shared among the threads from
+:data:`pegtutor.moment_matching.THREADS_FROM_N` points, as moment matching shares them
+(:func:`pegtutor.mm_kernels.pair_sums`: each pair summed by one thread in one order, so the
+numbers do not depend on the number of threads); inside one of several searches side by side
+they stay on its thread.
 
-It takes the step only where it can, and where it is faster: a GP model of fewer than
-:data:`FUSED_BELOW_N` points (weight inputs), a policy with a compiled kernel
+The step is taken where it can be: a GP model (full or sparse), a policy with a compiled kernel
 (:class:`pegtutor.policies.RBFPolicy`, :class:`pegtutor.policies.GPMeanPolicy`), a gradient
 asked for, and joint and next covariances that the six-call step would take as they are
 (positive semi-definite within ``SYMMETRY_TOL``, tested by a Cholesky factorisation of the
 covariance plus ``SYMMETRY_TOL max|S| I``).  Anything else (a covariance that rounding left a
 little indefinite, which the six-call step lifts with a warning, or a dimension that does not
-match, which it names) returns None, and the caller takes the six-call step.  Chosen with the other compiled kernels,
-``PEGTUTOR_KERNELS=compiled`` (:func:`pegtutor.numerics.compiled_kernels`).
+match, which it names) returns None, and the caller takes the six-call step.  Chosen with the
+other compiled kernels, ``PEGTUTOR_KERNELS=compiled``
+(:func:`pegtutor.numerics.compiled_kernels`).
 """
 
 from __future__ import annotations
@@ -30,7 +38,7 @@ import numpy as np
 
 from pegtutor.angles import _angle_array, input_dims
 from pegtutor.gp import GPModel
-from pegtutor.mm_kernels import back, front, inv_logdet, pair_sums, pairs
+from pegtutor.mm_kernels import back, front, inv_logdet, pair_sums
 from pegtutor.moment_matching import THREADS_FROM_N
 from pegtutor.parallel import current_threads
 from pegtutor.pilco.chain_kernels import angles_chain, gemm, plain_chain
@@ -41,14 +49,6 @@ from pegtutor.validation import SYMMETRY_TOL
 __all__ = ["angles_step", "plain_step"]
 
 _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
-
-#: The fused step is taken for models of fewer points than this.  Its output pairs are summed on
-#: one thread, where the six-call step shares them among the threads from 100 points; one
-#: cart-pole J + dJ (40 steps, its GP-mean policy, 25 December 2026, two threads) took 19.7 ms
-#: fused against 34.8 ms at n = 40, 87.6 against 95.7 ms at n = 200, but 174 against 125 ms at
-#: n = 300 (FITC; on one thread 178 against 169 ms).  The choice depends on n alone, never on
-#: the number of threads, so that the numbers do not either.
-FUSED_BELOW_N = 250
 
 
 @_jit
@@ -103,11 +103,10 @@ def ia_ib(E):  # the output pairs a <= b, row by row (numpy's triu_indices(E))
 
 
 @_jit
-def step_kernel(
-    m, S, dm, dS, A, ip, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf, noise_var, noise
-):
-    """``(ok, m1, S1, dm1, dS1, mean_u, cov_u)`` of one step with angles; ``ok`` False (and the
-    rest meaningless) where a covariance is not :func:`semidefinite`."""
+def angles_joint(m, S, A, ip, C, Y, ell, jac, amp, code):
+    """Steps 1 and 2 of the step with angles, and the joint Gaussian of x~ = (z_p, u):
+    ``(trig, pol, Spr, Kp, Szx, Cxu, mt, St)``, ``trig`` the four Jacobians of the angles'
+    moments, ``pol`` the policy's moments and its nine Jacobians."""
     D = m.shape[0]
     Dp = ip.size
     # 1. z = (x, sin x_A, cos x_A) and the part z_p the policy and the GP read
@@ -122,64 +121,36 @@ def step_kernel(
         for i in range(D):
             Szx[i, u] = Sz[i, ip[u]]
     # 2. the policy's moments, and Cov[x, u] = Cov[x, z_p] Cov[z_p]^-1 Cov[z_p, u] (ridged)
-    mu, Su, Cpu, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p = policy_moments(
-        C, Y, ell, jac, amp, code, mp, Sp, True
-    )
-    F = mu.shape[0]
+    pol = policy_moments(C, Y, ell, jac, amp, code, mp, Sp, True)
     top = Sp[0, 0]
     for u in range(1, Dp):
         top = max(top, Sp[u, u])
     Spr = Sp.copy()
     for u in range(Dp):
         Spr[u, u] = Sp[u, u] + 1e-12 * top
-    Kp = gemm(inv_logdet(Spr)[0], Cpu)  # (Dp, F)
+    Kp = gemm(inv_logdet(Spr)[0], pol[2])  # (Dp, F)
     Cxu = gemm(Szx, Kp)  # (D, F)
     # 3. the joint Gaussian of x~ = (z_p, u), moment matched through the GP
-    Dt = Dp + F
-    mt = np.empty(Dt)
-    St0 = np.empty((Dt, Dt))
-    mt[:Dp] = mp
-    mt[Dp:] = mu
-    for u in range(Dt):
-        for v in range(Dt):
-            if u < Dp and v < Dp:
-                St0[u, v] = Sp[u, v]
-            elif u < Dp:
-                St0[u, v] = Cpu[u, v - Dp]
-            elif v < Dp:
-                St0[u, v] = Cpu[v, u - Dp]
-            else:
-                St0[u, v] = Su[u - Dp, v - Dp]
-    St = symmetrised(St0)
-    if not semidefinite(St):
-        return False, m, S, dm, dS, mu, Su
-    E = beta.shape[0]
-    ia, ib = ia_ib(E)
-    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
-        X, mt, St, beta, ell2, sf, ia, ib
-    )
-    Pn = ia.size
-    n = X.shape[0]
-    sum_A = np.empty(Pn)
-    r = np.empty((Pn, n))
-    c = np.empty((Pn, n))
-    ZaAZb = np.empty((Pn, Dt, Dt))
-    pairs(np.arange(Pn), ia, ib, left, rightT, beta, Kinv, Z, True, sum_A, r, c, ZaAZb)
-    cov = np.empty((E, E))
-    for p in range(Pn):
-        second = sum_A[p] + (sf[ia[p]] if ia[p] == ib[p] else 0.0)
-        cov[ia[p], ib[p]] = second
-        cov[ib[p], ia[p]] = second
-    for a in range(E):
-        for b in range(E):
-            cov[a, b] -= mean[a] * mean[b]
-        if noise:
-            cov[a, a] += noise_var[a]
+    mt, St = joint_gaussian(mp, Sp, pol[0], pol[1], pol[2])
+    return (tdm_m, tdm_S, tdc_m, tdc_S), pol, Spr, Kp, Szx, Cxu, mt, St
+
+
+@_jit
+def angles_end(
+    m, S, dm, dS, trig, pol, Spr, Kp, Szx, Cxu, nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab,
+    Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2, sf, noise_var, noise, ip,
+):  # fmt: skip
+    """``(ok, m1, S1, dm1, dS1)`` after the pair sums: Delta's covariance, the derivatives of
+    moment matching with the gain's (``back``), step 4 and the chain rule; ``ok`` False where
+    the next covariance is not :func:`semidefinite`."""
+    D, E, Dp = m.shape[0], mean.shape[0], ip.size
+    cov = delta_cov(mean, ia, ib, sum_A, sf, noise_var, noise)
     dmean_dS, dcov_dm, dcov_dS, _, _, dK_m, dK_S = back(
         nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
         True, False,
     )  # fmt: skip
     # 4. Cov[x, Delta] = Cov[x, x~] K, and Eq 3-13, 3-14
+    Dt = St.shape[0]
     K = np.empty((Dt, E))  # the gain, Pg^T
     for j in range(Dt):
         for e in range(E):
@@ -191,21 +162,37 @@ def step_kernel(
     m1 = m + mean
     S1 = symmetrised(S + cov + Cxd + Cxd.T)
     if not semidefinite(S1):
-        return False, m, S, dm, dS, mu, Su
+        return False, m, S, dm, dS
+    tdm_m, tdm_S, tdc_m, tdc_S = trig
+    _, _, _, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p = pol
     dm1, dS1 = angles_chain(
         dm, dS, tdm_m, tdm_S, tdc_m, tdc_S, ip, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p,
         pdx_m, pdx_S, pdx_p, Spr, Kp, Szx, Pg, dmean_dS, dcov_dm, dcov_dS, K, dK_m, dK_S, Cx_in,
     )  # fmt: skip
-    return True, m1, S1, dm1, dS1, mu, Su
+    return True, m1, S1, dm1, dS1
 
 
-def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
-    """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
-    :func:`pegtutor.pilco.propagation.propagate_unchecked` with ``angle_dims``, to rounding, by
-    :func:`step_kernel`; None where it does not apply (see the module), for the six-call step.
+@_jit
+def delta_cov(mean, ia, ib, sum_A, sf, noise_var, noise):
+    """Cov[Delta] (E, E) from the pair sums: E[f_a f_b] (+ E[var_a] on the diagonal) minus the
+    means' product, plus the noise variance if ``noise``."""
+    E = mean.shape[0]
+    cov = np.empty((E, E))
+    for p in range(ia.size):
+        second = sum_A[p] + (sf[ia[p]] if ia[p] == ib[p] else 0.0)
+        cov[ia[p], ib[p]] = second
+        cov[ib[p], ia[p]] = second
+    for a in range(E):
+        for b in range(E):
+            cov[a, b] -= mean[a] * mean[b]
+        if noise:
+            cov[a, a] += noise_var[a]
+    return cov
 
-    ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
-    """
+
+def _model(gp, policy):
+    """``(policy kernel arguments, X, beta, Kinv, ell2, sf, noise_var)`` of a GP model and a
+    policy with a compiled kernel; None for anything else."""
     of_policy = getattr(policy, "_kernel_args", None)
     if not isinstance(gp, GPModel) or of_policy is None:
         return None
@@ -213,26 +200,57 @@ def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
     if args is None:
         return None
     gp._require_data()
-    D = m.shape[0]
-    ip = input_dims(D, angle_dims)
     X = np.ascontiguousarray(gp.weight_inputs_)  # a sparse GP's weights sit on its pseudo-inputs
     beta, Kinv = np.ascontiguousarray(gp.beta_), np.ascontiguousarray(gp.Kinv_)
     E = beta.shape[0]
-    if X.shape[0] >= FUSED_BELOW_N:
-        return None
-    if E != D or X.shape[1] != ip.size + args[1].shape[1]:
-        return None  # the six-call step names what does not match
     ell2 = np.ascontiguousarray(gp.lengthscales**2, dtype=float).reshape(E, -1)
     sf = np.ascontiguousarray(gp.signal_var, dtype=float).reshape(E)
     noise_var = np.ascontiguousarray(np.broadcast_to(np.asarray(gp.noise_var, float), (E,)))
-    ok, m1, S1, dm1, dS1, mu, Su = step_kernel(
-        np.ascontiguousarray(m), np.ascontiguousarray(S), np.ascontiguousarray(dm),
-        np.ascontiguousarray(dS), _angle_array(tuple(angle_dims), D), ip, *args, X, beta, Kinv,
-        ell2, sf, noise_var, bool(noise),
+    return args, X, beta, Kinv, ell2, sf, noise_var
+
+
+def _moment_match_front(X, beta, Kinv, ell2, sf, mt, St):
+    """Moment matching's front at the joint Gaussian and the pair sums (shared among the
+    threads from THREADS_FROM_N points): ``(front's outputs but left, rightT), ia, ib, sums``."""
+    ia, ib = ia_ib(beta.shape[0])
+    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
+        X, mt, St, beta, ell2, sf, ia, ib
+    )
+    threads = current_threads() if X.shape[0] >= THREADS_FROM_N else 1
+    sums = pair_sums(ia, ib, left, rightT, beta, Kinv, Z, True, threads)
+    return (nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv), ia, ib, sums
+
+
+def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
+    """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
+    :func:`pegtutor.pilco.propagation.propagate_unchecked` with ``angle_dims``, to rounding, in
+    four compiled calls and the shared pair sums; None where it does not apply (see the
+    module), for the six-call step.
+
+    ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
+    """
+    model = _model(gp, policy)
+    if model is None:
+        return None
+    args, X, beta, Kinv, ell2, sf, noise_var = model
+    D = m.shape[0]
+    ip = input_dims(D, angle_dims)
+    if beta.shape[0] != D or X.shape[1] != ip.size + args[1].shape[1]:
+        return None  # the six-call step names what does not match
+    m, S = np.ascontiguousarray(m), np.ascontiguousarray(S)
+    trig, pol, Spr, Kp, Szx, Cxu, mt, St = angles_joint(
+        m, S, _angle_array(tuple(angle_dims), D), ip, *args
+    )
+    if not semidefinite(St):
+        return None
+    mm, ia, ib, sums = _moment_match_front(X, beta, Kinv, ell2, sf, mt, St)
+    ok, m1, S1, dm1, dS1 = angles_end(
+        m, S, np.ascontiguousarray(dm), np.ascontiguousarray(dS), trig, pol, Spr, Kp, Szx, Cxu,
+        *mm, ia, ib, *sums, ell2, sf, noise_var, bool(noise), ip,
     )  # fmt: skip
     if not ok:
         return None
-    return m1, S1, dm1, dS1, (mu, Su)
+    return m1, S1, dm1, dS1, (pol[0], pol[1])
 
 
 # -- the step without angles (the arm's) ----------------------------------------------------------
@@ -271,17 +289,8 @@ def plain_end(
     """``(ok, m1, S1, dm1, dS1)`` after the pair sums: the covariance of Delta, its derivatives
     (``back``), Eq 3-13, 3-14 and the chain rule; ``ok`` False where the next covariance is not
     :func:`semidefinite`."""
-    D, E = m.shape[0], mean.shape[0]
-    cov = np.empty((E, E))
-    for p in range(ia.size):
-        second = sum_A[p] + (sf[ia[p]] if ia[p] == ib[p] else 0.0)
-        cov[ia[p], ib[p]] = second
-        cov[ib[p], ia[p]] = second
-    for a in range(E):
-        for b in range(E):
-            cov[a, b] -= mean[a] * mean[b]
-        if noise:
-            cov[a, a] += noise_var[a]
+    D = m.shape[0]
+    cov = delta_cov(mean, ia, ib, sum_A, sf, noise_var, noise)
     dmean_dS, dcov_dm, dcov_dS, dcross_dm, dcross_dS, _, _ = back(
         nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
         False, True,
@@ -304,41 +313,27 @@ def plain_end(
 def plain_step(gp, policy, m, S, dm, dS, noise):
     """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
     :func:`pegtutor.pilco.propagation.propagate_unchecked` without angles, to rounding, in
-    four compiled calls and the shared pair sums; None where it does not apply (the module's
-    conditions, without the bound on n), for the six-call step.
+    three compiled calls and the shared pair sums; None where it does not apply (see the
+    module), for the six-call step.
 
     ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
     """
-    of_policy = getattr(policy, "_kernel_args", None)
-    if not isinstance(gp, GPModel) or of_policy is None:
+    model = _model(gp, policy)
+    if model is None:
         return None
-    args = of_policy(True)  # (C, Y, ell, jac, amp, code), or None: no kernel for this policy
-    if args is None:
-        return None
-    gp._require_data()
+    args, X, beta, Kinv, ell2, sf, noise_var = model
     D = m.shape[0]
-    X = np.ascontiguousarray(gp.weight_inputs_)  # a sparse GP's weights sit on its pseudo-inputs
-    beta, Kinv = np.ascontiguousarray(gp.beta_), np.ascontiguousarray(gp.Kinv_)
-    E = beta.shape[0]
-    if E != D or X.shape[1] != D + args[1].shape[1]:
+    if beta.shape[0] != D or X.shape[1] != D + args[1].shape[1]:
         return None  # the six-call step names what does not match
     m, S = np.ascontiguousarray(m), np.ascontiguousarray(S)
     pol = policy_moments(*args, m, S, True)  # (mu, Su, Cov[x, u], then the nine Jacobians)
     mt, St = joint_gaussian(m, S, pol[0], pol[1], pol[2])
     if not semidefinite(St):
         return None
-    ell2 = np.ascontiguousarray(gp.lengthscales**2, dtype=float).reshape(E, -1)
-    sf = np.ascontiguousarray(gp.signal_var, dtype=float).reshape(E)
-    noise_var = np.ascontiguousarray(np.broadcast_to(np.asarray(gp.noise_var, float), (E,)))
-    ia, ib = ia_ib(E)
-    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
-        X, mt, St, beta, ell2, sf, ia, ib
-    )
-    threads = current_threads() if X.shape[0] >= THREADS_FROM_N else 1
-    sums = pair_sums(ia, ib, left, rightT, beta, Kinv, Z, True, threads)
+    mm, ia, ib, sums = _moment_match_front(X, beta, Kinv, ell2, sf, mt, St)
     ok, m1, S1, dm1, dS1 = plain_end(
-        m, S, np.ascontiguousarray(dm), np.ascontiguousarray(dS), *pol[3:], nu, St, P, nuP, w,
-        mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, *sums, ell2, sf, noise_var, bool(noise),
+        m, S, np.ascontiguousarray(dm), np.ascontiguousarray(dS), *pol[3:], *mm, ia, ib, *sums,
+        ell2, sf, noise_var, bool(noise),
     )  # fmt: skip
     if not ok:
         return None

@@ -38,7 +38,7 @@ def warm_up() -> float:
     from pegtutor.costs import SaturatingCost
     from pegtutor.experiments.pilco_arm import COST_WIDTHS, arm_rbf_policy
     from pegtutor.numerics import compiled_kernels
-    from pegtutor.pilco import DynamicsGP, rollout
+    from pegtutor.pilco import DynamicsGP, fused_step, rollout
     from pegtutor.scene import default_scene
 
     if not compiled_kernels():
@@ -50,6 +50,13 @@ def warm_up() -> float:
     for grad in (True, False):
         rollout(gp, arm_rbf_policy(0), cost, np.zeros(4), 1e-4 * np.eye(4), 2, grad=grad,
                 var=not grad)  # fmt: skip
+    # and the six-call step, which a step takes where the fused one gives way (a lifted
+    # covariance), so that no seed's time holds its compilation
+    real, fused_step.plain_step = fused_step.plain_step, lambda *args: None
+    try:
+        rollout(gp, arm_rbf_policy(0), cost, np.zeros(4), 1e-4 * np.eye(4), 2, grad=True)
+    finally:
+        fused_step.plain_step = real
     return time.perf_counter() - t0
 
 

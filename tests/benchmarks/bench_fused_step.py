@@ -1,14 +1,16 @@
-"""One cart-pole J + dJ on the fused step and on the six-call step, by the size of the model.
+"""One J + dJ on the fused step and on the six-call step, by the size of the model.
 
-    python tests/benchmarks/bench_fused_step.py [--trials 1 5 10] [--threads 2]
+    python tests/benchmarks/bench_fused_step.py [--trials 1 5 10] [--threads 2] [--arm]
 
 The cart-pole benchmark's own policy (the GP mean through 10 pseudo-inputs, ``gSat``), cost
 and horizon (40 steps), on a model of ``--trials`` random trials (1: 40 points, 5: 200, 10: the
 benchmark's FITC model on 300 pseudo-inputs), on the compiled kernels, ``--threads`` threads
-(``PEGTUTOR_THREADS``; BLAS at one).  In one fresh process for each size: the rollout with the
-fused step (:mod:`pegtutor.pilco.fused_step`, where it applies: below ``FUSED_BELOW_N``
-points; above, both columns are the six-call step) and with the fused step switched off, each
-after a warm-up that compiles it; the best of five.  The two J must agree to rounding.
+(``PEGTUTOR_THREADS``; BLAS at one).  With ``--arm``: the ``pilco-arm`` experiment's step
+instead (no angles; its 20-centre RBF policy, its cost, 40 steps, random arm trials of 40
+steps: ``--trials`` 1, 2, 4 give 40, 80 and the FITC model on 150 pseudo-inputs).  In one fresh
+process for each size: the rollout with the fused step (:mod:`pegtutor.pilco.fused_step`) and
+with it switched off (the six-call step), each after a warm-up that compiles it; the best of
+five.  The two J must agree to rounding.
 """
 
 from __future__ import annotations
@@ -21,32 +23,69 @@ import sys
 from pathlib import Path
 
 
-def worker(trials: int) -> dict:
+def arm_model(trials: int):
+    """The arm's model on ``trials`` random trials of 40 steps (the ``pilco-arm`` settings:
+    a full GP up to 150 transitions, then FITC on 150 pseudo-inputs), its policy and cost."""
+    from pegtutor.costs import SaturatingCost
+    from pegtutor.experiments.pilco_arm import (
+        COST_WIDTHS,
+        HORIZON,
+        MAX_DATA,
+        N_PSEUDO,
+        arm_rbf_policy,
+        run_pilco_on_arm,
+    )
+    from pegtutor.scene import default_scene
+
+    scene = default_scene()
+    cost = SaturatingCost(scene.target, width=COST_WIDTHS)
+    agent, _ = run_pilco_on_arm(scene, cost, 0, 0, policy=arm_rbf_policy(0), max_data=MAX_DATA,
+                                n_pseudo=N_PSEUDO)  # fmt: skip
+    for _ in range(trials - 1):
+        agent.run(0)
+    gp = agent.fit_model()
+    m0, S0 = agent.start_distribution()
+    return gp, agent.policy, cost, m0, S0, HORIZON, (), "plain_step"
+
+
+def worker(trials: int, arm: bool) -> dict:
     from bench_pilco import best_of  # (this folder is the script's, so on sys.path)
 
     import pegtutor.pilco as pilco
     import pegtutor.pilco.fused_step as fused
-    from pegtutor.benchmarks import cartpole_swingup
 
-    b = cartpole_swingup()
-    kw = {**b.pilco_kwargs, "n_random_trials": trials, "progress": False}
-    agent = pilco.PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **kw)
-    agent.run(0)
-    gp = agent.fit_model()
-    m0, S0 = agent.start_distribution()
+    if arm:
+        gp, policy, cost, m0, S0, horizon, angle_dims, name = arm_model(trials)
+    else:
+        from pegtutor.benchmarks import cartpole_swingup
+
+        b = cartpole_swingup()
+        kw = {**b.pilco_kwargs, "n_random_trials": trials, "progress": False}
+        agent = pilco.PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **kw)
+        agent.run(0)
+        gp = agent.fit_model()
+        m0, S0 = agent.start_distribution()
+        policy, cost, horizon, angle_dims, name = (
+            agent.policy,
+            b.cost,
+            b.horizon,
+            (3,),
+            "angles_step",
+        )
 
     def run():
-        return pilco.rollout(gp, agent.policy, b.cost, m0, S0, b.horizon, grad=True,
-                             angle_dims=(3,), noise=False)  # fmt: skip
+        return pilco.rollout(gp, policy, cost, m0, S0, horizon, grad=True,
+                             angle_dims=angle_dims, noise=False)  # fmt: skip
 
     fused_J = run().J  # (compiles)
     fused_s = best_of(run, 5)
-    real, fused.angles_step = fused.angles_step, lambda *args: None
+    real = getattr(fused, name)
+    setattr(fused, name, lambda *args: None)
     try:
         six_J = run().J  # (compiles the six-call step)
         six_s = best_of(run, 5)
     finally:
-        fused.angles_step = real
+        setattr(fused, name, real)
     n = int(gp.weight_inputs_.shape[0])
     return {"n": n, "fused_ms": 1e3 * fused_s, "six_ms": 1e3 * six_s, "J": [fused_J, six_J]}
 
@@ -55,18 +94,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--trials", type=int, nargs="+", default=[1, 5, 10])
     ap.add_argument("--threads", type=int, default=2)
+    ap.add_argument("--arm", action="store_true", help="the arm's step (no angles)")
     ap.add_argument("--worker", type=int, default=None)
     a = ap.parse_args()
     if a.worker is not None:
-        print(json.dumps(worker(a.worker)))
+        print(json.dumps(worker(a.worker, a.arm)))
         return
     env = {**os.environ, "PEGTUTOR_KERNELS": "compiled", "PEGTUTOR_THREADS": str(a.threads)}
     env["OMP_NUM_THREADS"] = env["OPENBLAS_NUM_THREADS"] = env["MKL_NUM_THREADS"] = "1"
-    print(f"{a.threads} thread(s)")
+    print(f"{'the arm' if a.arm else 'the cart-pole'}, {a.threads} thread(s)")
     print("| weight points | fused ms | six-call ms | ratio | J relative difference |")
     print("|---|---|---|---|---|")
     for trials in a.trials:
         cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", str(trials)]
+        cmd += ["--arm"] if a.arm else []
         res = subprocess.run(cmd, env=env, capture_output=True, text=True, check=False)
         if res.returncode:
             raise SystemExit(f"trials={trials} failed:\n{res.stderr[-2000:]}")

@@ -116,12 +116,16 @@ def warm_up(gp, policy, cost, m0, S0, horizon: int, angle_dims=()) -> None:
             import pegtutor.pilco.fused_step as fused
         except ImportError:
             return
-        real, fused.angles_step = fused.angles_step, lambda *args: None
+        steps = [k for k in ("angles_step", "plain_step") if hasattr(fused, k)]
+        real = {k: getattr(fused, k) for k in steps}
+        for k in steps:
+            setattr(fused, k, lambda *args: None)
         try:
             pilco.rollout(gp, policy, cost, m0, S0, 2, grad=True, angle_dims=angle_dims,
                           noise=False)  # fmt: skip
         finally:
-            fused.angles_step = real
+            for k in steps:
+                setattr(fused, k, real[k])
 
 
 def measure(case: str, repeats: int) -> dict:

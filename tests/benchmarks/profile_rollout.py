@@ -10,9 +10,11 @@ each part's share is its functions' own time (tottime), the parts named by modul
 matching (``moment_matching``, ``mm_kernels``), the policy's moments (``policies``,
 ``policy_moments``, ``policy_kernels``), the angles' and costs' moments (``angles``,
 ``costs``, ``step_kernels``), the chain rule and the rest of a step (``propagation``,
-``chain_kernels``, ``fused_step``: below 250 points the compiled step is one call, its moment
-matching and policy included, so at 40 points this part holds them), numpy's and numba's own code (their Python functions and C calls, made
-from all of these), and the rest (the standard library, the rollout's bookkeeping).
+``chain_kernels``, ``fused_step``: the compiled step is three calls around the pair sums, the
+angles' and the policy's moments and moment matching's front and back inside them, so on the
+compiled kernels this part holds all of those and moment matching only its pair sums),
+numpy's and numba's own code (their Python functions and C calls, made from all of these), and
+the rest (the standard library, the rollout's bookkeeping).
 """
 
 from __future__ import annotations
