@@ -12,13 +12,16 @@ kernels, called from compiled code, in the order of
 :func:`pegtutor.pilco.propagation.propagate_unchecked`, whose comments name the equations; the
 few products between them (``Cov[z_p]^-1 Cov[z_p, u]`` and the covariances built from it) are
 loops, so the numbers agree with the six-call step to rounding (``tests/test_fused_step.py``).
-Each is three compiled calls around moment matching's pair sums: up to the joint Gaussian of
-(input, u), moment matching's front, then the rest (moment matching's back, Eq 3-13, 3-14 and
-the chain rule).  The pair sums between them are shared among the threads from
-:data:`pegtutor.moment_matching.THREADS_FROM_N` points, as moment matching shares them
-(:func:`pegtutor.mm_kernels.pair_sums`: each pair summed by one thread in one order, so the
-numbers do not depend on the number of threads); inside one of several searches side by side
-they stay on its thread.
+Where a step's pair sums stay on one thread (below
+:data:`pegtutor.moment_matching.THREADS_FROM_N` points, on one thread, or inside one of several
+searches side by side, :func:`pegtutor.parallel.current_threads`), the step is one compiled
+call (:func:`angles_whole`, :func:`plain_whole`): no Python, and so no GIL, between its
+kernels.  Otherwise it is three compiled calls around the pair sums, which
+:func:`pegtutor.mm_kernels.pair_sums` shares among the threads as moment matching does: up to
+the joint Gaussian of (input, u), moment matching's front, then the rest (moment matching's
+back, Eq 3-13, 3-14 and the chain rule).  Both ways call the same kernels in the same order,
+and each pair is summed by one thread in one order, so the numbers are the same, bit for bit,
+on any number of threads.
 
 The step is taken where it can be: a GP model (full or sparse), a policy with a compiled kernel
 (:class:`pegtutor.policies.RBFPolicy`, :class:`pegtutor.policies.GPMeanPolicy`), a gradient
@@ -38,7 +41,7 @@ import numpy as np
 
 from pegtutor.angles import _angle_array, input_dims
 from pegtutor.gp import GPModel
-from pegtutor.mm_kernels import back, front, inv_logdet, pair_sums
+from pegtutor.mm_kernels import back, front, inv_logdet, pair_sums, pairs
 from pegtutor.moment_matching import THREADS_FROM_N
 from pegtutor.parallel import current_threads
 from pegtutor.pilco.chain_kernels import angles_chain, gemm, plain_chain
@@ -216,9 +219,48 @@ def _moment_match_front(X, beta, Kinv, ell2, sf, mt, St):
     nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
         X, mt, St, beta, ell2, sf, ia, ib
     )
-    threads = current_threads() if X.shape[0] >= THREADS_FROM_N else 1
-    sums = pair_sums(ia, ib, left, rightT, beta, Kinv, Z, True, threads)
+    sums = pair_sums(ia, ib, left, rightT, beta, Kinv, Z, True, _pair_threads(X))
     return (nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv), ia, ib, sums
+
+
+def _pair_threads(X) -> int:
+    """The threads a step's pair sums are shared among (1: the step is one compiled call)."""
+    return current_threads() if X.shape[0] >= THREADS_FROM_N else 1
+
+
+@_jit
+def front_and_pairs(X, beta, Kinv, ell2, sf, mt, St):
+    """:func:`_moment_match_front` on this thread, inside a compiled call."""
+    ia, ib = ia_ib(beta.shape[0])
+    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
+        X, mt, St, beta, ell2, sf, ia, ib
+    )
+    Pn, n, Dt = ia.size, X.shape[0], X.shape[1]
+    sum_A = np.empty(Pn)
+    r = np.empty((Pn, n))
+    c = np.empty((Pn, n))
+    ZaAZb = np.empty((Pn, Dt, Dt))
+    pairs(np.arange(Pn), ia, ib, left, rightT, beta, Kinv, Z, True, sum_A, r, c, ZaAZb)
+    return nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb
+
+
+@_jit
+def angles_whole(
+    m, S, dm, dS, A, ip, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf, noise_var, noise
+):
+    """The step with angles as one compiled call, its pair sums on this thread:
+    ``(ok, m1, S1, dm1, dS1, mean_u, cov_u)``."""
+    trig, pol, Spr, Kp, Szx, Cxu, mt, St = angles_joint(m, S, A, ip, C, Y, ell, jac, amp, code)
+    if not semidefinite(St):
+        return False, m, S, dm, dS, pol[0], pol[1]
+    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb = front_and_pairs(
+        X, beta, Kinv, ell2, sf, mt, St
+    )
+    ok, m1, S1, dm1, dS1 = angles_end(
+        m, S, dm, dS, trig, pol, Spr, Kp, Szx, Cxu, nu, St, P, nuP, w, mean, Pg, cross_cov, Z,
+        Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2, sf, noise_var, noise, ip,
+    )  # fmt: skip
+    return ok, m1, S1, dm1, dS1, pol[0], pol[1]
 
 
 def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
@@ -238,19 +280,25 @@ def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
     if beta.shape[0] != D or X.shape[1] != ip.size + args[1].shape[1]:
         return None  # the six-call step names what does not match
     m, S = np.ascontiguousarray(m), np.ascontiguousarray(S)
-    trig, pol, Spr, Kp, Szx, Cxu, mt, St = angles_joint(
-        m, S, _angle_array(tuple(angle_dims), D), ip, *args
+    dm, dS, A = (
+        np.ascontiguousarray(dm),
+        np.ascontiguousarray(dS),
+        _angle_array(tuple(angle_dims), D),
     )
+    if _pair_threads(X) == 1:  # one call: no Python (and no GIL) between the kernels
+        ok, m1, S1, dm1, dS1, mu, Su = angles_whole(
+            m, S, dm, dS, A, ip, *args, X, beta, Kinv, ell2, sf, noise_var, bool(noise)
+        )
+        return (m1, S1, dm1, dS1, (mu, Su)) if ok else None
+    trig, pol, Spr, Kp, Szx, Cxu, mt, St = angles_joint(m, S, A, ip, *args)
     if not semidefinite(St):
         return None
     mm, ia, ib, sums = _moment_match_front(X, beta, Kinv, ell2, sf, mt, St)
     ok, m1, S1, dm1, dS1 = angles_end(
-        m, S, np.ascontiguousarray(dm), np.ascontiguousarray(dS), trig, pol, Spr, Kp, Szx, Cxu,
-        *mm, ia, ib, *sums, ell2, sf, noise_var, bool(noise), ip,
+        m, S, dm, dS, trig, pol, Spr, Kp, Szx, Cxu, *mm, ia, ib, *sums, ell2, sf, noise_var,
+        bool(noise), ip,
     )  # fmt: skip
-    if not ok:
-        return None
-    return m1, S1, dm1, dS1, (pol[0], pol[1])
+    return (m1, S1, dm1, dS1, (pol[0], pol[1])) if ok else None
 
 
 # -- the step without angles (the arm's) ----------------------------------------------------------
@@ -310,6 +358,26 @@ def plain_end(
     return True, m1, S1, dm1, dS1
 
 
+@_jit
+def plain_whole(m, S, dm, dS, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf, noise_var, noise):
+    """The step without angles as one compiled call, its pair sums on this thread:
+    ``(ok, m1, S1, dm1, dS1, mean_u, cov_u)``."""
+    pol = policy_moments(C, Y, ell, jac, amp, code, m, S, True)
+    mt, St = joint_gaussian(m, S, pol[0], pol[1], pol[2])
+    if not semidefinite(St):
+        return False, m, S, dm, dS, pol[0], pol[1]
+    nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb = front_and_pairs(
+        X, beta, Kinv, ell2, sf, mt, St
+    )
+    _, _, _, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p = pol
+    ok, m1, S1, dm1, dS1 = plain_end(
+        m, S, dm, dS, pdm_m, pdm_S, pdm_p, pdc_m, pdc_S, pdc_p, pdx_m, pdx_S, pdx_p, nu, St, P,
+        nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2, sf,
+        noise_var, noise,
+    )  # fmt: skip
+    return ok, m1, S1, dm1, dS1, pol[0], pol[1]
+
+
 def plain_step(gp, policy, m, S, dm, dS, noise):
     """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
     :func:`pegtutor.pilco.propagation.propagate_unchecked` without angles, to rounding, in
@@ -326,15 +394,18 @@ def plain_step(gp, policy, m, S, dm, dS, noise):
     if beta.shape[0] != D or X.shape[1] != D + args[1].shape[1]:
         return None  # the six-call step names what does not match
     m, S = np.ascontiguousarray(m), np.ascontiguousarray(S)
+    dm, dS = np.ascontiguousarray(dm), np.ascontiguousarray(dS)
+    if _pair_threads(X) == 1:  # one call: no Python (and no GIL) between the kernels
+        ok, m1, S1, dm1, dS1, mu, Su = plain_whole(
+            m, S, dm, dS, *args, X, beta, Kinv, ell2, sf, noise_var, bool(noise)
+        )
+        return (m1, S1, dm1, dS1, (mu, Su)) if ok else None
     pol = policy_moments(*args, m, S, True)  # (mu, Su, Cov[x, u], then the nine Jacobians)
     mt, St = joint_gaussian(m, S, pol[0], pol[1], pol[2])
     if not semidefinite(St):
         return None
     mm, ia, ib, sums = _moment_match_front(X, beta, Kinv, ell2, sf, mt, St)
     ok, m1, S1, dm1, dS1 = plain_end(
-        m, S, np.ascontiguousarray(dm), np.ascontiguousarray(dS), *pol[3:], *mm, ia, ib, *sums,
-        ell2, sf, noise_var, bool(noise),
-    )  # fmt: skip
-    if not ok:
-        return None
-    return m1, S1, dm1, dS1, (pol[0], pol[1])
+        m, S, dm, dS, *pol[3:], *mm, ia, ib, *sums, ell2, sf, noise_var, bool(noise)
+    )
+    return (m1, S1, dm1, dS1, (pol[0], pol[1])) if ok else None
