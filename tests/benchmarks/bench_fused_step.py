@@ -41,8 +41,8 @@ def arm_model(trials: int):
     cost = SaturatingCost(scene.target, width=COST_WIDTHS)
     agent, _ = run_pilco_on_arm(scene, cost, 0, 0, policy=arm_rbf_policy(0), max_data=MAX_DATA,
                                 n_pseudo=N_PSEUDO)  # fmt: skip
-    for _ in range(trials - 1):
-        agent.run(0)
+    agent.n_random_trials = trials
+    agent.run(0)  # (the random trials still to make)
     gp = agent.fit_model()
     m0, S0 = agent.start_distribution()
     return gp, agent.policy, cost, m0, S0, HORIZON, (), "plain_step"
