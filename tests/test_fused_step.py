@@ -135,25 +135,23 @@ def test_the_fused_step_takes_a_singular_covariance_and_gives_way_to_a_lift(monk
         np.testing.assert_array_equal(u, v)
 
 
-def test_a_rollout_takes_the_fused_step_and_its_gradient_equals_finite_differences(monkeypatch):
-    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
-    gp, policy, angle_dims = cartpole(3)
-    cost = cartpole_swingup().cost
-    m0, S0 = np.zeros(4), np.diag([0.1**2] * 4)
+def check_fused_rollout(monkeypatch, step, gp, policy, cost, m0, S0, horizon, **kw):
+    """A rollout takes the fused ``step`` at every step, agrees with the six-call rollout (J to
+    1e-10, dJ to 1e-8), and its dJ equals central differences of J on five parameters."""
     calls = []
-    real = fused_step.angles_step
+    real = getattr(fused_step, step)
 
     def counted(*args):
         out = real(*args)
         calls.append(out is not None)
         return out
 
-    monkeypatch.setattr(fused_step, "angles_step", counted)
-    got = rollout(gp, policy, cost, m0, S0, 40, grad=True, angle_dims=angle_dims, noise=False)
-    assert len(calls) == 40 and all(calls)  # every step fused
+    monkeypatch.setattr(fused_step, step, counted)
+    got = rollout(gp, policy, cost, m0, S0, horizon, grad=True, **kw)
+    assert len(calls) == horizon and all(calls)  # every step fused
     with monkeypatch.context() as mp:
-        mp.setattr(fused_step, "angles_step", lambda *args: None)
-        ref = rollout(gp, policy, cost, m0, S0, 40, grad=True, angle_dims=angle_dims, noise=False)
+        mp.setattr(fused_step, step, lambda *args: None)
+        ref = rollout(gp, policy, cost, m0, S0, horizon, grad=True, **kw)
     assert abs(got.J - ref.J) <= 1e-10 * abs(ref.J)
     assert np.abs(got.dJ - ref.dJ).max() <= 1e-8 * np.abs(ref.dJ).max()
     p0 = policy.params.copy()
@@ -163,10 +161,18 @@ def test_a_rollout_takes_the_fused_step_and_its_gradient_equals_finite_differenc
         Js = []
         for sign in (1, -1):
             policy.params = p0 + sign * h * np.eye(p0.size)[k]
-            Js.append(rollout(gp, policy, cost, m0, S0, 40, angle_dims=angle_dims, noise=False).J)
+            Js.append(rollout(gp, policy, cost, m0, S0, horizon, **kw).J)
         policy.params = p0
         fd = (Js[0] - Js[1]) / (2 * h)
         assert abs(got.dJ[k] - fd) <= 1e-5 * np.abs(got.dJ).max(), (k, got.dJ[k], fd)
+
+
+def test_a_rollout_takes_the_fused_step_and_its_gradient_equals_finite_differences(monkeypatch):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy, angle_dims = cartpole(3)
+    m0, S0 = np.zeros(4), np.diag([0.1**2] * 4)
+    check_fused_rollout(monkeypatch, "angles_step", gp, policy, cartpole_swingup().cost, m0, S0,
+                        40, angle_dims=angle_dims, noise=False)  # fmt: skip
 
 
 # -- the step without angles (the arm's) ------------------------------------------------------
@@ -244,30 +250,4 @@ def test_an_arm_rollout_takes_the_plain_step_and_its_gradient_equals_finite_diff
     gp, policy = arm(2, 120)
     cost = SaturatingCost(np.array([0.6, 0.3]), width=(0.05, 0.25))
     m0, S0 = np.array([0.3, 0.7, 0.0, 0.0]), np.diag([0.02**2] * 4)
-    calls = []
-    real = fused_step.plain_step
-
-    def counted(*args):
-        out = real(*args)
-        calls.append(out is not None)
-        return out
-
-    monkeypatch.setattr(fused_step, "plain_step", counted)
-    got = rollout(gp, policy, cost, m0, S0, 30, grad=True)
-    assert len(calls) == 30 and all(calls)  # every step taken by the plain step
-    with monkeypatch.context() as mp:
-        mp.setattr(fused_step, "plain_step", lambda *args: None)
-        ref = rollout(gp, policy, cost, m0, S0, 30, grad=True)
-    assert abs(got.J - ref.J) <= 1e-10 * abs(ref.J)
-    assert np.abs(got.dJ - ref.dJ).max() <= 1e-8 * np.abs(ref.dJ).max()
-    p0 = policy.params.copy()
-    rng = np.random.default_rng(1)
-    for k in rng.choice(p0.size, size=5, replace=False):
-        h = 1e-5 * max(1.0, abs(p0[k]))
-        Js = []
-        for sign in (1, -1):
-            policy.params = p0 + sign * h * np.eye(p0.size)[k]
-            Js.append(rollout(gp, policy, cost, m0, S0, 30).J)
-        policy.params = p0
-        fd = (Js[0] - Js[1]) / (2 * h)
-        assert abs(got.dJ[k] - fd) <= 1e-5 * np.abs(got.dJ).max(), (k, got.dJ[k], fd)
+    check_fused_rollout(monkeypatch, "plain_step", gp, policy, cost, m0, S0, 30)
