@@ -265,9 +265,10 @@ def angles_whole(
 
 def angles_step(gp, policy, m, S, dm, dS, angle_dims, noise):
     """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
-    :func:`pegtutor.pilco.propagation.propagate_unchecked` with ``angle_dims``, to rounding, in
-    four compiled calls and the shared pair sums; None where it does not apply (see the
-    module), for the six-call step.
+    :func:`pegtutor.pilco.propagation.propagate_unchecked` with ``angle_dims``, to rounding:
+    one compiled call (:func:`angles_whole`) where the pair sums stay on one thread, three
+    around the shared pair sums otherwise; None where it does not apply (see the module), for
+    the six-call step.
 
     ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
     """
@@ -380,9 +381,10 @@ def plain_whole(m, S, dm, dS, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf
 
 def plain_step(gp, policy, m, S, dm, dS, noise):
     """``(m1, S1, dm1, dS1, (mean_u, cov_u))`` of
-    :func:`pegtutor.pilco.propagation.propagate_unchecked` without angles, to rounding, in
-    three compiled calls and the shared pair sums; None where it does not apply (see the
-    module), for the six-call step.
+    :func:`pegtutor.pilco.propagation.propagate_unchecked` without angles, to rounding: one
+    compiled call (:func:`plain_whole`) where the pair sums stay on one thread, three around
+    the shared pair sums otherwise; None where it does not apply (see the module), for the
+    six-call step.
 
     ``m`` (D,), ``S`` (D, D), ``dm`` (D, P), ``dS`` (D, D, P) as the rollout holds them.
     """
