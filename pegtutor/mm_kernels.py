@@ -579,6 +579,11 @@ def pair_sums(ia, ib, left, rightT, beta, Kinv, Z, grad: bool, threads: int = 1)
     return sum_A, r, c, ZaAZb
 
 
+def _writable(a: np.ndarray) -> np.ndarray:
+    """``a``, or a copy of it if it is read-only: a read-only array would compile a kernel twice."""
+    return a if a.flags.writeable else a.copy()
+
+
 def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) -> dict:
     """:func:`pegtutor.moment_matching.moment_match_unchecked` by compiled loops: the same
     arguments; the fields of its :class:`pegtutor.moment_matching.MomentMatch` (to rounding),
@@ -594,7 +599,8 @@ def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) ->
     ell2 = np.ascontiguousarray(gp.lengthscales**2, dtype=float).reshape(E, -1)
     sf = np.ascontiguousarray(gp.signal_var, dtype=float).reshape(E)
     ia, ib = (np.ascontiguousarray(v, dtype=np.int64) for v in np.triu_indices(E))
-    X, m, S = np.ascontiguousarray(X), np.ascontiguousarray(m), np.ascontiguousarray(S)
+    X = np.ascontiguousarray(X)  # read-only, as a GP keeps it (and as the fused step passes it)
+    m, S = (_writable(np.ascontiguousarray(a, dtype=float)) for a in (m, S))
     nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
         X, m, S, beta, ell2, sf, ia, ib
     )

@@ -175,6 +175,28 @@ def test_a_rollout_takes_the_fused_step_and_its_gradient_equals_finite_differenc
                         40, angle_dims=angle_dims, noise=False)  # fmt: skip
 
 
+def test_the_fused_and_the_six_call_rollouts_compile_each_shared_kernel_once(monkeypatch):
+    """The kernels both steps call are compiled for one set of argument types: a literal True
+    passed from compiled code, or the angles' read-only moments passed from Python, would
+    compile each of them a second time (a third of the compile time a learner waits through)."""
+    from pegtutor import mm_kernels, policy_kernels, step_kernels
+    from pegtutor.pilco import chain_kernels
+
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy, angle_dims = cartpole(4)
+    m0, S0, cost = np.zeros(4), np.diag([0.1**2] * 4), cartpole_swingup().cost
+    for fused in (True, False):
+        with monkeypatch.context() as mp:
+            if not fused:
+                mp.setattr(fused_step, "angles_step", lambda *args: None)
+            for grad in (True, False):
+                rollout(gp, policy, cost, m0, S0, 5, grad=grad, angle_dims=angle_dims)
+    kernels = (mm_kernels.front, mm_kernels.back, mm_kernels.pairs, mm_kernels.one_pair,
+               policy_kernels.policy_moments, step_kernels.trig_moments, chain_kernels.angles_chain)  # fmt: skip
+    for kernel in kernels:
+        assert len(kernel.signatures) == 1, (kernel.__name__, kernel.signatures)
+
+
 # -- the step without angles (the arm's) ------------------------------------------------------
 
 

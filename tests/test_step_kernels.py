@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from pegtutor import angles, costs, step_kernels
-from pegtutor.angles import TipCost, trig_moments_unchecked
+from pegtutor.angles import TipCost, _angle_array, trig_moments_unchecked
 from pegtutor.benchmarks import cartpole_swingup, pendulum_swingup
 from pegtutor.costs import ConstrainedCost, SaturatingCost
 from pegtutor.experiments.pilco_arm import COST_WIDTHS
@@ -121,7 +121,7 @@ def _sym_directions(D: int):
 @pytest.mark.parametrize("kind", ["random", "singular"])
 def test_trig_moments_derivatives_by_finite_differences(D, dims, kind):
     m, S = gaussian(D, 3, kind)
-    A = np.array(dims, dtype=np.int64)
+    A = _angle_array(dims, D)  # read-only, the one type the kernel is compiled for
     _, _, dmean_dm, dmean_dS, dcov_dm, dcov_dS = step_kernels.trig_moments(m, S, A, True)
     h = 1e-6
     for d in range(D):

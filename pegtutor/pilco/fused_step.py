@@ -52,6 +52,10 @@ from pegtutor.validation import SYMMETRY_TOL
 __all__ = ["angles_step", "plain_step"]
 
 _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
+# the flags the kernels below pass on: numpy bools, not the literals True and False, because numba
+# compiles a kernel called from compiled code with a literal once more for that literal (and
+# again for the plain bool a call from Python passes), which doubled the time to compile
+YES, NO = np.bool_(True), np.bool_(False)
 
 
 @_jit
@@ -113,7 +117,7 @@ def angles_joint(m, S, A, ip, C, Y, ell, jac, amp, code):
     D = m.shape[0]
     Dp = ip.size
     # 1. z = (x, sin x_A, cos x_A) and the part z_p the policy and the GP read
-    mz, Sz, tdm_m, tdm_S, tdc_m, tdc_S = trig_moments(m, S, A, True)
+    mz, Sz, tdm_m, tdm_S, tdc_m, tdc_S = trig_moments(m, S, A, YES)
     mp = np.empty(Dp)
     Sp = np.empty((Dp, Dp))
     Szx = np.empty((D, Dp))  # Cov[x, z_p]
@@ -124,7 +128,7 @@ def angles_joint(m, S, A, ip, C, Y, ell, jac, amp, code):
         for i in range(D):
             Szx[i, u] = Sz[i, ip[u]]
     # 2. the policy's moments, and Cov[x, u] = Cov[x, z_p] Cov[z_p]^-1 Cov[z_p, u] (ridged)
-    pol = policy_moments(C, Y, ell, jac, amp, code, mp, Sp, True)
+    pol = policy_moments(C, Y, ell, jac, amp, code, mp, Sp, YES)
     top = Sp[0, 0]
     for u in range(1, Dp):
         top = max(top, Sp[u, u])
@@ -150,7 +154,7 @@ def angles_end(
     cov = delta_cov(mean, ia, ib, sum_A, sf, noise_var, noise)
     dmean_dS, dcov_dm, dcov_dS, _, _, dK_m, dK_S = back(
         nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
-        True, False,
+        YES, NO,
     )  # fmt: skip
     # 4. Cov[x, Delta] = Cov[x, x~] K, and Eq 3-13, 3-14
     Dt = St.shape[0]
@@ -240,7 +244,7 @@ def front_and_pairs(X, beta, Kinv, ell2, sf, mt, St):
     r = np.empty((Pn, n))
     c = np.empty((Pn, n))
     ZaAZb = np.empty((Pn, Dt, Dt))
-    pairs(np.arange(Pn), ia, ib, left, rightT, beta, Kinv, Z, True, sum_A, r, c, ZaAZb)
+    pairs(np.arange(Pn), ia, ib, left, rightT, beta, Kinv, Z, YES, sum_A, r, c, ZaAZb)
     return nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb
 
 
@@ -342,7 +346,7 @@ def plain_end(
     cov = delta_cov(mean, ia, ib, sum_A, sf, noise_var, noise)
     dmean_dS, dcov_dm, dcov_dS, dcross_dm, dcross_dS, _, _ = back(
         nu, St, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, ia, ib, sum_A, r, c, ZaAZb, ell2,
-        False, True,
+        NO, YES,
     )  # fmt: skip
     m1 = m + mean
     S1 = np.empty((D, D))  # S + Cov[Delta] + Cov[x, Delta] + Cov[x, Delta]^T
@@ -363,7 +367,7 @@ def plain_end(
 def plain_whole(m, S, dm, dS, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf, noise_var, noise):
     """The step without angles as one compiled call, its pair sums on this thread:
     ``(ok, m1, S1, dm1, dS1, mean_u, cov_u)``."""
-    pol = policy_moments(C, Y, ell, jac, amp, code, m, S, True)
+    pol = policy_moments(C, Y, ell, jac, amp, code, m, S, YES)
     mt, St = joint_gaussian(m, S, pol[0], pol[1], pol[2])
     if not semidefinite(St):
         return False, m, S, dm, dS, pol[0], pol[1]

@@ -500,8 +500,13 @@ def _lift_rounding(S: np.ndarray, what: str) -> np.ndarray:
 
 
 def _contiguous(*arrays: np.ndarray) -> tuple[np.ndarray, ...]:
-    """The arrays in C order (the layout the compiled chain rule is compiled for, once)."""
-    return tuple(np.ascontiguousarray(a) for a in arrays)
+    """The arrays in C order and writable, copied only if they are not: the one array type the
+    compiled chain rule is compiled for (the angles' moments are read-only, see
+    :func:`pegtutor.angles.trig_moments_unchecked`, and would compile it a second time)."""
+    return tuple(
+        a if a.flags.c_contiguous and a.flags.writeable else np.array(a, order="C")
+        for a in map(np.asarray, arrays)
+    )
 
 
 def _td(J: np.ndarray, d: np.ndarray, k: int) -> np.ndarray:
