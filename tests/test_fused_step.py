@@ -147,6 +147,7 @@ def check_fused_rollout(monkeypatch, step, gp, policy, cost, m0, S0, horizon, **
         return out
 
     monkeypatch.setattr(fused_step, step, counted)
+    monkeypatch.setattr(fused_step, "rollout_whole_for", lambda *args: None)  # (its own test)
     got = rollout(gp, policy, cost, m0, S0, horizon, grad=True, **kw)
     assert len(calls) == horizon and all(calls)  # every step fused
     with monkeypatch.context() as mp:
@@ -173,6 +174,42 @@ def test_a_rollout_takes_the_fused_step_and_its_gradient_equals_finite_differenc
     m0, S0 = np.zeros(4), np.diag([0.1**2] * 4)
     check_fused_rollout(monkeypatch, "angles_step", gp, policy, cartpole_swingup().cost, m0, S0,
                         40, angle_dims=angle_dims, noise=False)  # fmt: skip
+
+
+def check_whole_rollout(monkeypatch, gp, policy, cost, m0, S0, horizon, **kw):
+    """The rollout as one compiled call gives the numbers of the rollout's loop over the same
+    fused steps, bit for bit, whole and when it stops at step 7 (a step it declines) and the
+    loop takes the rest."""
+    real = fused_step.rollout_whole_for
+    calls = []
+
+    def counted(*args):
+        out = real(*args)
+        calls.append(out is not None)
+        return out
+
+    def stops_at_7(gp, policy, cost, m, S, dm, dS, horizon, angle_dims, noise):
+        return real(gp, policy, cost, m, S, dm, dS, 7, angle_dims, noise)  # 7 steps, then stops
+
+    def run(whole):
+        with monkeypatch.context() as mp:
+            mp.setattr(fused_step, "rollout_whole_for", whole)
+            return rollout(gp, policy, cost, m0, S0, horizon, grad=True, **kw)
+
+    ref = run(lambda *args: None)
+    for got in (run(counted), run(stops_at_7)):
+        for field in ("means", "covs", "cost_means", "cost_vars", "action_means", "action_covs"):
+            np.testing.assert_array_equal(getattr(got, field), getattr(ref, field), field)
+        assert got.J == ref.J
+        np.testing.assert_array_equal(got.dJ, ref.dJ)
+    assert calls == [True]
+
+
+def test_a_cartpole_rollout_in_one_compiled_call_equals_the_loop(monkeypatch):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy, angle_dims = cartpole(5)
+    check_whole_rollout(monkeypatch, gp, policy, cartpole_swingup().cost, np.zeros(4),
+                        np.diag([0.1**2] * 4), 40, angle_dims=angle_dims, noise=False)  # fmt: skip
 
 
 def test_the_fused_and_the_six_call_rollouts_compile_each_shared_kernel_once(monkeypatch):
@@ -273,3 +310,32 @@ def test_an_arm_rollout_takes_the_plain_step_and_its_gradient_equals_finite_diff
     cost = SaturatingCost(np.array([0.6, 0.3]), width=(0.05, 0.25))
     m0, S0 = np.array([0.3, 0.7, 0.0, 0.0]), np.diag([0.02**2] * 4)
     check_fused_rollout(monkeypatch, "plain_step", gp, policy, cost, m0, S0, 30)
+
+
+def test_an_arm_rollout_in_one_compiled_call_equals_the_loop(monkeypatch):
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy = arm(3)
+    cost = SaturatingCost(np.array([0.6, 0.3]), width=(0.05, 0.25))
+    m0, S0 = np.array([0.3, 0.7, 0.0, 0.0]), np.diag([0.02**2] * 4)
+    check_whole_rollout(monkeypatch, gp, policy, cost, m0, S0, 30, noise=True)
+
+
+def test_the_whole_rollout_leaves_a_cost_without_a_kernel_and_shared_pairs_to_the_loop(monkeypatch):
+    """A cost that is not a tip cost or a sum of bumps, and pair sums shared among two threads,
+    are the rollout's loop's (and the numbers are those of the loop, bit for bit)."""
+    monkeypatch.setenv("PEGTUTOR_KERNELS", "compiled")
+    gp, policy = arm(3)
+    cost = SaturatingCost(np.array([0.6, 0.3]), width=(0.05, 0.25))
+    m0, S0 = np.array([0.3, 0.7, 0.0, 0.0]), np.diag([0.02**2] * 4)
+    dm, dS = np.zeros((4, policy.n_params)), np.zeros((4, 4, policy.n_params))
+
+    class OwnCost:  # a cost of the user's own (with the saturating cost's numbers)
+        def expected(self, m, S, grad=False, var=False):
+            return cost.expected(m, S, grad, var)
+
+    assert fused_step.rollout_whole_for(gp, policy, OwnCost(), m0, S0, dm, dS, 5, (), 1) is None
+    shared, _ = arm_shared(0)
+    with thread_limit(2):
+        assert fused_step.rollout_whole_for(shared, policy, cost, m0, S0, dm, dS, 5, (), 1) is None
+    with thread_limit(1):
+        assert fused_step.rollout_whole_for(shared, policy, cost, m0, S0, dm, dS, 5, (), 1)

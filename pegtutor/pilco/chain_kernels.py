@@ -23,7 +23,7 @@ import numpy as np
 
 from pegtutor.mm_kernels import inv_logdet
 
-__all__ = ["angles_chain", "plain_chain"]
+__all__ = ["angles_chain", "cost_chain", "plain_chain"]
 
 _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
 
@@ -63,6 +63,15 @@ def td_S3(J, d):  # J (a, b, k, l) with d (k, l, P) -> (a, b, P)
     a, b, k, l = J.shape
     P = d.shape[2]
     return gemm(J.reshape(a * b, k * l), d.reshape(k * l, P)).reshape(a, b, P)
+
+
+@_jit
+def cost_chain(e_dm, e_dS, dm, dS):
+    """``d E[c(x_t)] / d psi`` (P,) from the expected cost's derivatives ``e_dm`` (D,) and
+    ``e_dS`` (D, D) and the state's ``dm`` (D, P) and ``dS`` (D, D, P): the term of Eq 3-19
+    a rollout adds to dJ at each step."""
+    D = e_dm.shape[0]
+    return (td2(e_dm.reshape(1, D), dm) + td_S2(e_dS.reshape(1, D, D), dS))[0]
 
 
 @_jit

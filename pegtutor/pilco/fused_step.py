@@ -23,6 +23,11 @@ back, Eq 3-13, 3-14 and the chain rule).  Both ways call the same kernels in the
 and each pair is summed by one thread in one order, so the numbers are the same, bit for bit,
 on any number of threads.
 
+Where every step of a rollout would be one compiled call and its cost has a kernel (a tip cost
+or a sum of bumps), :func:`rollout_whole_for` makes the whole rollout, costs and Eq 3-19's sum
+included, one compiled call as well, with the same kernels in the order of the rollout's own
+loop (:func:`pegtutor.pilco.propagation.rollout`), so the same numbers, bit for bit.
+
 The step is taken where it can be: a GP model (full or sparse), a policy with a compiled kernel
 (:class:`pegtutor.policies.RBFPolicy`, :class:`pegtutor.policies.GPMeanPolicy`), a gradient
 asked for, and joint and next covariances that the six-call step would take as they are
@@ -44,12 +49,12 @@ from pegtutor.gp import GPModel
 from pegtutor.mm_kernels import back, front, inv_logdet, pair_sums, pairs
 from pegtutor.moment_matching import THREADS_FROM_N
 from pegtutor.parallel import current_threads
-from pegtutor.pilco.chain_kernels import angles_chain, gemm, plain_chain
+from pegtutor.pilco.chain_kernels import angles_chain, cost_chain, gemm, plain_chain
 from pegtutor.policy_kernels import policy_moments
-from pegtutor.step_kernels import trig_moments
+from pegtutor.step_kernels import as_kernel_array, bump_sum, tip_cost, trig_moments
 from pegtutor.validation import SYMMETRY_TOL
 
-__all__ = ["angles_step", "plain_step"]
+__all__ = ["angles_step", "plain_step", "rollout_whole_for"]
 
 _jit = numba.njit(nogil=True, fastmath=False, error_model="numpy")
 # the flags the kernels below pass on: numpy bools, not the literals True and False, because numba
@@ -415,3 +420,119 @@ def plain_step(gp, policy, m, S, dm, dS, noise):
         m, S, dm, dS, *pol[3:], *mm, ia, ib, *sums, ell2, sf, noise_var, bool(noise)
     )
     return (m1, S1, dm1, dS1, (pol[0], pol[1])) if ok else None
+
+
+# -- the whole rollout ----------------------------------------------------------------------------
+# A policy search evaluates J and dJ a few hundred times, each a rollout of 40 steps.  Between
+# the steps, the rollout's Python (the cost's call and its chain rule, the step's arguments, the
+# lists) took 45-120 us a step, a quarter of a step at 40 points, and held the GIL, which two
+# searches side by side share (at 40 points two searches on two threads did 1.38 times the work
+# of one, at 120 points 1.84 times).  Where every step would be one compiled call, the rollout
+# is one compiled call too (:func:`rollout_whole`): the same kernels in the same order as the
+# rollout's own loop (:func:`pegtutor.pilco.propagation._rollout`), so the same numbers, bit
+# for bit.  A step it declines ends the call; the rollout's loop takes the rest.
+
+TIP_COST, BUMP_SUM = 0, 1  # the costs with a kernel
+
+
+@_jit
+def expected_cost(kind, m, S, A_cost, centre, W, a, Z, Ws, offset):
+    """``(E[c(x)], dE/dm, dE/dS)`` of the rollout's cost at ``x ~ N(m, S)``: a tip cost
+    (``kind`` TIP_COST; :func:`pegtutor.step_kernels.tip_cost`) or a sum of bumps (BUMP_SUM;
+    :func:`pegtutor.step_kernels.bump_sum`)."""
+    if kind == TIP_COST:
+        out = tip_cost(m, S, A_cost, centre, W, YES, NO)
+        return out[0], out[2], out[3]
+    mean, _, dm, dS = bump_sum(m, S, a, Z, Ws, offset, YES, NO)
+    return mean, dm, dS
+
+
+@_jit
+def rollout_whole(
+    m, S, dm, dS, horizon, F, angles, A, ip, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf,
+    noise_var, noise, kind, A_cost, centre, W, a, Z, Ws, offset,
+):  # fmt: skip
+    """The rollout's loop (Eq 3-7, 3-19) in one compiled call, each step :func:`angles_whole`
+    (``angles``) or :func:`plain_whole`: ``(t, means, covs, cost_means, action_means,
+    action_covs, dJ, m, S, dm, dS)``, ``t`` the steps taken (``horizon``, or fewer where a step
+    was declined; the arrays are filled up to it, and ``m`` .. ``dS`` are the state at ``t``,
+    its cost already in ``dJ``)."""
+    D, P = dm.shape
+    means = np.empty((horizon + 1, D))
+    covs = np.empty((horizon + 1, D, D))
+    cms = np.empty(horizon + 1)
+    ums = np.empty((horizon, F))
+    ucs = np.empty((horizon, F, F))
+    dJ = np.zeros(P)
+    means[0] = m
+    covs[0] = S
+    t = 0
+    while True:
+        cms[t], e_dm, e_dS = expected_cost(kind, m, S, A_cost, centre, W, a, Z, Ws, offset)
+        g = cost_chain(e_dm, e_dS, dm, dS)
+        for p in range(P):
+            dJ[p] += g[p]
+        if t == horizon:
+            break
+        if angles:
+            ok, m1, S1, dm1, dS1, mu, Su = angles_whole(
+                m, S, dm, dS, A, ip, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf,
+                noise_var, noise,
+            )  # fmt: skip
+        else:
+            ok, m1, S1, dm1, dS1, mu, Su = plain_whole(
+                m, S, dm, dS, C, Y, ell, jac, amp, code, X, beta, Kinv, ell2, sf, noise_var, noise
+            )
+        if not ok:
+            break
+        m, S, dm, dS = m1, S1, dm1, dS1
+        t += 1
+        means[t] = m
+        covs[t] = S
+        ums[t - 1] = mu
+        ucs[t - 1] = Su
+    return t, means, covs, cms, ums, ucs, dJ, m, S, dm, dS
+
+
+def _cost(cost, D: int) -> tuple | None:
+    """``(kind, A_cost, centre, W, a, Z, Ws, offset)`` of a cost whose compiled
+    ``expected_unchecked`` is one of :func:`expected_cost`'s kernels (the arrays of the other
+    kind empty), or None."""
+    from pegtutor.angles import TipCost
+    from pegtutor.costs import _BumpSum, _stacked_terms
+
+    none = (_angle_array((), D), np.zeros(0), np.zeros((0, 0)))
+    if isinstance(cost, TipCost) and type(cost).expected_unchecked is TipCost.expected_unchecked:
+        A = _angle_array(tuple(cost.angle_dims), D)
+        centre, W = as_kernel_array(cost.centre), as_kernel_array(cost.W)
+        return TIP_COST, A, centre, W, *none[1:], np.zeros((0, 0, 0)), 0.0
+    if isinstance(cost, _BumpSum) and type(cost).expected_unchecked is _BumpSum.expected_unchecked:
+        return BUMP_SUM, *none, *_stacked_terms(cost, D), float(cost.offset)
+    return None
+
+
+def rollout_whole_for(
+    gp, policy, cost, m, S, dm, dS, horizon: int, angle_dims, noise
+) -> tuple | None:
+    """:func:`rollout_whole` of a rollout whose every step would be one compiled call (a model
+    and a policy :func:`angles_step` or :func:`plain_step` takes, pair sums on one thread) and
+    whose cost has a kernel (:func:`_cost`); None otherwise (the rollout's own loop).
+
+    ``m`` (D,), ``S`` (D, D), ``dm`` (D, P) and ``dS`` (D, D, P) the start, checked.
+    """
+    model = _model(gp, policy)
+    if model is None:
+        return None
+    args, X, beta, Kinv, ell2, sf, noise_var = model
+    D = m.shape[0]
+    ip = input_dims(D, angle_dims) if len(angle_dims) else np.zeros(0, dtype=np.int64)
+    n_in = (ip.size if len(angle_dims) else D) + args[1].shape[1]
+    costs = _cost(cost, D)
+    if costs is None or _pair_threads(X) != 1 or beta.shape[0] != D or X.shape[1] != n_in:
+        return None
+    A = _angle_array(tuple(angle_dims), D)
+    m, S, dm, dS = (as_kernel_array(v) for v in (m, S, dm, dS))
+    return rollout_whole(
+        m, S, dm, dS, int(horizon), args[1].shape[1], bool(len(angle_dims)), A, ip, *args, X,
+        beta, Kinv, ell2, sf, noise_var, bool(noise), *costs,
+    )  # fmt: skip

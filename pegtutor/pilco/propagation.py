@@ -328,19 +328,35 @@ def _rollout(gp, policy, cost, m, S, horizon, grad, var, angle_dims, noise) -> P
     dJ = np.zeros(P) if grad else None
     # the moments below are checked (m0, S0) or computed here: pegtutor's costs skip their checks
     expected = getattr(cost, "expected_unchecked", None) or cost.expected
+    compiled = grad and compiled_kernels()
+    if compiled:  # the cost's chain rule as the compiled rollout makes it (the same numbers)
+        from pegtutor.pilco.chain_kernels import cost_chain
+        from pegtutor.pilco.fused_step import rollout_whole_for
 
     def add_cost(m, S, dm, dS):
         e = expected(m, S, grad=grad, var=var)
         cms.append(e.mean)
         cvs.append(e.var)
+        if compiled:
+            return cost_chain(*_contiguous(e.dm, e.dS, dm, dS))
         if grad:
             return _td(e.dm, dm, 1) + _td(e.dS, dS, 2)
         return None
 
-    g = add_cost(m, S, dm, dS)
-    if grad:
-        dJ += g
-    for _ in range(int(horizon)):
+    whole = None
+    if compiled and not var:  # the whole rollout in one compiled call, where it applies
+        whole = rollout_whole_for(gp, policy, cost, m, S, dm, dS, horizon, angle_dims, noise)
+    if whole is None:
+        done = 0
+        g = add_cost(m, S, dm, dS)
+        if grad:
+            dJ += g
+    else:  # up to the step it declined, if any; this loop takes the rest
+        done, means_a, covs_a, cms_a, ums_a, ucs_a, dJ, m, S, dm, dS = whole
+        means, covs = list(means_a[: done + 1]), list(covs_a[: done + 1])
+        cms, cvs = [float(c) for c in cms_a[: done + 1]], [float("nan")] * (done + 1)
+        ums, ucs = list(ums_a[:done]), list(ucs_a[:done])
+    for _ in range(done, int(horizon)):
         m, S, dm, dS, (mu_u, Su) = propagate_unchecked(gp, policy, m, S, dm, dS, angle_dims, noise)
         means.append(m)
         covs.append(S)
