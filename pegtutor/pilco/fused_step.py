@@ -496,18 +496,18 @@ def rollout_whole(
 
 def _cost(cost, D: int) -> tuple | None:
     """``(kind, A_cost, centre, W, a, Z, Ws, offset)`` of a cost whose compiled
-    ``expected_unchecked`` is one of :func:`expected_cost`'s kernels (the arrays of the other
-    kind empty), or None."""
+    ``expected_unchecked`` is one of :func:`expected_cost`'s kernels, the other kind's arrays
+    empty; None for any other cost."""
     from pegtutor.angles import TipCost
     from pegtutor.costs import _BumpSum, _stacked_terms
 
-    none = (_angle_array((), D), np.zeros(0), np.zeros((0, 0)))
     if isinstance(cost, TipCost) and type(cost).expected_unchecked is TipCost.expected_unchecked:
         A = _angle_array(tuple(cost.angle_dims), D)
-        centre, W = as_kernel_array(cost.centre), as_kernel_array(cost.W)
-        return TIP_COST, A, centre, W, *none[1:], np.zeros((0, 0, 0)), 0.0
+        no_terms = (np.zeros(0), np.zeros((0, 0)), np.zeros((0, 0, 0)), 0.0)  # a, Z, Ws, offset
+        return TIP_COST, A, as_kernel_array(cost.centre), as_kernel_array(cost.W), *no_terms
     if isinstance(cost, _BumpSum) and type(cost).expected_unchecked is _BumpSum.expected_unchecked:
-        return BUMP_SUM, *none, *_stacked_terms(cost, D), float(cost.offset)
+        no_tip = (_angle_array((), D), np.zeros(0), np.zeros((0, 0)))  # A_cost, centre, W
+        return BUMP_SUM, *no_tip, *_stacked_terms(cost, D), float(cost.offset)
     return None
 
 
