@@ -48,30 +48,29 @@ def arm_model(trials: int):
     return gp, agent.policy, cost, m0, S0, HORIZON, (), "plain_step"
 
 
+def cartpole_model(trials: int):
+    """The cart-pole benchmark's model on ``trials`` random trials, its own policy (the GP mean
+    through 10 pseudo-inputs), cost, start and horizon (40 steps)."""
+    import pegtutor.pilco as pilco
+    from pegtutor.benchmarks import cartpole_swingup
+
+    b = cartpole_swingup()
+    kw = {**b.pilco_kwargs, "n_random_trials": trials, "progress": False}
+    agent = pilco.PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **kw)
+    agent.run(0)
+    gp = agent.fit_model()
+    m0, S0 = agent.start_distribution()
+    return gp, agent.policy, b.cost, m0, S0, b.horizon, (3,), "angles_step"
+
+
 def worker(trials: int, arm: bool) -> dict:
     from bench_pilco import best_of  # (this folder is the script's, so on sys.path)
 
     import pegtutor.pilco as pilco
     import pegtutor.pilco.fused_step as fused
 
-    if arm:
-        gp, policy, cost, m0, S0, horizon, angle_dims, name = arm_model(trials)
-    else:
-        from pegtutor.benchmarks import cartpole_swingup
-
-        b = cartpole_swingup()
-        kw = {**b.pilco_kwargs, "n_random_trials": trials, "progress": False}
-        agent = pilco.PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **kw)
-        agent.run(0)
-        gp = agent.fit_model()
-        m0, S0 = agent.start_distribution()
-        policy, cost, horizon, angle_dims, name = (
-            agent.policy,
-            b.cost,
-            b.horizon,
-            (3,),
-            "angles_step",
-        )
+    make = arm_model if arm else cartpole_model
+    gp, policy, cost, m0, S0, horizon, angle_dims, name = make(trials)
 
     def run():
         return pilco.rollout(gp, policy, cost, m0, S0, horizon, grad=True,
@@ -79,13 +78,15 @@ def worker(trials: int, arm: bool) -> dict:
 
     fused_J = run().J  # (compiles)
     fused_s = best_of(run, 5)
-    real = getattr(fused, name)
+    real, whole = getattr(fused, name), fused.rollout_whole_for
     setattr(fused, name, lambda *args: None)
+    fused.rollout_whole_for = lambda *args: None  # (the rollout's loop, over six-call steps)
     try:
         six_J = run().J  # (compiles the six-call step)
         six_s = best_of(run, 5)
     finally:
         setattr(fused, name, real)
+        fused.rollout_whole_for = whole
     n = int(gp.weight_inputs_.shape[0])
     return {"n": n, "fused_ms": 1e3 * fused_s, "six_ms": 1e3 * six_s, "J": [fused_J, six_J]}
 
