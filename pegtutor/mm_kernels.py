@@ -58,6 +58,7 @@ from numba import types
 from numba.extending import intrinsic
 
 from pegtutor.parallel import thread_map
+from pegtutor.step_kernels import as_kernel_array
 
 __all__ = ["exp", "moment_match", "pair_sums"]
 
@@ -579,11 +580,6 @@ def pair_sums(ia, ib, left, rightT, beta, Kinv, Z, grad: bool, threads: int = 1)
     return sum_A, r, c, ZaAZb
 
 
-def _writable(a: np.ndarray) -> np.ndarray:
-    """``a``, or a copy of it if it is read-only: a read-only array would compile a kernel twice."""
-    return a if a.flags.writeable else a.copy()
-
-
 def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) -> dict:
     """:func:`pegtutor.moment_matching.moment_match_unchecked` by compiled loops: the same
     arguments; the fields of its :class:`pegtutor.moment_matching.MomentMatch` (to rounding),
@@ -600,7 +596,7 @@ def moment_match(gp, X, m, S, noise, grad, gain=False, cross=True, threads=1) ->
     sf = np.ascontiguousarray(gp.signal_var, dtype=float).reshape(E)
     ia, ib = (np.ascontiguousarray(v, dtype=np.int64) for v in np.triu_indices(E))
     X = np.ascontiguousarray(X)  # read-only, as a GP keeps it (and as the fused step passes it)
-    m, S = (_writable(np.ascontiguousarray(a, dtype=float)) for a in (m, S))
+    m, S = as_kernel_array(m), as_kernel_array(S)  # writable: a read-only one compiles again
     nu, P, nuP, w, mean, Pg, cross_cov, Z, Lab, Rinv, left, rightT = front(
         X, m, S, beta, ell2, sf, ia, ib
     )

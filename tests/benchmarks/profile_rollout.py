@@ -42,20 +42,15 @@ PARTS = {
 
 def worker(trials: int) -> dict:
     import numpy as np
+    from bench_fused_step import cartpole_model  # (this folder is the script's, so on sys.path)
 
     import pegtutor.pilco as pilco
-    from pegtutor.benchmarks import cartpole_swingup
 
-    b = cartpole_swingup()
-    kw = {**b.pilco_kwargs, "n_random_trials": trials, "progress": False}
-    agent = pilco.PILCO(b.make_env(0), b.make_policy(0), b.cost, b.horizon, seed=0, **kw)
-    agent.run(0)
-    gp = agent.fit_model()
-    m0, S0 = agent.start_distribution()
+    gp, policy, cost, m0, S0, horizon, angle_dims, _ = cartpole_model(trials)
 
     def run():
-        return pilco.rollout(gp, agent.policy, b.cost, m0, S0, b.horizon, grad=True,
-                             angle_dims=(3,), noise=False)  # fmt: skip
+        return pilco.rollout(gp, policy, cost, m0, S0, horizon, grad=True,
+                             angle_dims=angle_dims, noise=False)  # fmt: skip
 
     run()  # warm (compiles the kernels on the compiled path)
     times = []
